@@ -1,0 +1,1 @@
+"""The ``rebound`` command line (Typer).  Thin: parse, call the library, format."""

@@ -1,0 +1,64 @@
+"""The ``rebound`` Typer application.
+
+Each command lives in its own module exposing ``register(app)``; heavy libraries
+are imported inside the commands, so ``rebound --help`` loads only typer.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import typer
+
+# Typer may vendor click; reach its exception classes through typer's public ones.
+_ClickException = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+app = typer.Typer(
+    name="rebound",
+    help="Reduce ball-rebound experiments on rubber (Barquins & Charmet energy-balance theory). "
+    "SI inside; units are named on every flag and column.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+#: Modules of ``reboundfit.cli`` that add commands.
+COMMAND_MODULES: tuple[str, ...] = ("predict",)
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import version
+
+        typer.echo(f"rebound (reboundfit) {version('reboundfit')}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+    ),
+) -> None:
+    """Reduce ball-rebound experiments on rubber."""
+
+
+for _name in COMMAND_MODULES:
+    importlib.import_module(f"reboundfit.cli.{_name}").register(app)
+
+
+def main() -> None:
+    """Console entry point: one-line messages and exit 2 for usage errors."""
+    try:
+        rv = app(standalone_mode=False)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        typer.echo("error: aborted", err=True)
+        sys.exit(1)
+    except _ClickException as exc:
+        typer.echo(f"error: {' '.join(exc.format_message().split())}", err=True)
+        sys.exit(exc.exit_code)
+    sys.exit(rv if isinstance(rv, int) else 0)

@@ -1,0 +1,121 @@
+"""``rebound predict`` and ``rebound catalog``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from reboundfit.cli.common import print_json, refuse_overwrite, user_errors, write_atomic
+
+
+def register(app: typer.Typer) -> None:
+    """Add the commands of this module to ``app``."""
+    app.command("predict")(predict_cmd)
+    app.command("catalog")(catalog_cmd)
+
+
+def resolve_indenter(ball: int | None, projectile: int | None, diameter_mm: float | None,
+                     mass_g: float | None):
+    """The indenter named by the mutually exclusive options."""
+    from reboundfit import catalog
+    from reboundfit.errors import ReboundError
+
+    chosen = sum(x is not None for x in (ball, projectile)) + (diameter_mm is not None or mass_g is not None)
+    if chosen != 1:
+        raise ReboundError("give exactly one of --ball N, --projectile N, or --diameter-mm D --mass-g M")
+    if ball is not None:
+        return catalog.ball(ball)
+    if projectile is not None:
+        return catalog.projectile(projectile)
+    if diameter_mm is None or mass_g is None:
+        raise ReboundError("a custom indenter needs both --diameter-mm and --mass-g")
+    return catalog.Indenter(f"custom D={diameter_mm:g}mm M={mass_g:g}g", diameter_mm * 1e-3, mass_g * 1e-3)
+
+
+def resolve_parameters(params_file: Path | None, young_modulus: float | None, poisson: float | None):
+    """The parameter set: the paper's, or a file's, with material overrides."""
+    from reboundfit.params import PAPER, load_parameters
+
+    params = PAPER if params_file is None else load_parameters(params_file)
+    changes = {}
+    if young_modulus is not None:
+        changes["young_modulus"] = young_modulus
+    if poisson is not None:
+        changes["poisson"] = poisson
+    return params.with_(**changes) if changes else params
+
+
+@user_errors
+def predict_cmd(
+    ball: int | None = typer.Option(None, "--ball", help="Table I ball number (1-6)."),
+    projectile: int | None = typer.Option(None, "--projectile", help="Table I projectile number (1-4)."),
+    diameter_mm: float | None = typer.Option(None, "--diameter-mm", help="Custom indenter: diameter of curvature [mm]."),
+    mass_g: float | None = typer.Option(None, "--mass-g", help="Custom indenter: mass [g]."),
+    params_file: Path | None = typer.Option(None, "--params", help="Parameter set JSON (or a fit's report.json)."),
+    young_modulus: float | None = typer.Option(None, "--young-modulus", help="Override E [Pa]."),
+    poisson: float | None = typer.Option(None, "--poisson", help="Override Poisson's ratio ν."),
+    height_mm: list[float] | None = typer.Option(None, "--height", help="Drop height [mm]; repeatable."),
+    hertz: str = typer.Option("paper", "--hertz", help="Hertz time constant: 'paper' (3.29) or 'exact' (2.868)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object (SI units)."),
+    plot: Path | None = typer.Option(None, "--plot", help="Write h'/h against h to this PNG/SVG/PDF file."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
+) -> None:
+    """Critical height h_c (Eq 17) and rebound curve h'(h) (Eq 22) of one indenter."""
+    from reboundfit.constants import HERTZ_CONSTANTS
+    from reboundfit.errors import ReboundError
+    from reboundfit.predict import predict
+
+    if hertz not in HERTZ_CONSTANTS:
+        raise ReboundError(f"--hertz must be one of {', '.join(HERTZ_CONSTANTS)}, got '{hertz}'")
+    indenter = resolve_indenter(ball, projectile, diameter_mm, mass_g)
+    params = resolve_parameters(params_file, young_modulus, poisson)
+    heights = None
+    if height_mm:
+        if any(not (h > 0) for h in height_mm):
+            raise ReboundError("--height must be > 0 mm")
+        heights = [h * 1e-3 for h in height_mm]
+    if plot is not None:
+        refuse_overwrite(plot, force)
+    pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz])
+    if plot is not None:
+        from reboundfit.plotting import prediction_figure, save_figure
+
+        write_atomic(plot, lambda tmp: save_figure(prediction_figure([pred]), tmp))
+    if json_out:
+        print_json(pred.to_dict())
+        return
+    typer.echo(format_prediction(pred))
+    if plot is not None:
+        typer.echo(f"plot written to {plot}")
+
+
+def format_prediction(pred) -> str:
+    """Human-readable table of a :class:`~reboundfit.predict.Prediction`."""
+    p, ind = pred.params, pred.indenter
+    lines = [
+        f"indenter   {ind.name}: diameter of curvature {ind.diameter * 1e3:.4g} mm, mass {ind.mass * 1e3:.4g} g",
+        f"rubber     {p.name}: E = {p.young_modulus / 1e6:.4g} MPa, ν = {p.poisson:.3g}, α0 = {p.alpha0:.4g}",
+        f"adhesion   n = {p.n:.4g}, k = {p.k:.4g} m^-n s^n, ⟨k·w⟩ = {p.kw:.4g} J m^-(2+n) s^n, "
+        f"w = {p.w * 1e3:.4g} mJ/m²",
+        f"critical height h_c = {pred.critical_height * 1e3:.4g} mm  (Eq 17, Hertz constant {pred.hertz_constant:.4g})",
+        "",
+        f"{'h [mm]':>12} {'h_prime [mm]':>14} {'h_prime/h':>10}  outcome",
+    ]
+    for h, hp, s in zip(pred.drop_heights, pred.rebound_heights, pred.stuck, strict=True):
+        lines.append(f"{h * 1e3:12.4g} {hp * 1e3:14.4g} {hp / h:10.4f}  {'stuck' if s else 'bounces'}")
+    return "\n".join(lines)
+
+
+@user_errors
+def catalog_cmd(json_out: bool = typer.Option(False, "--json", help="Print JSON (SI units).")) -> None:
+    """Print Table I: the ten indenters with diameter of curvature and mass."""
+    from reboundfit.catalog import CATALOG
+
+    if json_out:
+        print_json([{"name": i.name, "kind": i.kind, "diameter_m": i.diameter, "mass_kg": i.mass}
+                    for i in CATALOG.values()])
+        return
+    typer.echo(f"{'indenter':<12} {'kind':<11} {'diameter [mm]':>13} {'mass [g]':>9}")
+    for i in CATALOG.values():
+        typer.echo(f"{i.name:<12} {i.kind:<11} {i.diameter * 1e3:13.4g} {i.mass * 1e3:9.4g}")

@@ -1,0 +1,22 @@
+"""reboundfit: reduce ball-rebound experiments on rubber.
+
+The library is SI inside: every function takes and returns metres, kilograms,
+seconds, pascals and joules. Units appear only at the edges (CSV column
+suffixes, CLI flags, reports).
+
+The physics follows Barquins & Charmet's energy-balance theory of the rebound of
+a rigid ball on a rubber surface (the "seed paper"). Heavy dependencies
+(scipy, pandas, lmfit, matplotlib) are imported only inside the functions that
+need them, so ``import reboundfit`` stays light.
+"""
+
+from importlib.metadata import PackageNotFoundError, version
+
+from reboundfit.errors import DomainError, InputError, ReboundError
+
+try:
+    __version__ = version("reboundfit")
+except PackageNotFoundError:  # pragma: no cover - running from a source tree
+    __version__ = "0+unknown"
+
+__all__ = ["DomainError", "InputError", "ReboundError", "__version__"]

@@ -1,0 +1,74 @@
+"""Table I of the paper: the ten indenters (six balls, four projectiles)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from reboundfit import validate as v
+from reboundfit.errors import DomainError
+
+
+@dataclass(frozen=True)
+class Indenter:
+    """A rigid indenter with a spherical tip.
+
+    Attributes
+    ----------
+    name
+        Label, e.g. ``ball3``.
+    diameter
+        Diameter of curvature D [m] (Table I).
+    mass
+        Mass M [kg].
+    kind
+        ``"ball"``, ``"projectile"`` or ``"custom"``.
+    """
+
+    name: str
+    diameter: float
+    mass: float
+    kind: str = "custom"
+
+    def __post_init__(self) -> None:
+        v.positive("diameter", self.diameter)
+        v.positive("mass", self.mass)
+        object.__setattr__(self, "diameter", float(self.diameter))
+        object.__setattr__(self, "mass", float(self.mass))
+
+    @property
+    def radius(self) -> float:
+        """Radius of curvature ``R = D/2`` [m]."""
+        return self.diameter / 2.0
+
+
+_TABLE_I = (  # (name, diameter [mm], mass [g])
+    ("ball1", 2, 0.033), ("ball2", 3, 0.112), ("ball3", 4, 0.262),
+    ("ball4", 6, 0.876), ("ball5", 8, 2.092), ("ball6", 10, 4.077),
+    ("projectile1", 4, 0.173), ("projectile2", 4, 0.327),
+    ("projectile3", 3, 0.262), ("projectile4", 6, 0.262),
+)
+
+#: Table I, keyed by name, in SI.
+CATALOG: dict[str, Indenter] = {
+    name: Indenter(name, d * 1e-3, m * 1e-3, name.rstrip("0123456789"))
+    for name, d, m in _TABLE_I
+}
+
+
+def ball(number: int) -> Indenter:
+    """Steel ball no. ``number`` (1-6) of Table I."""
+    if not isinstance(number, int) or not 1 <= number <= 6:
+        raise DomainError("ball", f"Table I has balls 1-6, got {number}")
+    return CATALOG[f"ball{number}"]
+
+
+def projectile(number: int) -> Indenter:
+    """Projectile no. ``number`` (1-4) of Table I."""
+    if not isinstance(number, int) or not 1 <= number <= 4:
+        raise DomainError("projectile", f"Table I has projectiles 1-4, got {number}")
+    return CATALOG[f"projectile{number}"]
+
+
+def lookup(name: str) -> Indenter | None:
+    """Catalog entry for ``name`` (case and spaces ignored), or ``None``."""
+    return CATALOG.get(name.strip().lower().replace(" ", "").replace("_", ""))

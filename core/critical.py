@@ -1,0 +1,99 @@
+"""The critical release altitude h_c below which the ball sticks, Eq 17.
+
+``W_motor = W_drag`` (Eqs 13, 16; the surface term wS is neglected since k >> 1)
+gives ``h_c = (A/B)^(10/(6−3n))`` with
+
+``A = ((2/3.29)(225/256)^(1/5))^n (5/2)^((2−n)/5) R^((4+3n)/5) (2g)^(n/2) π kw``
+``B = (Mg)^((3+n)/5) K^((2−n)/5) α0^((8−n)/10)``.
+
+Checked dimensionally: A/B has units m^((6−3n)/10), so h_c is a length; and
+re-derived from Eqs 13-16 (the α0 exponent (8−n)/10 collects α0 from ε and θ).
+The exponent 10/(6−3n) reaches 33 at n = 1.9, so everything is done in log space.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reboundfit import validate as v
+from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
+from reboundfit.errors import DomainError
+
+
+def log_a_coefficient(radius, n, kw, g=STANDARD_GRAVITY, hertz_constant=HERTZ_CONSTANT_PAPER):
+    """Natural log of A of Eq 17 [ln of J m^((n−12)/10)]."""
+    r = v.positive("radius", radius)
+    nn = v.exponent_n(n)
+    kwv = v.positive("kw", kw)
+    c = v.positive("hertz_constant", hertz_constant)
+    return (
+        nn * (np.log(2.0 / c) + 0.2 * np.log(225.0 / 256.0))
+        + (2.0 - nn) / 5.0 * np.log(2.5)
+        + (4.0 + 3.0 * nn) / 5.0 * np.log(r)
+        + nn / 2.0 * np.log(2.0 * g)
+        + np.log(np.pi)
+        + np.log(kwv)
+    )
+
+
+def log_b_coefficient(mass, elastic_constant, alpha0, n, g=STANDARD_GRAVITY):
+    """Natural log of B of Eq 17 [ln of N m^((2n−4)/5)]."""
+    m = v.positive("mass", mass)
+    k = v.positive("elastic_constant", elastic_constant)
+    a0 = v.resilience(alpha0)
+    nn = v.exponent_n(n)
+    return (
+        (3.0 + nn) / 5.0 * np.log(m * g)
+        + (2.0 - nn) / 5.0 * np.log(k)
+        + (8.0 - nn) / 10.0 * np.log(a0)
+    )
+
+
+def log_critical_height(
+    radius, mass, elastic_constant, alpha0, n, kw,
+    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+):
+    """Natural log of h_c [ln m], Eq 17.  Finite for any valid input.
+
+    Parameters
+    ----------
+    radius
+        Radius of curvature R [m] (half the diameter of curvature of Table I).
+    mass
+        M [kg].
+    elastic_constant
+        K [Pa].
+    alpha0
+        α0 [1], in (0, 1].
+    n
+        Exponent [1], in (0, 2).
+    kw
+        ⟨k·w⟩ [J m^-(2+n) s^n].
+    g
+        Gravity [m s^-2].
+    hertz_constant
+        The 3.29 of Eqs 11 and 17; ``HERTZ_CONSTANT_EXACT`` for the exact Hertz time.
+    """
+    nn = v.exponent_n(n)
+    la = log_a_coefficient(radius, nn, kw, g, hertz_constant)
+    lb = log_b_coefficient(mass, elastic_constant, alpha0, nn, g)
+    return v.scalar_or_array(10.0 / (6.0 - 3.0 * nn) * (la - lb))
+
+
+def critical_height(
+    radius, mass, elastic_constant, alpha0, n, kw,
+    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+):
+    """Critical release altitude ``h_c = (A/B)^(10/(6−3n))`` [m], Eq 17.
+
+    See :func:`log_critical_height` for the parameters.
+
+    Raises
+    ------
+    DomainError
+        If h_c over- or underflows a double (its log is still available).
+    """
+    lh = np.asarray(log_critical_height(radius, mass, elastic_constant, alpha0, n, kw, g, hertz_constant))
+    if np.any(lh > 709.0) or np.any(lh < -744.0):
+        raise DomainError("h_c", f"ln h_c = {np.ravel(lh)[0]:.4g} is outside the double range; use log_critical_height")
+    return v.scalar_or_array(np.exp(lh))

@@ -1,0 +1,84 @@
+"""Rebound heights: Eqs 18, 20, 22-23 and the master curve, Eq 25.
+
+Correction to the paper's printed text
+--------------------------------------
+Eq 22 is printed ``Mgh' = α0Mgh − α0Mg h_c h^((4+3n)/10)``, which is not a length
+times a force (``h_c h^β`` is m^(1+β)).  Eliminating Γ between Eqs 20 and 21 gives
+``Mgh' = α0Mgh − α0Mg h_c^(1−β) h^β``, i.e. ``Γ = α0 M g h_c^(1−β)`` (Eq 24), which is
+also what Eq 25 requires.  The exponent ``1 − β = (6−3n)/10`` was lost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reboundfit import validate as v
+from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
+from reboundfit.energy import log_gamma
+from reboundfit.exponents import beta_from_n
+
+
+def rebound_height(drop_height, critical_height, alpha0, n):
+    """Rebound height ``h' = α0 h − α0 h_c^(1−β) h^β`` for h > h_c, else 0 [m], Eq 22.
+
+    Written ``h' = −α0 h expm1((1−β) ln(h_c/h))`` so that it stays accurate just
+    above h_c (h = h_c(1 + 1e−12) gives a relative error ~1e−4 from the input's
+    own rounding, not 1) and for h >> h_c.
+
+    Parameters
+    ----------
+    drop_height
+        h [m], > 0.
+    critical_height
+        h_c [m], > 0.
+    alpha0
+        α0 [1].
+    n
+        Exponent [1]; β = (4+3n)/10.
+    """
+    h = v.positive("drop_height", drop_height)
+    hc = v.positive("critical_height", critical_height)
+    a0 = v.resilience(alpha0)
+    b = np.asarray(beta_from_n(n))
+    log_ratio = np.log(hc) - np.log(h)
+    out = -a0 * h * np.expm1((1.0 - b) * np.minimum(log_ratio, 0.0))
+    return v.scalar_or_array(np.where(log_ratio < 0.0, out, 0.0))
+
+
+def rebound_height_energy(
+    drop_height, mass, radius, elastic_constant, alpha0, n, kw,
+    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+):
+    """Rebound height from the energy balance ``h' = (W_motor − W_drag)/Mg`` [m], Eqs 18, 20.
+
+    Zero where ``W_drag >= W_motor`` (the ball sticks).  Parameters as in
+    :func:`reboundfit.energy.drag_work`.
+    """
+    h = v.positive("drop_height", drop_height)
+    m = v.positive("mass", mass)
+    a0 = v.resilience(alpha0)
+    nn = v.exponent_n(n)
+    lg = log_gamma(m, radius, elastic_constant, a0, nn, kw, g, hertz_constant)
+    b = (4.0 + 3.0 * nn) / 10.0
+    # h'/(α0 h) = 1 − Γ h^(β−1)/(α0 M g): evaluate the ratio in log space.
+    log_frac = lg + (b - 1.0) * np.log(h) - np.log(a0 * m * g)
+    out = -a0 * h * np.expm1(np.minimum(log_frac, 0.0))
+    return v.scalar_or_array(np.where(log_frac < 0.0, out, 0.0))
+
+
+def master_curve(reduced_height, alpha0, n):
+    """Master curve ``(α0 h − h')/h_c = α0 (h/h_c)^β`` [1], Eq 25.
+
+    Parameters
+    ----------
+    reduced_height
+        h/h_c [1], > 0.
+    alpha0
+        α0 [1].
+    n
+        Exponent [1]; β = (4+3n)/10 (Eq 26).
+    """
+    x = v.positive("reduced_height", reduced_height)
+    a0 = v.resilience(alpha0)
+    b = np.asarray(beta_from_n(n))
+    return v.scalar_or_array(a0 * np.exp(b * np.log(x)))

@@ -1,0 +1,177 @@
+"""Parameter sets: the paper's natural rubber and sets read from JSON.
+
+The unit of ⟨k·w⟩
+-----------------
+The paper prints ``⟨k.w⟩ = 35.15 mJ.m^-2.55.s^0.55`` and, with
+``k = 1440 m^-0.55 s^0.55``, deduces ``w = 24 mJ m^-2``.  These three cannot all
+hold: 35.15 mJ/1440 is 24.4 µJ m^-2, a thousand times too small.  Eq 7 makes Φ
+dimensionless, so k carries [m^-n s^n] and ``kw`` carries [J m^-(2+n) s^n].  The
+reading consistent with the paper's own w, with the critical heights it reports
+for millimetric balls (a few cm, see the README) and with its k, is
+``kw = 35.15 J m^-2.55 s^0.55``: the "m" of "mJ" belongs to w, not to kw.  Hence
+``w = kw/k = 35.15/1440 = 0.02441 J m^-2``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from reboundfit import validate as v
+from reboundfit.errors import DomainError, InputError
+from reboundfit.units import PARAMETERS
+
+#: Fields of a parameter set, in the order reports print them.
+FIELDS: tuple[str, ...] = ("young_modulus", "poisson", "alpha0", "n", "k", "kw")
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """An immutable set of rubber and adhesion parameters, in SI.
+
+    Attributes
+    ----------
+    young_modulus
+        E [Pa].
+    poisson
+        ν [1].
+    alpha0
+        Bulk resilience α0 [1].
+    n
+        Crack-kinetics exponent [1].
+    k
+        Crack-kinetics prefactor [m^-n s^n].
+    kw
+        ⟨k·w⟩ [J m^-(2+n) s^n].
+    name
+        A label for reports.
+    """
+
+    young_modulus: float
+    poisson: float
+    alpha0: float
+    n: float
+    k: float
+    kw: float
+    name: str = field(default="custom", compare=False)
+
+    def __post_init__(self) -> None:
+        v.positive("young_modulus", self.young_modulus)
+        v.poisson_ratio(self.poisson)
+        v.resilience(self.alpha0)
+        v.exponent_n(self.n)
+        v.positive("k", self.k)
+        v.positive("kw", self.kw)
+        for f in FIELDS:
+            object.__setattr__(self, f, float(getattr(self, f)))
+
+    @property
+    def w(self) -> float:
+        """Dupré energy ``w = kw/k`` [J m^-2]."""
+        return self.kw / self.k
+
+    @property
+    def elastic_constant(self) -> float:
+        """``K = (4/3)E/(1 − ν²)`` [Pa]."""
+        return 4.0 / 3.0 * self.young_modulus / (1.0 - self.poisson**2)
+
+    @property
+    def beta(self) -> float:
+        """``β = (4+3n)/10`` [1], Eq 26."""
+        return (4.0 + 3.0 * self.n) / 10.0
+
+    @property
+    def psi(self) -> float:
+        """``ψ = −10/(6−3n)`` [1], Eq 19."""
+        return -10.0 / (6.0 - 3.0 * self.n)
+
+    def with_(self, **changes: Any) -> ParameterSet:
+        """Return a copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: each field as ``{"value", "unit"}``, plus derived w, β, ψ."""
+        out: dict[str, Any] = {"name": self.name}
+        values = asdict(self)
+        for f in FIELDS:
+            out[f] = {"value": values[f], "unit": PARAMETERS[f].unit}
+        out["w"] = {"value": self.w, "unit": PARAMETERS["w"].unit}
+        out["beta"] = {"value": self.beta, "unit": "1"}
+        out["psi"] = {"value": self.psi, "unit": "1"}
+        return out
+
+
+#: The paper's natural rubber (E = 0.89 MPa, ν = 0.5, α0 = 0.625, n = 0.55,
+#: k = 1440, ⟨k·w⟩ = 35.15 in SI, hence w = 24.4 mJ m^-2).
+PAPER = ParameterSet(
+    young_modulus=0.89e6, poisson=0.5, alpha0=0.625, n=0.55, k=1440.0, kw=35.15,
+    name="paper (Barquins & Charmet natural rubber)",
+)
+
+
+def parameters_from_dict(data: dict[str, Any], source: str = "<dict>") -> ParameterSet:
+    """Build a :class:`ParameterSet` from a JSON-like dict.
+
+    Each field may be a number or an object with ``"value"`` (and optionally
+    ``"unit"``, which must be the SI unit of the table).  Missing fields come
+    from :data:`PAPER`.  ``k`` may be omitted when ``kw`` and ``w`` are given.
+    A ``rebound fit`` report (``report.json``) is accepted as it is.
+
+    Raises
+    ------
+    InputError
+        If a field is malformed, has the wrong unit, or is out of its domain.
+    """
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object of parameters", file=source)
+    if "parameters" in data and isinstance(data["parameters"], dict) and "alpha0" not in data:
+        data = data["parameters"]
+    values: dict[str, float] = {}
+    for f in (*FIELDS, "w"):
+        if f not in data or data[f] is None:
+            continue
+        raw = data[f]
+        if isinstance(raw, dict):
+            unit = raw.get("unit")
+            if unit is not None and unit != PARAMETERS[f].unit:
+                raise InputError(
+                    f"unit '{unit}' is not the SI unit '{PARAMETERS[f].unit}'", file=source, column=f
+                )
+            raw = raw.get("value")
+        if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
+            raise InputError(f"expected a finite number, got {raw!r}", file=source, column=f)
+        values[f] = float(raw)
+    w = values.pop("w", None)
+    if "k" not in values and w is not None and "kw" in values:
+        values["k"] = values["kw"] / w
+    elif "kw" not in values and w is not None:
+        values["kw"] = w * values.get("k", PAPER.k)
+    merged = {f: values.get(f, getattr(PAPER, f)) for f in FIELDS}
+    try:
+        return ParameterSet(**merged, name=str(data.get("name", Path(source).name)))
+    except DomainError as exc:
+        raise InputError(str(exc), file=source, column=exc.parameter) from exc
+
+
+def load_parameters(path: str | Path) -> ParameterSet:
+    """Read a parameter set from a JSON file (a parameter file or a fit's ``report.json``)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise InputError("no such file", file=str(path)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read as UTF-8 text ({exc.__class__.__name__})", file=str(path)) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"malformed JSON: {exc.msg}", file=str(path), row=exc.lineno) from None
+    return parameters_from_dict(data, source=str(path))
+
+
+def save_parameters(params: ParameterSet, path: str | Path) -> None:
+    """Write a parameter set as JSON (readable by :func:`load_parameters`)."""
+    Path(path).write_text(json.dumps(params.to_dict(), indent=2, ensure_ascii=False) + "\n", encoding="utf-8")

@@ -1,0 +1,82 @@
+"""The single table of parameter names, symbols and SI units, and unit suffixes.
+
+Every model and every report in reboundfit names its parameters from
+:data:`PARAMETERS`; ``tests/test_parameter_table.py`` walks all of them and checks
+them against this table (in the manner of nanite's model registry).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ParameterInfo:
+    """Name, symbol, SI unit and meaning of one model parameter."""
+
+    name: str
+    symbol: str
+    unit: str
+    description: str
+
+
+#: Unit of ``<k.w>``: k [m^-n s^n] times w [J m^-2].  The exponent depends on n;
+#: for the paper's n = 0.55 this reads J m^-2.55 s^0.55.
+KW_UNIT = "J m^-(2+n) s^n"
+
+PARAMETERS: dict[str, ParameterInfo] = {
+    p.name: p
+    for p in (
+        ParameterInfo("alpha0", "α0", "1", "bulk resilience h'/h on a non-adhesive (talc) surface"),
+        ParameterInfo("h_c", "h_c", "m", "critical drop height below which the ball sticks (Eq 17)"),
+        ParameterInfo("kw", "⟨k·w⟩", KW_UNIT, "crack-drag prefactor times Dupré energy (Eq 17)"),
+        ParameterInfo("w", "w", "J m^-2", "Dupré (thermodynamic) work of adhesion"),
+        ParameterInfo("n", "n", "1", "crack-kinetics exponent, G - w = w k V^n (Eq 7)"),
+        ParameterInfo("beta", "β", "1", "master-curve slope, β = (4+3n)/10 (Eqs 25-26)"),
+        ParameterInfo("psi", "ψ", "1", "slope of log h_c against log diameter (Eq 19)"),
+        ParameterInfo("k", "k", "m^-n s^n", "crack-kinetics prefactor (Eq 7)"),
+        ParameterInfo("young_modulus", "E", "Pa", "Young's modulus of the rubber"),
+        ParameterInfo("poisson", "ν", "1", "Poisson's ratio of the rubber"),
+        ParameterInfo("elastic_constant", "K", "Pa", "K = (4/3) E / (1 - ν²)"),
+        ParameterInfo("radius", "R", "m", "radius of curvature of the indenter"),
+        ParameterInfo("diameter", "D", "m", "diameter of curvature of the indenter"),
+        ParameterInfo("mass", "M", "kg", "mass of the indenter"),
+        ParameterInfo("drop_height", "h", "m", "release altitude (bottom of ball to surface)"),
+        ParameterInfo("rebound_height", "h'", "m", "rebound height"),
+    )
+}
+
+LENGTH_SUFFIXES: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+MASS_SUFFIXES: dict[str, float] = {"kg": 1.0, "g": 1e-3, "mg": 1e-6}
+
+
+def unit_of(name: str) -> str:
+    """Return the SI unit string of parameter ``name``.
+
+    Raises
+    ------
+    KeyError
+        If ``name`` is not in :data:`PARAMETERS`.
+    """
+    return PARAMETERS[name].unit
+
+
+def split_suffix(column: str, suffixes: dict[str, float]) -> tuple[str, float] | None:
+    """Split ``'drop_height_mm'`` into ``('drop_height', 1e-3)``.
+
+    Parameters
+    ----------
+    column
+        A column name such as ``diameter_mm``.
+    suffixes
+        Map of unit suffix to its factor to SI.
+
+    Returns
+    -------
+    tuple or None
+        The stem and the SI factor, or ``None`` if no suffix matches.
+    """
+    stem, sep, suffix = column.rpartition("_")
+    if not sep or suffix not in suffixes:
+        return None
+    return stem, suffixes[suffix]
