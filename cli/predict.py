@@ -15,8 +15,7 @@ def register(app: typer.Typer) -> None:
     app.command("catalog")(catalog_cmd)
 
 
-def resolve_indenter(ball: int | None, projectile: int | None, diameter_mm: float | None,
-                     mass_g: float | None):
+def resolve_indenter(ball: int | None, projectile: int | None, diameter_mm: float | None, mass_g: float | None):
     """The indenter named by the mutually exclusive options."""
     from reboundfit import catalog
     from reboundfit.errors import ReboundError
@@ -50,7 +49,9 @@ def resolve_parameters(params_file: Path | None, young_modulus: float | None, po
 def predict_cmd(
     ball: int | None = typer.Option(None, "--ball", help="Table I ball number (1-6)."),
     projectile: int | None = typer.Option(None, "--projectile", help="Table I projectile number (1-4)."),
-    diameter_mm: float | None = typer.Option(None, "--diameter-mm", help="Custom indenter: diameter of curvature [mm]."),
+    diameter_mm: float | None = typer.Option(
+        None, "--diameter-mm", help="Custom indenter: diameter of curvature [mm]."
+    ),
     mass_g: float | None = typer.Option(None, "--mass-g", help="Custom indenter: mass [g]."),
     params_file: Path | None = typer.Option(None, "--params", help="Parameter set JSON (or a fit's report.json)."),
     young_modulus: float | None = typer.Option(None, "--young-modulus", help="Override E [Pa]."),
@@ -113,8 +114,9 @@ def catalog_cmd(json_out: bool = typer.Option(False, "--json", help="Print JSON 
     from reboundfit.catalog import CATALOG
 
     if json_out:
-        print_json([{"name": i.name, "kind": i.kind, "diameter_m": i.diameter, "mass_kg": i.mass}
-                    for i in CATALOG.values()])
+        print_json(
+            [{"name": i.name, "kind": i.kind, "diameter_m": i.diameter, "mass_kg": i.mass} for i in CATALOG.values()]
+        )
         return
     typer.echo(f"{'indenter':<12} {'kind':<11} {'diameter [mm]':>13} {'mass [g]':>9}")
     for i in CATALOG.values():

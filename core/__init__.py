@@ -10,13 +10,19 @@ a rigid ball on a rubber surface (the "seed paper"). Heavy dependencies
 need them, so ``import reboundfit`` stays light.
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from reboundfit.errors import DomainError, InputError, ReboundError
 
-try:
-    __version__ = version("reboundfit")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
+
+def __getattr__(name: str) -> str:
+    # importlib.metadata costs ~30 ms; only pay it when the version is asked for.
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return version("reboundfit")
+        except PackageNotFoundError:  # pragma: no cover - running from a source tree
+            return "0+unknown"
+    raise AttributeError(f"module 'reboundfit' has no attribute {name!r}")
+
 
 __all__ = ["DomainError", "InputError", "ReboundError", "__version__"]

@@ -66,8 +66,14 @@ class Drops:
 
     def select(self, mask: np.ndarray) -> Drops:
         """The drops where ``mask`` is true."""
-        return Drops(self.indenter[mask], self.surface[mask], self.drop_height[mask],
-                     self.rebound_height[mask], self.row[mask], self.source[mask])
+        return Drops(
+            self.indenter[mask],
+            self.surface[mask],
+            self.drop_height[mask],
+            self.rebound_height[mask],
+            self.row[mask],
+            self.source[mask],
+        )
 
     @property
     def stuck(self) -> np.ndarray:

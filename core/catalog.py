@@ -42,16 +42,21 @@ class Indenter:
 
 
 _TABLE_I = (  # (name, diameter [mm], mass [g])
-    ("ball1", 2, 0.033), ("ball2", 3, 0.112), ("ball3", 4, 0.262),
-    ("ball4", 6, 0.876), ("ball5", 8, 2.092), ("ball6", 10, 4.077),
-    ("projectile1", 4, 0.173), ("projectile2", 4, 0.327),
-    ("projectile3", 3, 0.262), ("projectile4", 6, 0.262),
+    ("ball1", 2, 0.033),
+    ("ball2", 3, 0.112),
+    ("ball3", 4, 0.262),
+    ("ball4", 6, 0.876),
+    ("ball5", 8, 2.092),
+    ("ball6", 10, 4.077),
+    ("projectile1", 4, 0.173),
+    ("projectile2", 4, 0.327),
+    ("projectile3", 3, 0.262),
+    ("projectile4", 6, 0.262),
 )
 
 #: Table I, keyed by name, in SI.
 CATALOG: dict[str, Indenter] = {
-    name: Indenter(name, d * 1e-3, m * 1e-3, name.rstrip("0123456789"))
-    for name, d, m in _TABLE_I
+    name: Indenter(name, d * 1e-3, m * 1e-3, name.rstrip("0123456789")) for name, d, m in _TABLE_I
 }
 
 

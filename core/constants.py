@@ -13,9 +13,7 @@ HERTZ_CONSTANT_PAPER: float = 3.29
 
 #: Exact half-duration factor of a Hertz impact: ``t_half = I * delta_max / v`` with
 #: ``I = int_0^1 dx / sqrt(1 - x^(5/2)) = (2/5) B(2/5, 1/2)`` = 1.47163.
-HERTZ_HALF_TIME_FACTOR: float = (
-    0.4 * math.gamma(0.4) * math.gamma(0.5) / math.gamma(0.9)
-)
+HERTZ_HALF_TIME_FACTOR: float = 0.4 * math.gamma(0.4) * math.gamma(0.5) / math.gamma(0.9)
 
 #: Exact value of the paper's 3.29: ``2 I (15/16)^(2/5)`` = 2.8683.  Using it in
 #: Eqs 11 and 17 gives the exact elastic contact time.

@@ -92,9 +92,7 @@ def contact_radius(
     return v.scalar_or_array(np.cbrt(a3))
 
 
-def apparent_load(
-    contact_radius: ArrayLike, radius: ArrayLike, elastic_constant: ArrayLike
-) -> float | v.FloatArray:
+def apparent_load(contact_radius: ArrayLike, radius: ArrayLike, elastic_constant: ArrayLike) -> float | v.FloatArray:
     """Apparent (Hertzian) load ``P1 = a³K/R`` [N], Eq 2."""
     a = v.non_negative("contact_radius", contact_radius)
     r = v.positive("radius", radius)

@@ -42,16 +42,18 @@ def log_b_coefficient(mass, elastic_constant, alpha0, n, g=STANDARD_GRAVITY):
     k = v.positive("elastic_constant", elastic_constant)
     a0 = v.resilience(alpha0)
     nn = v.exponent_n(n)
-    return (
-        (3.0 + nn) / 5.0 * np.log(m * g)
-        + (2.0 - nn) / 5.0 * np.log(k)
-        + (8.0 - nn) / 10.0 * np.log(a0)
-    )
+    return (3.0 + nn) / 5.0 * np.log(m * g) + (2.0 - nn) / 5.0 * np.log(k) + (8.0 - nn) / 10.0 * np.log(a0)
 
 
 def log_critical_height(
-    radius, mass, elastic_constant, alpha0, n, kw,
-    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    radius,
+    mass,
+    elastic_constant,
+    alpha0,
+    n,
+    kw,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ):
     """Natural log of h_c [ln m], Eq 17.  Finite for any valid input.
 
@@ -81,8 +83,14 @@ def log_critical_height(
 
 
 def critical_height(
-    radius, mass, elastic_constant, alpha0, n, kw,
-    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    radius,
+    mass,
+    elastic_constant,
+    alpha0,
+    n,
+    kw,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ):
     """Critical release altitude ``h_c = (A/B)^(10/(6−3n))`` [m], Eq 17.
 

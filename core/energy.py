@@ -23,8 +23,14 @@ def motor_work(drop_height: ArrayLike, mass: ArrayLike, alpha0: ArrayLike, g: fl
 
 
 def log_gamma(
-    mass, radius, elastic_constant, alpha0, n, kw,
-    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    mass,
+    radius,
+    elastic_constant,
+    alpha0,
+    n,
+    kw,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ):
     """Natural log of the drag coefficient Γ [ln J m^-β] of Eq 23.
 
@@ -42,8 +48,15 @@ def log_gamma(
 
 
 def drag_work(
-    drop_height, mass, radius, elastic_constant, alpha0, n, kw,
-    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    drop_height,
+    mass,
+    radius,
+    elastic_constant,
+    alpha0,
+    n,
+    kw,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ):
     """Interfacial dissipation during ejection [J], Eq 16.
 

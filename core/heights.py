@@ -46,8 +46,15 @@ def rebound_height(drop_height, critical_height, alpha0, n):
 
 
 def rebound_height_energy(
-    drop_height, mass, radius, elastic_constant, alpha0, n, kw,
-    g: float = STANDARD_GRAVITY, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    drop_height,
+    mass,
+    radius,
+    elastic_constant,
+    alpha0,
+    n,
+    kw,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ):
     """Rebound height from the energy balance ``h' = (W_motor − W_drag)/Mg`` [m], Eqs 18, 20.
 

@@ -28,7 +28,10 @@ def log_epsilon(mass, radius, elastic_constant, alpha0, g=STANDARD_GRAVITY):
 
 
 def epsilon(
-    mass: ArrayLike, radius: ArrayLike, elastic_constant: ArrayLike, alpha0: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
     g: float = STANDARD_GRAVITY,
 ) -> float | v.FloatArray:
     """``ε = ((5/2) M g α0^(1/2) R² / K)^(1/5)`` [m^(4/5)], defined after Eq 9.
@@ -89,8 +92,13 @@ def max_penetration(drop_height, mass, radius, elastic_constant, alpha0, g=STAND
 
 
 def impact_duration(
-    drop_height, mass, radius, elastic_constant, alpha0,
-    g=STANDARD_GRAVITY, hertz_constant=HERTZ_CONSTANT_PAPER,
+    drop_height,
+    mass,
+    radius,
+    elastic_constant,
+    alpha0,
+    g=STANDARD_GRAVITY,
+    hertz_constant=HERTZ_CONSTANT_PAPER,
 ):
     """Duration of penetration (= of ejection) ``τ = θκ(2g)^(−1/2) h^(−1/10)`` [s], Eqs 10-12."""
     h = v.positive("drop_height", drop_height)
@@ -99,9 +107,7 @@ def impact_duration(
     c = v.positive("hertz_constant", hertz_constant)
     le = log_epsilon(mass, r, elastic_constant, a0, g)
     lt = log_theta(a0, c)
-    return v.scalar_or_array(
-        np.exp(lt + 2.0 * le - np.log(r) - 0.5 * np.log(2.0 * g) - 0.1 * np.log(h))
-    )
+    return v.scalar_or_array(np.exp(lt + 2.0 * le - np.log(r) - 0.5 * np.log(2.0 * g) - 0.1 * np.log(h)))
 
 
 def log_mean_crack_speed(drop_height, mass, radius, elastic_constant, alpha0, g, hertz_constant):
@@ -115,8 +121,13 @@ def log_mean_crack_speed(drop_height, mass, radius, elastic_constant, alpha0, g,
 
 
 def mean_crack_speed(
-    drop_height, mass, radius, elastic_constant, alpha0,
-    g=STANDARD_GRAVITY, hertz_constant=HERTZ_CONSTANT_PAPER,
+    drop_height,
+    mass,
+    radius,
+    elastic_constant,
+    alpha0,
+    g=STANDARD_GRAVITY,
+    hertz_constant=HERTZ_CONSTANT_PAPER,
 ):
     """Estimated mean peeling speed ``⟨V⟩ = a_max/τ = (R(2g)^(1/2)/(εθ)) h^(3/10)`` [m s^-1], Eq 14."""
     return v.scalar_or_array(

@@ -20,34 +20,56 @@ from reboundfit.params import ParameterSet
 
 
 def indenter_critical_height(
-    indenter: Indenter, params: ParameterSet, *, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    indenter: Indenter,
+    params: ParameterSet,
+    *,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
     g: float = STANDARD_GRAVITY,
 ) -> float:
     """Critical height h_c [m] of ``indenter`` on the rubber ``params`` (Eq 17)."""
     return float(
         critical_height(
-            indenter.radius, indenter.mass, params.elastic_constant, params.alpha0, params.n,
-            params.kw, g=g, hertz_constant=hertz_constant,
+            indenter.radius,
+            indenter.mass,
+            params.elastic_constant,
+            params.alpha0,
+            params.n,
+            params.kw,
+            g=g,
+            hertz_constant=hertz_constant,
         )
     )
 
 
 def indenter_log_critical_height(
-    indenter: Indenter, params: ParameterSet, *, hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    indenter: Indenter,
+    params: ParameterSet,
+    *,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
     g: float = STANDARD_GRAVITY,
 ) -> float:
     """Natural log of h_c [ln m] (Eq 17); finite even where h_c itself would overflow."""
     return float(
         log_critical_height(
-            indenter.radius, indenter.mass, params.elastic_constant, params.alpha0, params.n,
-            params.kw, g=g, hertz_constant=hertz_constant,
+            indenter.radius,
+            indenter.mass,
+            params.elastic_constant,
+            params.alpha0,
+            params.n,
+            params.kw,
+            g=g,
+            hertz_constant=hertz_constant,
         )
     )
 
 
 def rebound_curve(
-    indenter: Indenter, params: ParameterSet, drop_heights: ArrayLike, *,
-    hertz_constant: float = HERTZ_CONSTANT_PAPER, g: float = STANDARD_GRAVITY,
+    indenter: Indenter,
+    params: ParameterSet,
+    drop_heights: ArrayLike,
+    *,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    g: float = STANDARD_GRAVITY,
 ) -> v.FloatArray:
     """Rebound heights h' [m] of ``indenter`` dropped from ``drop_heights`` [m] (Eq 22)."""
     h = v.positive("drop_height", drop_heights)

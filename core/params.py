@@ -107,7 +107,12 @@ class ParameterSet:
 #: The paper's natural rubber (E = 0.89 MPa, ν = 0.5, α0 = 0.625, n = 0.55,
 #: k = 1440, ⟨k·w⟩ = 35.15 in SI, hence w = 24.4 mJ m^-2).
 PAPER = ParameterSet(
-    young_modulus=0.89e6, poisson=0.5, alpha0=0.625, n=0.55, k=1440.0, kw=35.15,
+    young_modulus=0.89e6,
+    poisson=0.5,
+    alpha0=0.625,
+    n=0.55,
+    k=1440.0,
+    kw=35.15,
     name="paper (Barquins & Charmet natural rubber)",
 )
 
@@ -137,9 +142,7 @@ def parameters_from_dict(data: dict[str, Any], source: str = "<dict>") -> Parame
         if isinstance(raw, dict):
             unit = raw.get("unit")
             if unit is not None and unit != PARAMETERS[f].unit:
-                raise InputError(
-                    f"unit '{unit}' is not the SI unit '{PARAMETERS[f].unit}'", file=source, column=f
-                )
+                raise InputError(f"unit '{unit}' is not the SI unit '{PARAMETERS[f].unit}'", file=source, column=f)
             raw = raw.get("value")
         if isinstance(raw, bool) or not isinstance(raw, int | float) or not math.isfinite(raw):
             raise InputError(f"expected a finite number, got {raw!r}", file=source, column=f)

@@ -20,12 +20,22 @@ def pyplot() -> Any:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({
-        "figure.figsize": (5.0, 3.6), "figure.dpi": 150, "savefig.dpi": 200,
-        "font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "axes.spines.top": False,
-        "axes.spines.right": False, "legend.frameon": False, "savefig.bbox": "tight",
-        "svg.hashsalt": "reboundfit", "svg.fonttype": "none",
-    })
+    plt.rcParams.update(
+        {
+            "figure.figsize": (5.0, 3.6),
+            "figure.dpi": 150,
+            "savefig.dpi": 200,
+            "font.size": 9,
+            "axes.grid": True,
+            "grid.alpha": 0.3,
+            "axes.spines.top": False,
+            "axes.spines.right": False,
+            "legend.frameon": False,
+            "savefig.bbox": "tight",
+            "svg.hashsalt": "reboundfit",
+            "svg.fonttype": "none",
+        }
+    )
     return plt
 
 
@@ -58,8 +68,7 @@ def prediction_figure(predictions: Sequence[Prediction]) -> Any:
         ratio = rebound_curve(pred.indenter, pred.params, grid, hertz_constant=pred.hertz_constant) / grid
         (line,) = ax.plot(grid * 1e3, ratio, label=f"{pred.indenter.name} (h_c = {hc * 1e3:.3g} mm)")
         ax.axvline(hc * 1e3, color=line.get_color(), ls=":", lw=0.8)
-        ax.plot(pred.drop_heights * 1e3, pred.rebound_heights / pred.drop_heights, "o",
-                color=line.get_color(), ms=3)
+        ax.plot(pred.drop_heights * 1e3, pred.rebound_heights / pred.drop_heights, "o", color=line.get_color(), ms=3)
     a0 = predictions[0].params.alpha0
     ax.axhline(a0, color="0.3", ls="--", lw=0.8, label=f"α0 = {a0:.3g} (talc)")
     ax.set_xscale("log")

@@ -50,7 +50,10 @@ class Prediction:
 
 
 def predict(
-    indenter: Indenter, params: ParameterSet, drop_heights: ArrayLike | None = None, *,
+    indenter: Indenter,
+    params: ParameterSet,
+    drop_heights: ArrayLike | None = None,
+    *,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ) -> Prediction:
     """Predict h_c (Eq 17) and h'(h) (Eq 22) for ``indenter`` on ``params``.

@@ -29,11 +29,18 @@ def test_predict_json_ball3():
 @pytest.mark.parametrize(
     "args",
     [
-        ["--ball", "11"], ["--ball", "0"], ["--projectile", "5"], ["--mass-g", "0.3"],
-        ["--diameter-mm", "-4", "--mass-g", "0.3"], ["--diameter-mm", "4", "--mass-g", "0"],
-        ["--ball", "3", "--height", "-5"], ["--ball", "3", "--height", "0"],
-        ["--ball", "3", "--poisson", "0.6"], ["--ball", "3", "--poisson", "-1"],
-        ["--ball", "3", "--params", "/no/such/file.json"], ["--ball", "x"],
+        ["--ball", "11"],
+        ["--ball", "0"],
+        ["--projectile", "5"],
+        ["--mass-g", "0.3"],
+        ["--diameter-mm", "-4", "--mass-g", "0.3"],
+        ["--diameter-mm", "4", "--mass-g", "0"],
+        ["--ball", "3", "--height", "-5"],
+        ["--ball", "3", "--height", "0"],
+        ["--ball", "3", "--poisson", "0.6"],
+        ["--ball", "3", "--poisson", "-1"],
+        ["--ball", "3", "--params", "/no/such/file.json"],
+        ["--ball", "x"],
     ],
 )
 def test_predict_bad_input_one_line_exit_2(args):
