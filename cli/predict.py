@@ -91,6 +91,10 @@ def predict_cmd(
         typer.echo(f"plot written to {plot}")
 
 
+HP_MM = "h' [mm]"
+HP_RATIO = "h'/h"
+
+
 def format_prediction(pred) -> str:
     """Human-readable table of a :class:`~reboundfit.predict.Prediction`."""
     p, ind = pred.params, pred.indenter
@@ -101,7 +105,7 @@ def format_prediction(pred) -> str:
         f"w = {p.w * 1e3:.4g} mJ/m²",
         f"critical height h_c = {pred.critical_height * 1e3:.4g} mm  (Eq 17, Hertz constant {pred.hertz_constant:.4g})",
         "",
-        f"{'h [mm]':>12} {'h_prime [mm]':>14} {'h_prime/h':>10}  outcome",
+        f"{'h [mm]':>12} {HP_MM:>14} {HP_RATIO:>10}  outcome",
     ]
     for h, hp, s in zip(pred.drop_heights, pred.rebound_heights, pred.stuck, strict=True):
         lines.append(f"{h * 1e3:12.4g} {hp * 1e3:14.4g} {hp / h:10.4f}  {'stuck' if s else 'bounces'}")

@@ -68,6 +68,9 @@ def prediction_figure(predictions: Sequence[Prediction]) -> Any:
         ratio = rebound_curve(pred.indenter, pred.params, grid, hertz_constant=pred.hertz_constant) / grid
         (line,) = ax.plot(grid * 1e3, ratio, label=f"{pred.indenter.name} (h_c = {hc * 1e3:.3g} mm)")
         ax.axvline(hc * 1e3, color=line.get_color(), ls=":", lw=0.8)
+        ax.annotate(
+            "h_c", (hc * 1e3, 0.02), xytext=(3, 0), textcoords="offset points", fontsize=7, color=line.get_color()
+        )
         ax.plot(pred.drop_heights * 1e3, pred.rebound_heights / pred.drop_heights, "o", color=line.get_color(), ms=3)
     a0 = predictions[0].params.alpha0
     ax.axhline(a0, color="0.3", ls="--", lw=0.8, label=f"α0 = {a0:.3g} (talc)")

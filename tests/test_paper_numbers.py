@@ -58,3 +58,11 @@ def test_exponent_relations_are_inverse():
     n = np.linspace(0.05, 1.95, 39)
     assert np.allclose(n_from_psi(psi_from_n(n)), n)
     assert np.allclose(n_from_beta(beta_from_n(n)), n)
+
+
+def test_kw_unit_reading_joules_not_millijoules():
+    # The printed "mJ" would make w = 24 µJ/m² and h_c(ball3) about 10 nm; the J reading gives centimetres.
+    ball3 = CATALOG["ball3"]
+    assert indenter_critical_height(ball3, PAPER) == pytest.approx(0.08413, rel=1e-3)
+    h_mj = indenter_critical_height(ball3, PAPER.with_(kw=35.15e-3))
+    assert 5e-9 < h_mj < 2e-8
