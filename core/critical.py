@@ -14,13 +14,20 @@ The exponent 10/(6−3n) reaches 33 at n = 1.9, so everything is done in log spa
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 from reboundfit.errors import DomainError
 
 
-def log_a_coefficient(radius, n, kw, g=STANDARD_GRAVITY, hertz_constant=HERTZ_CONSTANT_PAPER):
+def log_a_coefficient(
+    radius: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+) -> v.FloatArray:
     """Natural log of A of Eq 17 [ln of J m^((n−12)/10)]."""
     r = v.positive("radius", radius)
     nn = v.exponent_n(n)
@@ -36,7 +43,13 @@ def log_a_coefficient(radius, n, kw, g=STANDARD_GRAVITY, hertz_constant=HERTZ_CO
     )
 
 
-def log_b_coefficient(mass, elastic_constant, alpha0, n, g=STANDARD_GRAVITY):
+def log_b_coefficient(
+    mass: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> v.FloatArray:
     """Natural log of B of Eq 17 [ln of N m^((2n−4)/5)]."""
     m = v.positive("mass", mass)
     k = v.positive("elastic_constant", elastic_constant)
@@ -46,15 +59,15 @@ def log_b_coefficient(mass, elastic_constant, alpha0, n, g=STANDARD_GRAVITY):
 
 
 def log_critical_height(
-    radius,
-    mass,
-    elastic_constant,
-    alpha0,
-    n,
-    kw,
+    radius: ArrayLike,
+    mass: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
-):
+) -> float | v.FloatArray:
     """Natural log of h_c [ln m], Eq 17.  Finite for any valid input.
 
     Parameters
@@ -83,15 +96,15 @@ def log_critical_height(
 
 
 def critical_height(
-    radius,
-    mass,
-    elastic_constant,
-    alpha0,
-    n,
-    kw,
+    radius: ArrayLike,
+    mass: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
-):
+) -> float | v.FloatArray:
     """Critical release altitude ``h_c = (A/B)^(10/(6−3n))`` [m], Eq 17.
 
     See :func:`log_critical_height` for the parameters.
@@ -105,3 +118,25 @@ def critical_height(
     if np.any(lh > 709.0) or np.any(lh < -744.0):
         raise DomainError("h_c", f"ln h_c = {np.ravel(lh)[0]:.4g} is outside the double range; use log_critical_height")
     return v.scalar_or_array(np.exp(lh))
+
+
+def a_coefficient(
+    radius: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+) -> float | v.FloatArray:
+    """A of Eq 17 [J m^((n−12)/10)]; prefer :func:`log_a_coefficient` for extreme inputs."""
+    return v.scalar_or_array(np.exp(log_a_coefficient(radius, n, kw, g, hertz_constant)))
+
+
+def b_coefficient(
+    mass: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
+    """B of Eq 17 [N m^((2n−4)/5)]; prefer :func:`log_b_coefficient` for extreme inputs."""
+    return v.scalar_or_array(np.exp(log_b_coefficient(mass, elastic_constant, alpha0, n, g)))

@@ -14,7 +14,12 @@ from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 from reboundfit.impact import log_epsilon, log_theta
 
 
-def motor_work(drop_height: ArrayLike, mass: ArrayLike, alpha0: ArrayLike, g: float = STANDARD_GRAVITY):
+def motor_work(
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
     """Energy available for the ejection ``W_motor = α0 M g h`` [J], Eq 13."""
     h = v.positive("drop_height", drop_height)
     m = v.positive("mass", mass)
@@ -23,15 +28,15 @@ def motor_work(drop_height: ArrayLike, mass: ArrayLike, alpha0: ArrayLike, g: fl
 
 
 def log_gamma(
-    mass,
-    radius,
-    elastic_constant,
-    alpha0,
-    n,
-    kw,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
-):
+) -> v.FloatArray:
     """Natural log of the drag coefficient Γ [ln J m^-β] of Eq 23.
 
     ``W_drag = Γ h^β`` with ``Γ = π ε² kw (R (2g)^(1/2) / (εθ))^n`` and
@@ -48,16 +53,16 @@ def log_gamma(
 
 
 def drag_work(
-    drop_height,
-    mass,
-    radius,
-    elastic_constant,
-    alpha0,
-    n,
-    kw,
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
-):
+) -> float | v.FloatArray:
     """Interfacial dissipation during ejection [J], Eq 16.
 
     ``W_drag = k w π a_max² ⟨V⟩^n = π ε² kw (R(2g)^(1/2)/(εθ))^n h^((4+3n)/10)``.

@@ -49,7 +49,13 @@ def n_from_beta(beta: ArrayLike) -> float | v.FloatArray:
     return v.scalar_or_array((10.0 * b - 4.0) / 3.0)
 
 
-def gamma_from_critical_height(critical_height, mass, alpha0, n, g: float = STANDARD_GRAVITY):
+def gamma_from_critical_height(
+    critical_height: ArrayLike,
+    mass: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
     """Γ of Eq 23 from h_c, ``Γ = α0 M g h_c^(1−β)`` [J m^-β], Eq 24."""
     hc = v.positive("critical_height", critical_height)
     m = v.positive("mass", mass)

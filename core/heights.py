@@ -11,6 +11,7 @@ also what Eq 25 requires.  The exponent ``1 − β = (6−3n)/10`` was lost.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
@@ -18,7 +19,12 @@ from reboundfit.energy import log_gamma
 from reboundfit.exponents import beta_from_n
 
 
-def rebound_height(drop_height, critical_height, alpha0, n):
+def rebound_height(
+    drop_height: ArrayLike,
+    critical_height: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+) -> float | v.FloatArray:
     """Rebound height ``h' = α0 h − α0 h_c^(1−β) h^β`` for h > h_c, else 0 [m], Eq 22.
 
     Written ``h' = −α0 h expm1((1−β) ln(h_c/h))`` so that it stays accurate just
@@ -46,16 +52,16 @@ def rebound_height(drop_height, critical_height, alpha0, n):
 
 
 def rebound_height_energy(
-    drop_height,
-    mass,
-    radius,
-    elastic_constant,
-    alpha0,
-    n,
-    kw,
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    kw: ArrayLike,
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
-):
+) -> float | v.FloatArray:
     """Rebound height from the energy balance ``h' = (W_motor − W_drag)/Mg`` [m], Eqs 18, 20.
 
     Zero where ``W_drag >= W_motor`` (the ball sticks).  Parameters as in
@@ -73,7 +79,11 @@ def rebound_height_energy(
     return v.scalar_or_array(np.where(log_frac < 0.0, out, 0.0))
 
 
-def master_curve(reduced_height, alpha0, n):
+def master_curve(
+    reduced_height: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+) -> float | v.FloatArray:
     """Master curve ``(α0 h − h')/h_c = α0 (h/h_c)^β`` [1], Eq 25.
 
     Parameters
@@ -89,3 +99,38 @@ def master_curve(reduced_height, alpha0, n):
     a0 = v.resilience(alpha0)
     b = np.asarray(beta_from_n(n))
     return v.scalar_or_array(a0 * np.exp(b * np.log(x)))
+
+
+def rebound_height_gamma(
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    gamma: ArrayLike,
+    alpha0: ArrayLike,
+    n: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
+    """Rebound height from ``M g h' = α0 M g h − Γ h^β`` [m], Eq 23; 0 where the ball sticks.
+
+    Parameters
+    ----------
+    drop_height
+        h [m].
+    mass
+        M [kg].
+    gamma
+        Γ [J m^-β] (Eq 24: ``Γ = α0 M g h_c^(1−β)``).
+    alpha0
+        α0 [1].
+    n
+        Exponent [1]; β = (4+3n)/10.
+    g
+        Gravity [m s^-2].
+    """
+    h = v.positive("drop_height", drop_height)
+    m = v.positive("mass", mass)
+    gam = v.positive("gamma", gamma)
+    a0 = v.resilience(alpha0)
+    b = np.asarray(beta_from_n(n))
+    log_frac = np.log(gam) + (b - 1.0) * np.log(h) - np.log(a0 * m * g)
+    out = -a0 * h * np.expm1(np.minimum(log_frac, 0.0))
+    return v.scalar_or_array(np.where(log_frac < 0.0, out, 0.0))

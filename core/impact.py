@@ -17,7 +17,13 @@ from reboundfit import validate as v
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 
 
-def log_epsilon(mass, radius, elastic_constant, alpha0, g=STANDARD_GRAVITY):
+def log_epsilon(
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> v.FloatArray:
     """Natural log of ε [ln m^(4/5)], validated; see :func:`epsilon`."""
     m = v.positive("mass", mass)
     r = v.positive("radius", radius)
@@ -64,12 +70,22 @@ def theta(alpha0: ArrayLike, hertz_constant: float = HERTZ_CONSTANT_PAPER) -> fl
     return v.scalar_or_array(np.exp(log_theta(a0, c)))
 
 
-def log_theta(alpha0, hertz_constant):
+def log_theta(
+    alpha0: ArrayLike,
+    hertz_constant: float,
+) -> v.FloatArray:
     """Natural log of θ (Eq 11); arguments already validated."""
     return np.log(hertz_constant / 2.0) + 0.2 * np.log(256.0 / 225.0) - 0.2 * np.log(alpha0)
 
 
-def max_contact_radius(drop_height, mass, radius, elastic_constant, alpha0, g=STANDARD_GRAVITY):
+def max_contact_radius(
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
     """Maximum contact radius ``a_max = ε h^(1/5)`` [m], Eq 8.
 
     Parameters
@@ -83,7 +99,14 @@ def max_contact_radius(drop_height, mass, radius, elastic_constant, alpha0, g=ST
     return v.scalar_or_array(np.exp(log_epsilon(mass, radius, elastic_constant, alpha0, g) + 0.2 * np.log(h)))
 
 
-def max_penetration(drop_height, mass, radius, elastic_constant, alpha0, g=STANDARD_GRAVITY):
+def max_penetration(
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+) -> float | v.FloatArray:
     """Maximum penetration ``δ_max = κ h^(2/5)``, ``κ = ε²/R`` [m], Eq 9."""
     h = v.positive("drop_height", drop_height)
     r = v.positive("radius", radius)
@@ -92,14 +115,14 @@ def max_penetration(drop_height, mass, radius, elastic_constant, alpha0, g=STAND
 
 
 def impact_duration(
-    drop_height,
-    mass,
-    radius,
-    elastic_constant,
-    alpha0,
-    g=STANDARD_GRAVITY,
-    hertz_constant=HERTZ_CONSTANT_PAPER,
-):
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+) -> float | v.FloatArray:
     """Duration of penetration (= of ejection) ``τ = θκ(2g)^(−1/2) h^(−1/10)`` [s], Eqs 10-12."""
     h = v.positive("drop_height", drop_height)
     r = v.positive("radius", radius)
@@ -110,7 +133,15 @@ def impact_duration(
     return v.scalar_or_array(np.exp(lt + 2.0 * le - np.log(r) - 0.5 * np.log(2.0 * g) - 0.1 * np.log(h)))
 
 
-def log_mean_crack_speed(drop_height, mass, radius, elastic_constant, alpha0, g, hertz_constant):
+def log_mean_crack_speed(
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float,
+    hertz_constant: float,
+) -> v.FloatArray:
     """Natural log of ⟨V⟩ (Eq 14), validated."""
     h = v.positive("drop_height", drop_height)
     r = v.positive("radius", radius)
@@ -121,14 +152,14 @@ def log_mean_crack_speed(drop_height, mass, radius, elastic_constant, alpha0, g,
 
 
 def mean_crack_speed(
-    drop_height,
-    mass,
-    radius,
-    elastic_constant,
-    alpha0,
-    g=STANDARD_GRAVITY,
-    hertz_constant=HERTZ_CONSTANT_PAPER,
-):
+    drop_height: ArrayLike,
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+) -> float | v.FloatArray:
     """Estimated mean peeling speed ``⟨V⟩ = a_max/τ = (R(2g)^(1/2)/(εθ)) h^(3/10)`` [m s^-1], Eq 14."""
     return v.scalar_or_array(
         np.exp(log_mean_crack_speed(drop_height, mass, radius, elastic_constant, alpha0, g, hertz_constant))

@@ -79,6 +79,16 @@ def test_eq22_and_eq25_and_energy_form_agree():
     assert hp_energy == pytest.approx(hp, rel=1e-9)
     gamma = np.exp(energy.log_gamma(ind.mass, ind.radius, K, PAPER.alpha0, PAPER.n, PAPER.kw))
     assert gamma == pytest.approx(exponents.gamma_from_critical_height(hc, ind.mass, PAPER.alpha0, PAPER.n), rel=1e-10)
+    # Eq 23 with that Γ is the same curve again.
+    assert heights.rebound_height_gamma(h, ind.mass, gamma, PAPER.alpha0, PAPER.n) == pytest.approx(hp, rel=1e-9)
+
+
+def test_eq17_is_a_over_b_to_the_power():
+    ind = CATALOG["ball4"]
+    n = PAPER.n
+    a = critical.a_coefficient(ind.radius, n, PAPER.kw)
+    b = critical.b_coefficient(ind.mass, K, PAPER.alpha0, n)
+    assert (a / b) ** (10 / (6 - 3 * n)) == pytest.approx(indenter_critical_height(ind, PAPER), rel=1e-12)
 
 
 @given(st.floats(0.5, 20.0), st.floats(0.05, 1.9))
