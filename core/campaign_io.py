@@ -1,0 +1,447 @@
+"""Read lab campaigns from CSV files into a :class:`~reboundfit.campaign.Campaign` (SI).
+
+Two kinds of file, told apart by their columns (any order of files, any order of columns):
+
+* **drops**: ``indenter, diameter_mm, mass_g, surface, drop_height_mm, rebound_height_mm``, one row
+  per drop; ``surface`` is ``clean`` or ``talc`` (any case); a rebound height of 0 means the ball stuck;
+* **critical heights**: ``indenter, diameter_mm, mass_g, critical_height_mm``, one measured critical
+  release altitude per row (repeats of an indenter are repeated measurements).
+
+Units come from the column suffix: lengths ``_m, _cm, _mm, _um``, masses ``_kg, _g, _mg``
+(:data:`reboundfit.units.LENGTH_SUFFIXES`, :data:`~reboundfit.units.MASS_SUFFIXES`).  ``diameter_*``
+and ``mass_*`` may be left empty (or left out) for the Table I names ``ball1``–``ball6`` and
+``projectile1``–``projectile4``; a size or mass given on any row is the indenter's, and a different
+value on another row of the same name is an error.
+
+Also accepted: a UTF-8 byte-order mark, spaces around fields, blank lines, ``#`` comment lines, and
+European spreadsheet exports (``;`` as the delimiter with decimal commas, read correctly).
+Everything else that is wrong is refused with an :class:`~reboundfit.errors.InputError` that names
+the file, the 1-based data row (the k-th line after the header) and the column.
+
+Exact duplicate rows are kept (they are repeated measurements) and reported as warnings.
+The csv module is used (no pandas), so reading costs no heavy import.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from reboundfit.campaign import SURFACES, Campaign, CriticalHeights, Drops
+from reboundfit.catalog import CATALOG, Indenter, lookup
+from reboundfit.errors import InputError
+from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
+
+#: Column stems of each kind of file, and the kind of unit each takes.
+DROP_COLUMNS: dict[str, str] = {
+    "indenter": "name",
+    "diameter": "length",
+    "mass": "mass",
+    "surface": "text",
+    "drop_height": "length",
+    "rebound_height": "length",
+}
+CRITICAL_COLUMNS: dict[str, str] = {
+    "indenter": "name",
+    "diameter": "length",
+    "mass": "mass",
+    "critical_height": "length",
+}
+#: Columns that may be absent (the indenter then must be a catalog name).
+OPTIONAL_COLUMNS: frozenset[str] = frozenset({"diameter", "mass"})
+#: Relative tolerance for two rows giving "the same" size or mass (unit conversions round).
+SAME_VALUE_RTOL: float = 1e-6
+#: A given size or mass of a catalog name further than this from Table I is reported.
+CATALOG_RTOL: float = 0.01
+
+_SUFFIXES = {"length": LENGTH_SUFFIXES, "mass": MASS_SUFFIXES}
+_EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
+_MAX_WARNED_DUPLICATES = 5
+
+
+@dataclass(frozen=True)
+class _Column:
+    index: int
+    header: str  # as written in the file (stripped)
+    stem: str
+    factor: float  # to SI
+
+
+@dataclass
+class _IndenterInfo:
+    """What the rows say about one indenter name, with the first place each value was given."""
+
+    first_seen: tuple[str, int]
+    diameter: tuple[float, str, int, str] | None = None  # value [m], file, row, column
+    mass: tuple[float, str, int, str] | None = None
+
+
+@dataclass
+class _Collected:
+    drops: list[tuple[str, str, float, float, int, str]] = field(default_factory=list)
+    critical: list[tuple[str, float, int, str]] = field(default_factory=list)
+    indenters: dict[str, _IndenterInfo] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def read_campaign(paths: str | Path | Sequence[str | Path], *, warnings: list[str] | None = None) -> Campaign:
+    """Read one or more campaign CSV files into a :class:`~reboundfit.campaign.Campaign`.
+
+    Parameters
+    ----------
+    paths
+        CSV files (drops and/or critical heights), in any order; at least one must hold drops.
+    warnings
+        If given, human-readable warnings (duplicate rows, ignored columns, catalog mismatches)
+        are appended to it.
+
+    Returns
+    -------
+    Campaign
+        Drops and critical heights in SI, sorted by indenter, surface and height (so that the
+        order of the files does not matter), with every indenter resolved.
+
+    Raises
+    ------
+    InputError
+        For any unreadable, malformed or unphysical input, naming file, row and column.
+    """
+    if isinstance(paths, str | Path):
+        paths = [paths]
+    if not paths:
+        raise InputError("no campaign file given")
+    col = _Collected()
+    seen: set[Path] = set()
+    for p in paths:
+        key = Path(p).resolve()
+        if key in seen:
+            col.warnings.append(f"{p}: file given twice; read once")
+            continue
+        seen.add(key)
+        _read_file(str(p), col)
+    if not col.drops:
+        col.warnings.append("no drops file among the inputs: only critical heights were read")
+    indenters = _resolve_indenters(col)
+    _warn_duplicates(col)
+    if warnings is not None:
+        warnings.extend(col.warnings)
+    return _build(col, indenters)
+
+
+def _read_file(path: str, col: _Collected) -> None:
+    text = _read_text(path)
+    lines = text.splitlines()
+    # Skip leading blank and comment lines up to the header.
+    start = 0
+    while start < len(lines) and (not lines[start].strip() or lines[start].lstrip().startswith("#")):
+        start += 1
+    if start == len(lines):
+        raise InputError("file is empty (no header line)", file=path)
+    header_line = lines[start]
+    delimiter = _delimiter(header_line)
+    decimal_comma = delimiter == ";"
+    reader = csv.reader(io.StringIO("\n".join(lines[start:])), delimiter=delimiter, skipinitialspace=True)
+    header = [h.strip() for h in next(reader)]
+    kind, columns, ignored = _columns(header, path)
+    if ignored:
+        col.warnings.append(f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
+    ncols = len(header)
+    data_rows = 0
+    for row_no, cells in enumerate(reader, start=1):
+        if not cells or all(not c.strip() for c in cells):
+            continue
+        if cells[0].lstrip().startswith("#"):
+            continue
+        if len(cells) != ncols:
+            hint = ""
+            if delimiter == "," and len(cells) > ncols:
+                hint = " (a decimal comma in a comma-delimited file? use '.' for decimals or ';' as the delimiter)"
+            raise InputError(f"has {len(cells)} fields but the header has {ncols}{hint}", file=path, row=row_no)
+        data_rows += 1
+        if kind == "drops":
+            _drop_row(cells, columns, path, row_no, decimal_comma, col)
+        else:
+            _critical_row(cells, columns, path, row_no, decimal_comma, col)
+    if data_rows == 0:
+        raise InputError("has a header but no data rows", file=path)
+
+
+def _read_text(path: str) -> str:
+    p = Path(path)
+    if p.is_dir():
+        raise InputError("is a folder, not a CSV file", file=path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InputError("no such file", file=path) from None
+    except OSError as exc:
+        raise InputError(f"cannot read ({exc.strerror or exc.__class__.__name__})", file=path) from None
+    if not raw.strip():
+        raise InputError("file is empty", file=path)
+    if b"\x00" in raw:
+        raise InputError("is not a text CSV file (binary data: NUL bytes)", file=path)
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"is not UTF-8 text (undecodable byte at offset {exc.start}); binary data, or save it as UTF-8 CSV",
+            file=path,
+        ) from None
+    control = sum(1 for ch in text if ord(ch) < 32 and ch not in "\t\r\n")
+    if control:
+        raise InputError(f"is not a text CSV file ({control} control characters)", file=path)
+    return text
+
+
+def _delimiter(header_line: str) -> str:
+    counts = {d: header_line.count(d) for d in (",", ";", "\t")}
+    best = max(counts, key=lambda d: counts[d])
+    return best if counts[best] else ","
+
+
+def _columns(header: list[str], path: str) -> tuple[str, dict[str, _Column], list[str]]:
+    parsed: dict[str, _Column] = {}
+    unknown: list[str] = []
+    for i, raw in enumerate(header):
+        name = raw.strip().lower()
+        if not name:
+            raise InputError("empty column name in the header", file=path, column=f"#{i + 1}")
+        stem, unit_kind = _split(name)
+        if stem is None:
+            unknown.append(raw)
+            continue
+        if unit_kind is not None:
+            suffix = name.rpartition("_")[2]
+            if suffix not in _SUFFIXES[unit_kind]:
+                allowed = ", ".join(f"_{s}" for s in _SUFFIXES[unit_kind])
+                raise InputError(f"unknown unit suffix '_{suffix}' (use one of {allowed})", file=path, column=raw)
+            factor = _SUFFIXES[unit_kind][suffix]
+        else:
+            factor = 1.0
+        if stem in parsed:
+            raise InputError(f"column given twice (also as '{parsed[stem].header}')", file=path, column=raw)
+        parsed[stem] = _Column(i, raw, stem, factor)
+    if "critical_height" in parsed:
+        kind, wanted = "critical", CRITICAL_COLUMNS
+    elif {"surface", "drop_height", "rebound_height"} & set(parsed):
+        kind, wanted = "drops", DROP_COLUMNS
+    else:
+        raise InputError(
+            "cannot tell the kind of file from its header: a drops file needs indenter, surface, "
+            "drop_height_mm, rebound_height_mm; a critical-heights file needs indenter, critical_height_mm",
+            file=path,
+        )
+    for stem, unit_kind in wanted.items():
+        if stem not in parsed and stem not in OPTIONAL_COLUMNS:
+            shown = stem if unit_kind in ("name", "text") else f"{stem}_{_EXAMPLE_UNIT[unit_kind]}"
+            raise InputError(f"missing required column in the header ({kind} file)", file=path, column=shown)
+    extra = [c.header for s, c in parsed.items() if s not in wanted]
+    if "critical_height" in parsed and extra:
+        raise InputError(
+            "a file holds either drops or critical heights, not both: put critical_height in its own file",
+            file=path,
+            column=extra[0],
+        )
+    return kind, {s: c for s, c in parsed.items() if s in wanted}, unknown
+
+
+def _split(name: str) -> tuple[str | None, str | None]:
+    """Column stem and unit kind of a lower-cased header name."""
+    if name in ("indenter", "surface"):
+        return name, None
+    stem, sep, _suffix = name.rpartition("_")
+    if not sep:
+        return None, None
+    for known, unit_kind in (*DROP_COLUMNS.items(), *CRITICAL_COLUMNS.items()):
+        if stem == known and unit_kind in _SUFFIXES:
+            return stem, unit_kind
+    return None, None
+
+
+def _number(text: str, path: str, row: int, column: str, decimal_comma: bool) -> float | None:
+    s = text.strip()
+    if not s:
+        return None
+    if decimal_comma and "," in s:
+        if "." in s:
+            raise InputError(
+                f"ambiguous number '{s}' (both '.' and ',' in a ';'-delimited file)", file=path, row=row, column=column
+            )
+        s = s.replace(",", ".")
+    try:
+        x = float(s)
+    except ValueError:
+        hint = " (decimal comma? use '.' or export with ';' as the delimiter)" if "," in s else ""
+        raise InputError(f"not a number: '{text.strip()}'{hint}", file=path, row=row, column=column) from None
+    if not np.isfinite(x):
+        raise InputError(f"not a finite number: '{text.strip()}'", file=path, row=row, column=column)
+    return x
+
+
+def _required(cells, columns, stem, path, row, decimal_comma) -> float:
+    c = columns[stem]
+    x = _number(cells[c.index], path, row, c.header, decimal_comma)
+    if x is None:
+        raise InputError("empty cell (a value is required)", file=path, row=row, column=c.header)
+    return x * c.factor
+
+
+def _indenter(cells, columns, path, row, decimal_comma, col: _Collected) -> str:
+    c = columns["indenter"]
+    raw = cells[c.index].strip()
+    if not raw:
+        raise InputError("empty indenter name", file=path, row=row, column=c.header)
+    entry = lookup(raw)
+    name = entry.name if entry is not None else raw
+    info = col.indenters.setdefault(name, _IndenterInfo((path, row)))
+    for stem in ("diameter", "mass"):
+        if stem not in columns:
+            continue
+        cc = columns[stem]
+        x = _number(cells[cc.index], path, row, cc.header, decimal_comma)
+        if x is None:
+            continue
+        if x <= 0:
+            raise InputError(f"{stem} must be > 0, got {x:g}", file=path, row=row, column=cc.header)
+        value = x * cc.factor
+        prev = getattr(info, stem)
+        if prev is None:
+            setattr(info, stem, (value, path, row, cc.header))
+        elif not np.isclose(value, prev[0], rtol=SAME_VALUE_RTOL, atol=0.0):
+            raise InputError(
+                f"{stem} of '{name}' is {x:g} here but {prev[0] / cc.factor:g} ({cc.header}) "
+                f"in {prev[1]} row {prev[2]}",
+                file=path,
+                row=row,
+                column=cc.header,
+            )
+    return name
+
+
+def _drop_row(cells, columns, path, row, decimal_comma, col: _Collected) -> None:
+    name = _indenter(cells, columns, path, row, decimal_comma, col)
+    sc = columns["surface"]
+    surface = cells[sc.index].strip().lower()
+    if surface not in SURFACES:
+        shown = cells[sc.index].strip() or "(empty)"
+        raise InputError(f"unknown surface '{shown}' (expected clean or talc)", file=path, row=row, column=sc.header)
+    h = _required(cells, columns, "drop_height", path, row, decimal_comma)
+    hp = _required(cells, columns, "rebound_height", path, row, decimal_comma)
+    hcol, hpcol = columns["drop_height"].header, columns["rebound_height"].header
+    if h <= 0:
+        raise InputError(
+            f"drop height must be > 0, got {h / columns['drop_height'].factor:g}", file=path, row=row, column=hcol
+        )
+    if hp < 0:
+        raise InputError(
+            f"rebound height must be >= 0 (0 = stuck), got {hp / columns['rebound_height'].factor:g}",
+            file=path,
+            row=row,
+            column=hpcol,
+        )
+    if hp > h:
+        raise InputError(
+            f"rebound higher than its drop ({hp / columns['rebound_height'].factor:g} > "
+            f"{h / columns['drop_height'].factor:g} {hcol.rpartition('_')[2]}); "
+            "is the drop height the release altitude?",
+            file=path,
+            row=row,
+            column=hpcol,
+        )
+    col.drops.append((name, surface, h, hp, row, path))
+
+
+def _critical_row(cells, columns, path, row, decimal_comma, col: _Collected) -> None:
+    name = _indenter(cells, columns, path, row, decimal_comma, col)
+    hc = _required(cells, columns, "critical_height", path, row, decimal_comma)
+    if hc <= 0:
+        raise InputError(
+            f"critical height must be > 0, got {hc / columns['critical_height'].factor:g}",
+            file=path,
+            row=row,
+            column=columns["critical_height"].header,
+        )
+    col.critical.append((name, hc, row, path))
+
+
+def _resolve_indenters(col: _Collected) -> dict[str, Indenter]:
+    out: dict[str, Indenter] = {}
+    for name, info in col.indenters.items():
+        cat = CATALOG.get(name)
+        if cat is None and (info.diameter is None or info.mass is None):
+            path, row = info.first_seen
+            missing = "diameter_mm" if info.diameter is None else "mass_g"
+            raise InputError(
+                f"unknown indenter '{name}' without size and mass: give diameter_mm and mass_g "
+                "(catalog names are ball1-ball6, projectile1-projectile4)",
+                file=path,
+                row=row,
+                column=missing,
+            )
+        diameter = info.diameter[0] if info.diameter else cat.diameter  # type: ignore[union-attr]
+        mass = info.mass[0] if info.mass else cat.mass  # type: ignore[union-attr]
+        if cat is not None:
+            for label, given, table, unit, factor in (
+                ("diameter", info.diameter, cat.diameter, "mm", 1e3),
+                ("mass", info.mass, cat.mass, "g", 1e3),
+            ):
+                if given is not None and abs(given[0] / table - 1.0) > CATALOG_RTOL:
+                    col.warnings.append(
+                        f"{given[1]} row {given[2]}: {name} {label} {given[0] * factor:.4g} {unit} differs from "
+                        f"Table I ({table * factor:.4g} {unit}); using the file's value"
+                    )
+        kind = cat.kind if cat is not None else "custom"
+        out[name] = Indenter(name, diameter, mass, kind)
+    return out
+
+
+def _warn_duplicates(col: _Collected) -> None:
+    for label, rows, key in (
+        ("drop", col.drops, lambda r: r[:4]),
+        ("critical-height", col.critical, lambda r: r[:2]),
+    ):
+        first: dict[tuple, tuple[str, int]] = {}
+        dups: list[str] = []
+        for r in rows:
+            if label == "drop" and r[3] == 0.0:
+                continue  # repeated stuck drops are identical by nature
+            k = key(r)
+            if k in first:
+                dups.append(f"{r[-1]} row {r[-2]} = {first[k][0]} row {first[k][1]}")
+            else:
+                first[k] = (r[-1], r[-2])
+        if dups:
+            shown = "; ".join(dups[:_MAX_WARNED_DUPLICATES]) + (" ..." if len(dups) > _MAX_WARNED_DUPLICATES else "")
+            col.warnings.append(f"{len(dups)} duplicate {label} row(s) kept as repeated measurements: {shown}")
+
+
+def _build(col: _Collected, indenters: dict[str, Indenter]) -> Campaign:
+    drops = sorted(col.drops, key=lambda r: (r[0], r[1], r[2], r[3], r[5], r[4]))
+    crit = sorted(col.critical, key=lambda r: (r[0], r[1], r[3], r[2]))
+    d = Drops(
+        indenter=_objects(r[0] for r in drops),
+        surface=_objects(r[1] for r in drops),
+        drop_height=np.array([r[2] for r in drops], dtype=float),
+        rebound_height=np.array([r[3] for r in drops], dtype=float),
+        row=np.array([r[4] for r in drops], dtype=int),
+        source=_objects(r[5] for r in drops),
+    )
+    c = CriticalHeights(
+        indenter=_objects(r[0] for r in crit),
+        critical_height=np.array([r[1] for r in crit], dtype=float),
+        row=np.array([r[2] for r in crit], dtype=int),
+        source=_objects(r[3] for r in crit),
+    )
+    return Campaign(d, c, indenters)
+
+
+def _objects(items: Iterable[str]) -> np.ndarray:
+    values = list(items)
+    arr = np.empty(len(values), dtype=object)
+    arr[:] = values
+    return arr
