@@ -420,6 +420,14 @@ def fit_joint(
     ib = int(np.argmin(pre.objective))
     theta = pre.theta[ib].copy()
     lm_conv = bool(pre.converged[ib])
+    if err.sigma_from == "model":
+        # Iteratively reweighted: σ(h') at the model's h', two passes (weights frozen in the last one).
+        for _ in range(2):
+            prob = prob.reweighted(theta, err)
+            pre = solve(prob, theta[None, :], vary, LOWER, UPPER, max_iter=max_iter)
+            ib = 0
+            theta = pre.theta[0].copy()
+            lm_conv = bool(pre.converged[0])
     lm_out = _lmfit_polish(prob, theta, vary, max_nfev, warnings)
     if lm_out is not None:
         th_lm, ok_lm, msg_lm, covar_lm = lm_out
@@ -544,6 +552,7 @@ def fit_joint(
             inv,
             elastic,
             err,
+            prob,
             theta,
             vary,
             vary_n,
@@ -842,6 +851,7 @@ def _free_hc(
     inv,
     elastic,
     err,
+    shared_prob,
     theta,
     vary,
     vary_n,
@@ -855,13 +865,33 @@ def _free_hc(
     hertz_constant,
     max_iter,
 ) -> dict[str, Any] | None:
-    """The variant with one free ln h_c per indenter (α0, n shared), compared with the shared model."""
+    """The variant with one free ln h_c per indenter (α0, n shared), compared with the shared model.
+
+    Both models see the same σ for every rebound (those of the shared fit), so that
+    their χ² differ only by the fit, and AIC/BIC and the likelihood-ratio test compare
+    like with like.  Indenters whose clean drops all stuck (and have no measured h_c)
+    get a free h_c whose likelihood is maximal (its censoring terms vanish) at any
+    h_c well above their highest drop: they add a parameter and nothing to χ².
+    """
+    from dataclasses import replace
+
     from scipy.stats import chi2 as chi2_dist
 
     names = list(inv.located)
     if not names:
         return None
     prob = build_problem(campaign, elastic, err, "free", names=names, g=g, hertz_constant=hertz_constant)
+    nt_s, nb_s = len(shared_prob.talc_h), len(shared_prob.bounce_h)
+    sig_talc = dict(zip(shared_prob.obs_src[:nt_s].tolist(), shared_prob.talc_sig.tolist(), strict=True))
+    sig_b = dict(zip(shared_prob.obs_src[nt_s : nt_s + nb_s].tolist(), shared_prob.bounce_sig.tolist(), strict=True))
+    nt, nb = len(prob.talc_h), len(prob.bounce_h)
+    prob = replace(
+        prob,
+        talc_sig=np.array([sig_talc.get(i, s) for i, s in zip(prob.obs_src[:nt], prob.talc_sig, strict=True)]),
+        bounce_sig=np.array(
+            [sig_b.get(i, s) for i, s in zip(prob.obs_src[nt : nt + nb], prob.bounce_sig, strict=True)]
+        ),
+    )
     shared = build_problem(campaign, elastic, err, "shared", names=names, g=g, hertz_constant=hertz_constant)
     lhc0 = shared.log_critical_heights(theta[None, :])[0][0]
     m = len(names)

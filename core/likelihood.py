@@ -80,6 +80,11 @@ class ErrorModel:
         σ of ln h_c for a measured critical height [1] (a relative error).
     censor_rel
         Scale s of the probit censoring term in ln h [1]; ``None`` = ``critical_rel``.
+    sigma_from
+        Where σ(h') is evaluated: ``"model"`` (default: the fit is redone twice with σ
+        taken at the model's h', an iteratively reweighted least squares that removes
+        the downward bias of weighting by the noisy observation) or ``"observed"``
+        (σ at the observed h', one pass).
     """
 
     rebound_abs: float = 1e-3
@@ -88,8 +93,11 @@ class ErrorModel:
     talc_rel: float | None = None
     critical_rel: float = 0.03
     censor_rel: float | None = None
+    sigma_from: str = "model"
 
     def __post_init__(self) -> None:
+        if self.sigma_from not in ("model", "observed"):
+            raise DomainError("sigma_from", f"must be 'model' or 'observed', got {self.sigma_from!r}")
         for name in ("rebound_abs", "rebound_rel", "talc_abs", "talc_rel"):
             value = getattr(self, name)
             if value is not None:
@@ -132,6 +140,7 @@ class ErrorModel:
             "talc_rel": self.talc_sigma_rel,
             "critical_rel": self.critical_rel,
             "censor_rel": self.censor_scale,
+            "sigma_from": self.sigma_from,
         }
 
 
@@ -335,6 +344,26 @@ class Problem:
         drdz = np.where(pos, -np.exp(-0.5 * z * z - _LOG_SQRT_2PI - lp - logr), 0.0)
         j = (drdz * sign / s)[:, :, None] * dx_lhc
         return r, j
+
+    def model_rebounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Model h' [m] of the talc drops and of the clean bounces at one θ (Eq 22, 0 below h_c)."""
+        th = np.atleast_2d(np.asarray(theta, dtype=float))[:1]
+        talc = th[0, 0] * self.talc_h
+        if len(self.bounce_h):
+            lhc, _ = self.log_critical_heights(th)
+            c = (6.0 - 3.0 * th[0, 1]) / 10.0
+            u = np.minimum(c * (lhc[0, self.bounce_ind] - np.log(self.bounce_h)), 0.0)
+            clean = -th[0, 0] * self.bounce_h * np.expm1(u)
+        else:
+            clean = np.zeros(0)
+        return talc, clean
+
+    def reweighted(self, theta: np.ndarray, errors: ErrorModel) -> Problem:
+        """A copy with σ(h') evaluated at the model's h' at ``theta`` (see ``ErrorModel.sigma_from``)."""
+        from dataclasses import replace
+
+        talc, clean = self.model_rebounds(theta)
+        return replace(self, talc_sig=errors.rebound_sigma(talc, talc=True), bounce_sig=errors.rebound_sigma(clean))
 
     def objective(self, theta: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
         """``Σ w r²`` (= −2 ln L + const) per row of θ; +inf where not finite."""
