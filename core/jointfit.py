@@ -462,6 +462,7 @@ def fit_joint(
     at_lo = vary & (theta - LOWER <= 1e-6 * span)
     at_hi = vary & (UPPER - theta <= 1e-6 * span)
     at_bound = at_lo | at_hi
+    theta = np.where(at_lo, LOWER, np.where(at_hi, UPPER, theta))
     for j in np.flatnonzero(at_bound):
         nm = THETA_NAMES[j]
         bval = LOWER[j] if at_lo[j] else UPPER[j]
@@ -633,15 +634,22 @@ def _lmfit_polish(
 
     if prob.evaluate(theta[None, :], jacobian=False)[0].shape[1] <= len(vidx):
         warnings.append("as many parameters as residuals: the fit is exact and has no uncertainty")
+    import warnings as pywarnings
+
     try:
         mini = lmfit.Minimizer(resid, params, scale_covar=False, nan_policy="raise")
         kws: dict[str, Any] = {"jac": jac}
         if max_nfev is not None:
             kws["max_nfev"] = int(max_nfev)
-        res = mini.minimize(method="least_squares", **kws)
+        # lmfit warns (e.g. sqrt of a negative covariance diagonal) instead of failing: catch, report, go on.
+        with pywarnings.catch_warnings(record=True) as caught, np.errstate(all="ignore"):
+            pywarnings.simplefilter("always")
+            res = mini.minimize(method="least_squares", **kws)
     except (ValueError, ArithmeticError, np.linalg.LinAlgError, RuntimeError) as exc:
         warnings.append(f"lmfit failed ({exc.__class__.__name__}: {exc}); the batched solver's result is used")
         return None
+    for w in caught:
+        warnings.append(f"lmfit: {w.message}")
     th = unpack(res.params)[0]
     covar = getattr(res, "covar", None)
     if not getattr(res, "errorbars", False) or covar is None:

@@ -16,7 +16,7 @@ This is the energy-balance closed form, not the dynamics of ``rebound simulate``
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -49,7 +49,7 @@ def synthetic_campaign(
     indenters: Sequence[str | Indenter] = tuple(CATALOG),
     *,
     clean_factors: Sequence[float] = DEFAULT_CLEAN_FACTORS,
-    clean_heights: Sequence[float] | None = None,
+    clean_heights: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
     talc_indenters: Sequence[str | Indenter] = ("ball3", "ball6"),
     talc_heights: Sequence[float] = DEFAULT_TALC_HEIGHTS,
     measured_critical: bool | Sequence[str] = True,
@@ -70,7 +70,8 @@ def synthetic_campaign(
         Clean drop heights as multiples of each indenter's true h_c (ignored when
         ``clean_heights`` is given); heights above ``max_height`` are dropped.
     clean_heights
-        Absolute clean drop heights [m], the same for every indenter.
+        Absolute clean drop heights [m], the same for every indenter, or a mapping from
+        indenter name to its heights (indenters not in it use ``clean_factors``).
     talc_indenters
         Indenters dropped on the talc-dusted surface (may be empty).
     talc_heights
@@ -110,11 +111,11 @@ def synthetic_campaign(
     crit_values: list[float] = []
     for i in ind:
         hc = indenter_critical_height(i, params)
-        heights = (
-            np.asarray(clean_heights, dtype=float)
-            if clean_heights is not None
-            else hc * np.asarray(clean_factors, dtype=float)
-        )
+        if isinstance(clean_heights, Mapping):
+            given = clean_heights.get(i.name)
+        else:
+            given = clean_heights
+        heights = np.asarray(given, dtype=float) if given is not None else hc * np.asarray(clean_factors, dtype=float)
         heights = heights[heights <= max_height]
         for h in np.repeat(heights, repeats):
             hc_eff = hc * np.exp(s * rng.standard_normal())

@@ -9,7 +9,8 @@ Both work on a :class:`reboundfit.likelihood.Problem` whose objective
   every inner minimisation warm-started from the previous one.
 * **Bootstrap**: drops are resampled with replacement *within strata* (each
   indenter's talc drops, each indenter's clean drops, and the measured
-  critical heights as one stratum), the fit is redone for every resample, and
+  critical heights as one stratum), with the Rao-Wu rescaling so that small
+  strata do not shrink the spread, the fit is redone for every resample, and
   the 2.5 / 97.5 % percentiles are the interval.  Resampling counts enter as
   observation weights, so all resamples are refitted together by the batched
   solver, starting from the main fit.
@@ -154,8 +155,15 @@ def bootstrap(
     progress: Callable[[int], None] | None = None,
     chunk: int = 250,
     max_iter: int = 100,
+    rescaled: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Refit ``resamples`` stratified resamples of the observations.
+
+    With ``rescaled`` (the default), each stratum of m observations is resampled
+    with m − 1 draws and the counts are scaled by m/(m − 1) (the rescaling
+    bootstrap of Rao & Wu, 1988, J. Am. Stat. Assoc. 83, 231): the resampling
+    variance is then unbiased for strata of any size, where the plain bootstrap
+    shrinks it by (m − 1)/m (by a third for a stratum of 3 drops).
 
     Returns
     -------
@@ -168,7 +176,13 @@ def bootstrap(
     weights = np.zeros((resamples, nobs))
     for idx in strata:
         m = len(idx)
-        weights[:, idx] = rng.multinomial(m, np.full(m, 1.0 / m), size=resamples)
+        if rescaled and m > 1:
+            # Rao-Wu rescaling: m - 1 draws, weights × m/(m - 1), so that each weight has variance 1
+            # (plain resampling gives (m - 1)/m and intervals too narrow for small strata).
+            counts = rng.multinomial(m - 1, np.full(m, 1.0 / m), size=resamples)
+            weights[:, idx] = counts * (m / (m - 1.0))
+        else:
+            weights[:, idx] = rng.multinomial(m, np.full(m, 1.0 / m), size=resamples)
     samples = np.empty((resamples, len(theta_hat)))
     conv = np.zeros(resamples, dtype=bool)
     for start in range(0, resamples, chunk):

@@ -1,0 +1,164 @@
+"""The joint fit's likelihood (reboundfit.likelihood): Eq 17 coefficients, residuals, Jacobians, the solver."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.stats import norm
+
+from reboundfit.campaign import Campaign, CriticalHeights, Drops
+from reboundfit.catalog import CATALOG
+from reboundfit.critical import log_critical_height
+from reboundfit.errors import DomainError
+from reboundfit.heights import rebound_height
+from reboundfit.likelihood import ErrorModel, build_problem, covariance, indenter_coefficients, solve
+from reboundfit.params import PAPER
+from reboundfit.synthetic import synthetic_campaign
+
+K = PAPER.elastic_constant
+THETA = np.array([PAPER.alpha0, PAPER.n, math.log(PAPER.kw)])
+
+
+def campaign(rows, critical=()):
+    """rows: (indenter, surface, h [m], h' [m]); critical: (indenter, h_c [m])."""
+    names = {r[0] for r in rows} | {c[0] for c in critical}
+    d = Drops(
+        np.array([r[0] for r in rows], dtype=object),
+        np.array([r[1] for r in rows], dtype=object),
+        np.array([r[2] for r in rows], dtype=float),
+        np.array([r[3] for r in rows], dtype=float),
+    )
+    c = CriticalHeights(np.array([x[0] for x in critical], dtype=object), np.array([x[1] for x in critical], float))
+    return Campaign(d, c, {n: CATALOG[n] for n in names})
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    d=st.floats(1e-3, 2e-2),
+    m=st.floats(1e-5, 1e-2),
+    a0=st.floats(0.05, 1.0),
+    n=st.floats(0.05, 1.8),
+    kw=st.floats(1e-2, 1e4),
+)
+def test_coefficients_reproduce_eq17(d, m, a0, n, kw):
+    p, q = indenter_coefficients(d / 2, m, K)
+    mine = 10.0 / (6.0 - 3.0 * n) * (p + q * n + math.log(kw) - (8.0 - n) / 10.0 * math.log(a0))
+    assert mine == pytest.approx(log_critical_height(d / 2, m, K, a0, n, kw), rel=1e-12, abs=1e-10)
+
+
+def test_shared_problem_reproduces_eq17_and_eq22():
+    c = synthetic_campaign(PAPER, ("ball2", "ball5", "projectile3"), seed=3)
+    prob = build_problem(c, K, ErrorModel())
+    lhc, _ = prob.log_critical_heights(THETA[None, :])
+    for i, name in enumerate(prob.names):
+        ind = c.indenters[name]
+        assert lhc[0, i] == pytest.approx(log_critical_height(ind.radius, ind.mass, K, *THETA[:2], PAPER.kw), rel=1e-12)
+    _, clean = prob.model_rebounds(THETA)
+    hc = np.exp(lhc[0, prob.bounce_ind])
+    np.testing.assert_allclose(clean, rebound_height(prob.bounce_h, hc, PAPER.alpha0, PAPER.n), rtol=1e-12)
+
+
+def mixed_problem(kind="shared"):
+    rows = [
+        ("ball3", "talc", 0.1, 0.062),
+        ("ball3", "talc", 0.5, 0.31),
+        ("ball3", "clean", 0.2, 0.04),
+        ("ball3", "clean", 0.09, 0.004),  # just above h_c = 84 mm
+        ("ball3", "clean", 0.05, 0.002),  # a bounce the model says should stick
+        ("ball3", "clean", 5e-5, 0.001),  # far below h_c: the linear continuation
+        ("ball3", "clean", 0.06, 0.0),
+        ("ball6", "clean", 0.5, 0.25),
+        ("ball6", "clean", 0.005, 0.0),
+        ("ball6", "clean", 0.02, 0.0),  # stuck above h_c = 10 mm: on the wrong side
+    ]
+    c = campaign(rows, critical=[("ball3", 0.08), ("ball6", 0.011)])
+    return build_problem(c, K, ErrorModel(), kind)
+
+
+@pytest.mark.parametrize("kind", ["shared", "free"])
+def test_analytic_jacobian_matches_finite_differences(kind):
+    prob = mixed_problem(kind)
+    if kind == "shared":
+        thetas = [THETA, THETA + np.array([0.05, 0.3, -0.5]), THETA + np.array([-0.1, -0.2, 1.0])]
+    else:
+        thetas = [
+            np.array([0.62, 0.5, math.log(0.084), math.log(0.01)]),
+            np.array([0.7, 0.9, math.log(0.03), math.log(0.05)]),
+        ]
+    for th in thetas:
+        _, jac = prob.evaluate(th[None, :])
+        num = np.empty_like(jac[0])
+        for j in range(len(th)):
+            h = 1e-6 * max(1.0, abs(th[j]))
+            up, dn = th.copy(), th.copy()
+            up[j] += h
+            dn[j] -= h
+            num[:, j] = (prob.evaluate(up[None, :], False)[0][0] - prob.evaluate(dn[None, :], False)[0][0]) / (2 * h)
+        np.testing.assert_allclose(jac[0], num, rtol=2e-5, atol=1e-6)
+
+
+def test_censoring_residual_is_minus_two_log_phi():
+    prob = mixed_problem()
+    r, _ = prob.evaluate(THETA[None, :], False)
+    blocks = prob.residual_blocks()
+    lhc, _ = prob.log_critical_heights(THETA[None, :])
+    s = prob.censor_scale
+    z_stuck = (lhc[0, prob.stuck_ind] - np.log(prob.stuck_h)) / s
+    np.testing.assert_allclose(r[0, blocks == "stuck"] ** 2, -2 * norm.logcdf(z_stuck), rtol=1e-10, atol=1e-300)
+    z_b = (np.log(prob.bounce_h) - lhc[0, prob.bounce_ind]) / s
+    np.testing.assert_allclose(r[0, blocks == "bounce"] ** 2, -2 * norm.logcdf(z_b), rtol=1e-10, atol=1e-300)
+    # The stuck drop above h_c is penalised like a Gaussian residual of about z standard deviations.
+    wrong = int(np.flatnonzero(prob.stuck_h == 0.02)[0])  # ball6, h_c = 10 mm
+    assert r[0, blocks == "stuck"][wrong] > 10
+
+
+def test_bounce_below_model_threshold_is_penalised_smoothly():
+    # One bounce at 50 mm; sweep ln kw so that h_c crosses 50 mm: finite, continuous, rising.
+    c = campaign([("ball3", "clean", 0.05, 0.003)])
+    prob = build_problem(c, K, ErrorModel())
+    lkw = np.linspace(math.log(5.0), math.log(400.0), 400)
+    th = np.column_stack([np.full_like(lkw, 0.625), np.full_like(lkw, 0.55), lkw])
+    s = prob.objective(th)
+    assert np.all(np.isfinite(s))
+    assert np.max(np.abs(np.diff(s))) < 0.2 * (s.max() - s.min())  # no jump
+    hc = np.exp(prob.log_critical_heights(th)[0][:, 0])
+    beyond = hc > 0.06
+    assert np.all(np.diff(s[beyond]) > 0)  # the further h_c is above the bounce, the worse
+
+
+def test_batched_solver_converges_from_scattered_starts():
+    c = synthetic_campaign(PAPER, ("ball2", "ball4", "projectile1"), talc_indenters=("ball3",), seed=11)
+    prob = build_problem(c, K, ErrorModel())
+    lower = np.array([1e-3, 0.02, math.log(1e-8)])
+    upper = np.array([1.0, 1.9, math.log(1e10)])
+    starts = np.array([[0.6, 0.3, 3.0], [0.65, 0.55, 3.6], [0.5, 0.9, 4.5], [0.7, 1.3, 6.0]])
+    res = solve(prob, starts, np.ones(3, bool), lower, upper)
+    assert res.converged.all()
+    np.testing.assert_allclose(res.theta, np.repeat(res.theta[:1], 4, axis=0), rtol=1e-6, atol=1e-7)
+    assert abs(res.theta[0, 1] - PAPER.n) < 0.1
+
+
+def test_covariance_guard_reports_instead_of_failing():
+    # Talc only, but asking for n and kw as well: their Jacobian columns are zero.
+    c = campaign([("ball3", "talc", 0.1, 0.062), ("ball3", "talc", 0.3, 0.19)])
+    prob = build_problem(c, K, ErrorModel(), names=[])
+    cov, note = covariance(prob, THETA, np.ones(3, bool))
+    assert cov is None and "constrain" in note
+    cov, note = covariance(prob, THETA, np.array([True, False, False]))
+    assert note is None and cov.shape == (1, 1) and cov[0, 0] > 0
+
+
+def test_error_model_defaults_and_validation():
+    e = ErrorModel()
+    assert e.rebound_sigma(0.1) == pytest.approx(math.hypot(1e-3, 3e-3))
+    assert e.censor_scale == e.critical_rel == 0.03
+    assert e.talc_sigma_abs == 1e-3 and e.talc_sigma_rel == 0.03
+    assert ErrorModel(talc_rel=0.01).rebound_sigma(0.1, talc=True) == pytest.approx(math.hypot(1e-3, 1e-3))
+    with pytest.raises(DomainError):
+        ErrorModel(rebound_abs=0, rebound_rel=0)
+    with pytest.raises(DomainError):
+        ErrorModel(critical_rel=0)
+    with pytest.raises(DomainError):
+        ErrorModel(sigma_from="guess")
