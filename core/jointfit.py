@@ -202,26 +202,35 @@ def _inventory(c: Campaign) -> _Inventory:
     return _Inventory(names, n_talc, n_bounce, n_stuck, n_crit, bh, located, stuck_only)
 
 
+def _where(d, i: int) -> str:
+    """``file:row`` of drop ``i`` (or the row alone)."""
+    return f"{d.source[i]}:{d.row[i]}" if d.source[i] else str(d.row[i])
+
+
 def _data_warnings(c: Campaign, inv: _Inventory) -> list[str]:
     out: list[str] = []
     d = c.drops
     bad_talc = np.flatnonzero((d.surface == "talc") & (d.rebound_height == 0))
     if bad_talc.size:
-        rows = ", ".join(f"{d.source[i]}:{d.row[i]}" if d.source[i] else str(d.row[i]) for i in bad_talc[:5])
+        rows = ", ".join(_where(d, i) for i in bad_talc[:5])
         out.append(
             f"{bad_talc.size} talc drop(s) with a zero rebound left out of the fit "
             f"(a talc-dusted surface should not hold the ball; rows {rows})"
         )
+    # Repeated stuck drops from one height are ordinary; identical non-zero rebounds are suspicious.
     seen: dict[tuple, int] = {}
-    dup = 0
+    dups: list[str] = []
     for i in range(len(d)):
+        if d.rebound_height[i] == 0:
+            continue
         key = (d.indenter[i], d.surface[i], float(d.drop_height[i]), float(d.rebound_height[i]))
         if key in seen:
-            dup += 1
+            dups.append(_where(d, i))
         seen[key] = i
-    if dup:
+    if dups:
+        shown = ", ".join(dups[:5]) + (", ..." if len(dups) > 5 else "")
         out.append(
-            f"{dup} duplicate drop row(s) (same indenter, surface, drop and rebound heights); "
+            f"{len(dups)} duplicate drop row(s) (same indenter, surface, drop and rebound heights; rows {shown}); "
             "kept as independent repeated drops"
         )
     if inv.stuck_only:
@@ -681,16 +690,20 @@ def _profile_all(prob, theta, s_min, vary, est, se, ci, warnings) -> None:
                 "the fit may not be at the global minimum"
             )
         for col, end in ((0, lo), (1, hi)):
+            side = "lower" if col == 0 else "upper"
             if end.value is not None:
                 ci[j, col] = end.value
+            elif end.at_bound and j < 2:
+                # α0 and n have physical bounds: the interval honestly extends to them.
+                ci[j, col] = LOWER[j] if col == 0 else UPPER[j]
+                warnings.append(
+                    f"profile of {THETA_NAMES[j]}: the 95 % interval extends to its {side} bound {ci[j, col]:g}"
+                )
             else:
-                side = "lower" if col == 0 else "upper"
-                if np.isfinite(ci[j, col]):
-                    warnings.append(
-                        f"profile of {THETA_NAMES[j]}: {side} end {end.note}; the covariance end is reported"
-                    )
-                else:
-                    warnings.append(f"profile of {THETA_NAMES[j]}: {side} end {end.note}; not reported")
+                ci[j, col] = np.nan
+                warnings.append(
+                    f"profile of {THETA_NAMES[j]}: {side} end {end.note}; not reported (the data do not bound it)"
+                )
 
 
 def _bootstrap_all(campaign, prob, theta, vary, est, ci, nboot, seed, progress, warnings) -> dict[str, Any]:

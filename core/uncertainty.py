@@ -35,6 +35,8 @@ class ProfileEnd:
 
     value: float | None
     note: str | None = None
+    #: The profile stayed below the 95 % level up to the parameter's bound.
+    at_bound: bool = False
 
 
 def profile_interval(
@@ -107,7 +109,7 @@ def profile_interval(
             k *= 2.0
         if bracket is None:
             note = "reaches its bound before the 95 % level" if hit else "does not reach the 95 % level"
-            ends.append(ProfileEnd(None, note))
+            ends.append(ProfileEnd(None, note, at_bound=hit))
             continue
         a, b, st = bracket
         try:

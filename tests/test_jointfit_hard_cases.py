@@ -133,7 +133,8 @@ def test_hard_case_duplicate_rows():
     once = fit_joint(build(rows, crit), intervals="covariance", **MATERIAL)
     twice = fit_joint(build(rows + rows, crit), intervals="covariance", **MATERIAL)
     d = clean_dict(twice)
-    assert any(f"{len(rows)} duplicate drop row" in w for w in d["warnings"])
+    n_bounce = sum(r[3] > 0 for r in rows)  # repeated stuck drops from one height are ordinary, not duplicates
+    assert any(f"{n_bounce} duplicate drop row" in w for w in d["warnings"])
     assert twice.value("alpha0") == pytest.approx(once.value("alpha0"), abs=3 * once.stderr("alpha0"))
     # the talc block is doubled, so alpha0 narrows by about sqrt(2)
     assert twice.stderr("alpha0") < 0.85 * once.stderr("alpha0")
@@ -275,3 +276,15 @@ def test_any_small_campaign_gives_a_finite_report_or_a_clean_refusal(names, fact
     for p in d["parameters"].values():
         for key in ("value", "stderr", "ci_low", "ci_high"):
             assert p[key] is None or math.isfinite(p[key])
+
+
+def test_hard_case_profile_interval_reaching_a_bound_stops_there():
+    # alpha0 = 0.98 from three talc drops (3 % each): its 95 % interval would pass 1, the profile stops at the bound.
+    c = synthetic_campaign(PAPER.with_(alpha0=0.98), ("ball2", "ball4"), talc_indenters=(), seed=14)
+    rows = [*rows_of(c), *[("ball3", "talc", h, 0.98 * h) for h in (0.1, 0.3, 0.6)]]
+    crit = list(zip(c.critical.indenter, c.critical.critical_height, strict=True))
+    d = clean_dict(fit_joint(build(rows, crit), **MATERIAL))
+    a0 = d["parameters"]["alpha0"]
+    assert a0["value"] < 1.0 and a0["stderr"] > 0
+    assert a0["ci_high"] == 1.0 and a0["ci_low"] < a0["value"]
+    assert any("alpha0: the 95 % interval extends to its upper bound 1" in w for w in d["warnings"])
