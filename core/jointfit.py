@@ -21,6 +21,21 @@ profile likelihood (default) or a stratified bootstrap
 What is fitted depends on what the data can determine (see :func:`fit_joint`);
 anything that cannot be estimated is reported as ``None`` with a warning,
 never as NaN, and nothing raises except a campaign with nothing to fit.
+
+Statistics reported
+-------------------
+* ``chi2`` = Σ r² over every residual (talc, clean, bounce and stuck censoring,
+  critical) = −2 ln L + const: the quantity minimised.
+* ``chi2_red`` = χ² of the Gaussian blocks only (talc, clean rebounds, measured
+  h_c) / (their number − nvarys): the goodness-of-fit check of the error model
+  (≈ 1 when it is right).  The censoring terms are ~0 for drops far from h_c and
+  are not counted as degrees of freedom.
+* ``ndata`` = observations (each drop once, each measured h_c once); ``aic`` =
+  χ² + 2k and ``bic`` = χ² + k ln(ndata), with k the number of fitted
+  parameters (the σ are known, so these are the exact −2 ln L forms, not lmfit's
+  N ln(χ²/N) ones).
+* stderr from the Gauss-Newton covariance (JᵀJ)⁻¹, not rescaled by χ²_red;
+  ⟨k·w⟩'s stderr is ⟨k·w⟩·σ(ln⟨k·w⟩), w's is that over k, β's and ψ's follow from n's.
 """
 
 from __future__ import annotations
@@ -144,7 +159,23 @@ class JointFit:
         return ParameterSet(self.young_modulus, self.poisson, a0, n, self.k, kw, name="joint fit")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict in SI units (see ``notes/JOINTFIT_API.md``); non-finite numbers are None."""
+        """JSON-ready dict in SI units (see ``notes/JOINTFIT_API.md``); non-finite numbers are None.
+
+        Beyond the documented keys: ``fixed`` (parameters held at an assumed value),
+        ``material`` (E, ν, k of the call), ``chi2_gaussian``, ``chi2_blocks`` (χ² per
+        block), ``error_model`` (the σ used), ``timing_s`` (fit, intervals, free_hc,
+        total) and, for bootstrap intervals, ``bootstrap`` (resamples, converged,
+        seed, std per parameter, time_s).  ``indenters`` rows also carry
+        ``diameter_m``, ``mass_kg``, ``critical_height_measured_m`` and ``n_critical``;
+        ``n_clean`` counts the clean drops that bounced.  ``free_hc`` also carries
+        ``chi2``, ``nvarys``, ``lr_pvalue``/``lr_dof`` (likelihood-ratio test),
+        ``alpha0``, ``n``, ``kw_implied`` and ``pull_vs_shared`` per indenter, and
+        ``critical_height_lower_bounds_m`` for indenters that only ever stuck.
+        ``residuals`` has one row per observation; a bounce's censoring term (≈ 0 unless
+        the drop is near or below the model's h_c) is counted in ``chi2_blocks["bounce"]``
+        rather than listed.  For ``stuck`` rows ``value_m`` is h − h_c (negative when the
+        model agrees) and ``normalized`` the censoring residual sqrt(−2 ln Φ) ≥ 0.
+        """
         out = {
             "success": bool(self.success),
             "message": self.message,

@@ -155,7 +155,7 @@ def bootstrap(
     *,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
-    chunk: int = 250,
+    chunk: int = 50,
     max_iter: int = 100,
     rescaled: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
