@@ -155,7 +155,7 @@ def bootstrap(
     *,
     seed: int = 0,
     progress: Callable[[int], None] | None = None,
-    chunk: int = 50,
+    chunk: int | None = None,
     max_iter: int = 100,
     rescaled: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -187,6 +187,8 @@ def bootstrap(
             weights[:, idx] = rng.multinomial(m, np.full(m, 1.0 / m), size=resamples)
     samples = np.empty((resamples, len(theta_hat)))
     conv = np.zeros(resamples, dtype=bool)
+    if chunk is None:  # refits go in batches; ~10 progress updates, batches of at least 100
+        chunk = max(100, -(-resamples // 10))
     for start in range(0, resamples, chunk):
         stop = min(start + chunk, resamples)
         th0 = np.repeat(np.asarray(theta_hat, dtype=float)[None, :], stop - start, axis=0)
