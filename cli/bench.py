@@ -1,0 +1,69 @@
+"""``rebound bench``: what accuracy costs in time."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from reboundfit.cli.common import print_json, refuse_overwrite, user_errors, write_atomic
+
+
+def register(app: typer.Typer) -> None:
+    """Add the command of this module to ``app``."""
+    app.command("bench")(bench_cmd)
+
+
+@user_errors
+def bench_cmd(
+    quick: bool = typer.Option(False, "--quick", help="Fewer methods and repeats (under 30 s)."),
+    plot: Path | None = typer.Option(None, "--plot", help="Write the log-log error-vs-time plot (PNG/SVG/PDF)."),
+    repeats: int | None = typer.Option(None, "--repeats", help="Timings per configuration (median reported)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON (SI units)."),
+    force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
+    no_uncertainties: bool = typer.Option(False, "--no-uncertainties", help="Skip the joint-fit uncertainties."),
+) -> None:
+    """Time the closed form and the solve_ivp dynamics of ball 3 near and far from h_c, against the error in h'."""
+    from reboundfit import bench
+    from reboundfit.errors import ReboundError
+
+    if repeats is not None and repeats < 1:
+        raise ReboundError(f"--repeats must be >= 1, got {repeats}")
+    if plot is not None:
+        refuse_overwrite(plot, force)
+    chatty = sys.stderr.isatty() and not json_out
+
+    def note(label: str) -> None:
+        if chatty:
+            typer.echo(f"  timing {label} ...", err=True)
+
+    setup, rows = bench.drop_rows(quick=quick, repeats=repeats, progress=note)
+    target = bench.target_rows(setup, repeats=repeats or (5 if quick else 15))
+    note("uncertainties (joint fit)")
+    uncertainties = None if no_uncertainties else bench.uncertainty_section(quick)
+    if plot is not None:
+        from reboundfit.plotting import save_figure
+
+        write_atomic(plot, lambda tmp: save_figure(bench.error_time_figure(setup, rows), tmp))
+    if json_out:
+        print_json(
+            {
+                "indenter": setup.indenter,
+                "critical_height_m": setup.critical_height,
+                "eq17_critical_height_m": setup.eq17_critical_height,
+                "reference": {"method": bench.REFERENCE_METHOD, "rtol": bench.REFERENCE_RTOL},
+                "drops": rows,
+                "target": target,
+                "uncertainties": uncertainties,
+            }
+        )
+        return
+    typer.echo(bench.format_drop_table(setup, rows))
+    typer.echo("")
+    typer.echo(bench.format_target_table(target))
+    if uncertainties is not None:
+        typer.echo("")
+        typer.echo(bench.format_uncertainty_table(uncertainties))
+    if plot is not None:
+        typer.echo(f"\nplot written to {plot}")

@@ -1,0 +1,176 @@
+"""``rebound simulate SCENE.toml``: simulate only the effects a scene names."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from reboundfit.cli.common import print_json, progress, user_errors
+
+
+def register(app: typer.Typer) -> None:
+    """Add the command of this module to ``app``."""
+    app.command("simulate")(simulate_cmd)
+
+
+@user_errors
+def simulate_cmd(
+    scene_file: Path = typer.Argument(..., metavar="SCENE.toml", help="Scene file (see sample_data/scenes/)."),
+    out: Path | None = typer.Option(
+        None,
+        "--out",
+        help="Write drops.csv (and critical_heights.csv; for a single drop its time series and plot) "
+        "into this folder, atomically.",
+    ),
+    force: bool = typer.Option(False, "--force", help="Replace a non-empty --out folder."),
+    json_out: bool = typer.Option(False, "--json", help='Print {"drops": [...]} as JSON (SI units).'),
+    workers: int = typer.Option(2, "--workers", help="Processes for dynamics sweeps (1 = serial)."),
+    no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar on stderr."),
+    no_plots: bool = typer.Option(False, "--no-plots", help="Do not plot the time series of a single drop."),
+) -> None:
+    """Simulate the drops of a scene (energy-balance closed form or solve_ivp dynamics) and write a campaign."""
+    from reboundfit.errors import ReboundError
+    from reboundfit.outputs import check_output_dir
+    from reboundfit.scene import load_scene
+    from reboundfit.simulate import simulate_scene
+
+    if workers < 1:
+        raise ReboundError(f"--workers must be >= 1, got {workers}")
+    scene = load_scene(scene_file)
+    if out is not None:
+        check_output_dir(out, force)  # refuse before spending time on the simulation
+
+    def bar(items, length, label):
+        return progress(items, length, f"simulating {label}", enabled=not no_progress and not json_out)
+
+    result = simulate_scene(scene, workers=workers, progress=bar)
+    written: list[Path] = []
+    if out is not None:
+        written = write_outputs(result, out, force, scene_file, plots=not no_plots)
+    if json_out:
+        print_json(result.to_dict())
+        return
+    typer.echo(format_result(result))
+    if written:
+        typer.echo("")
+        typer.echo(f"wrote {', '.join(p.name for p in written)} to {out}")
+
+
+def write_outputs(result, out: Path, force: bool, scene_file: Path, plots: bool = True) -> list[Path]:
+    """Write the CSVs (and the single-drop time series and its plot) into ``out`` atomically."""
+    import json
+    import shutil
+
+    from reboundfit.outputs import atomic_output_dir
+    from reboundfit.simulate import (
+        timeseries_figure,
+        write_critical_csv,
+        write_drops_csv,
+        write_timeseries_csv,
+    )
+
+    names: list[str] = []
+    with atomic_output_dir(out, force) as tmp:
+        write_drops_csv(tmp / "drops.csv", result.drops)
+        names.append("drops.csv")
+        if result.critical is not None:
+            write_critical_csv(tmp / "critical_heights.csv", result.critical)
+            names.append("critical_heights.csv")
+        shutil.copyfile(scene_file, tmp / "scene.toml")
+        names.append("scene.toml")
+        (tmp / "simulation.json").write_text(
+            json.dumps(_finite(result.to_dict()), indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
+        )
+        names.append("simulation.json")
+        if result.series is not None:
+            write_timeseries_csv(tmp / "timeseries.csv", result.series)
+            names.append("timeseries.csv")
+            if plots:
+                from reboundfit.plotting import save_figure
+
+                d = result.drops
+                title = (
+                    f"{d.indenter[0]} on {d.surface[0]} rubber, h = {d.drop_height[0] * 1e3:.4g} mm, "
+                    f"h' = {d.rebound_height[0] * 1e3:.4g} mm"
+                )
+                for p in save_figure(
+                    timeseries_figure(result.series, title), tmp / "timeseries.png", formats=("png", "svg")
+                ):
+                    names.append(p.name)
+    return [out / n for n in names]
+
+
+def _finite(obj):
+    import math
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def format_result(result) -> str:
+    """Human-readable summary: per indenter and surface, every drop of small scenes, critical heights."""
+    import numpy as np
+
+    s = result.scene
+    d = result.drops
+    eff = ", ".join(sorted(s.all_effects)) or "none (elastic Hertz)"
+    lines = [
+        f"scene      {s.source}",
+        f"fidelity   {s.fidelity}"
+        + (
+            f" (solve_ivp, rtol {s.rtol:g}, method {s.method})"
+            if s.fidelity == "dynamics"
+            else f" (Hertz constant {s.hertz_constant:g})"
+        ),
+        f"effects    {eff}",
+        f"drops      {len(d)} ({int(d.stuck.sum())} stuck) from {int(d.release.max()) + 1} releases",
+        "",
+    ]
+    dyn = d.contact_time is not None
+    if len(d) <= 30:
+        head = f"{'indenter':<12} {'surface':<7} {'bounce':>6} {'h [mm]':>10} {'h_prime [mm]':>13} {'h_prime/h':>9}"
+        if dyn:
+            head += f" {'t_contact [ms]':>14} {'delta_max [um]':>14} {'a_max [um]':>10}"
+        head += f" {'E resid/E_in':>12}"
+        lines.append(head)
+        for i in range(len(d)):
+            h, hp = d.drop_height[i], d.rebound_height[i]
+            row = (
+                f"{d.indenter[i]:<12} {d.surface[i]:<7} {int(d.bounce[i]):>6} {h * 1e3:10.4g} "
+                f"{hp * 1e3:13.5g} {hp / h:9.4f}"
+            )
+            if dyn:
+                tc = d.contact_time[i]
+                row += (
+                    f" {'stuck' if np.isnan(tc) else f'{tc * 1e3:.4g}':>14} "
+                    f"{d.max_penetration[i] * 1e6:14.4g} {d.max_contact_radius[i] * 1e6:10.4g}"
+                )
+            row += f" {d.energy['residual_J'][i] / d.energy['kinetic_in_J'][i]:12.1e}"
+            lines.append(row)
+    else:
+        lines.append(f"{'indenter':<12} {'surface':<7} {'drops':>6} {'stuck':>6} {'h [mm]':>17} {'h_prime/h':>15}")
+        keys = list(dict.fromkeys(zip(d.indenter, d.surface, strict=True)))
+        for name, surf in keys:
+            m = (d.indenter == name) & (d.surface == surf)
+            h = d.drop_height[m]
+            ratio = d.rebound_height[m] / h
+            lines.append(
+                f"{name:<12} {surf:<7} {int(m.sum()):>6} {int(d.stuck[m].sum()):>6} "
+                f"{h.min() * 1e3:8.4g}-{h.max() * 1e3:<8.4g} {ratio.min():7.4f}-{ratio.max():<7.4f}"
+            )
+    if result.critical is not None:
+        c = result.critical
+        lines += [
+            "",
+            f"critical heights ({c.method}):",
+            f"{'indenter':<12} {'h_c [mm]':>10} {'measured [mm]':>14} {'Eq 17 [mm]':>11} {'h_c/Eq 17':>10}",
+        ]
+        for name, hc, hm, e in zip(c.indenter, c.critical_height, c.measured, c.eq17, strict=True):
+            lines.append(f"{name:<12} {hc * 1e3:10.4g} {hm * 1e3:14.4g} {e * 1e3:11.4g} {hc / e:10.4f}")
+    return "\n".join(lines)

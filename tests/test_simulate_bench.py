@@ -1,0 +1,80 @@
+"""``rebound bench``: the accuracy-versus-time table, its plot, and the uncertainties section."""
+
+import json
+import sys
+
+import pytest
+
+from reboundfit import bench
+from reboundfit.cli.app import main
+
+
+@pytest.fixture(scope="module")
+def small():
+    b = bench.setup()
+    mp = pytest.MonkeyPatch()
+    mp.setattr(bench, "METHODS_QUICK", {"DOP853": (1e-3, 1e-6, 1e-9), "RK45": (1e-3,)})
+    try:
+        yield bench.drop_rows(quick=True, repeats=1, bench=b)
+    finally:
+        mp.undo()
+
+
+def test_bench_setup_is_ball3_with_the_dynamic_critical_height(small):
+    b, _ = small
+    assert b.indenter == "ball3"
+    assert b.eq17_critical_height == pytest.approx(0.08413, rel=1e-3)
+    assert b.critical_height / b.eq17_critical_height == pytest.approx(0.643, abs=0.005)
+
+
+def test_bench_rows_error_falls_with_rtol(small):
+    _, rows = small
+    assert {r["height"] for r in rows} == {"near", "far"}
+    for label in ("near", "far"):
+        dop = [r for r in rows if r["height"] == label and r["method"] == "DOP853"]
+        errs = [r["rel_error"] for r in dop]
+        assert errs[0] > errs[1] > errs[2]
+        assert errs[2] < 1e-6
+        assert all(abs(r["residual_rel"]) < 100 * r["rtol"] for r in dop)
+        cf = next(r for r in rows if r["height"] == label and r["model"] == "closed form")
+        assert cf["batch_size"] == 100_000 and cf["time_per_drop_s"] < 1e-5
+    # Near the dynamics' h_c the closed form (Eq 17's h_c is 1.55 times higher) predicts a stuck ball.
+    near_cf = next(r for r in rows if r["height"] == "near" and r["model"] == "closed form")
+    assert near_cf["stuck"] and near_cf["rel_error"] == pytest.approx(1.0)
+
+
+def test_bench_table_and_plot(small, tmp_path):
+    b, rows = small
+    text = bench.format_drop_table(b, rows)
+    assert "reference: DOP853 at rtol 1e-13" in text and "closed form" in text and "RK45" in text
+    from reboundfit.plotting import save_figure
+
+    (path,) = save_figure(bench.error_time_figure(b, rows), tmp_path / "bench.png")
+    assert path.stat().st_size > 10_000
+
+
+def test_bench_cli_quick_json_with_uncertainties(monkeypatch, capsys):
+    monkeypatch.setattr(bench, "METHODS_QUICK", {"DOP853": (1e-3, 1e-6)})
+    monkeypatch.setattr(bench, "TARGET_RTOLS", (1e-6, 1e-7))
+    monkeypatch.setattr(sys, "argv", ["rebound", "bench", "--quick", "--repeats", "1", "--json"])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    out = capsys.readouterr().out
+    assert exc.value.code == 0
+    obj = json.loads(out)
+    assert {r["method"] for r in obj["drops"]} == {"Eq 18", "DOP853"}
+    assert [t["height"] for t in obj["target"]] == ["near", "far"]
+    unc = obj["uncertainties"]
+    assert [r["method"] for r in unc] == ["covariance", "profile", "bootstrap-100", "bootstrap-1000"]
+    text = bench.format_uncertainty_table(unc)
+    assert "bootstrap-1000" in text and "alpha0" in text
+
+
+def test_bench_cli_refuses_existing_plot(tmp_path, monkeypatch, capsys):
+    p = tmp_path / "plot.png"
+    p.write_bytes(b"x")
+    monkeypatch.setattr(sys, "argv", ["rebound", "bench", "--quick", "--plot", str(p)])
+    with pytest.raises(SystemExit) as exc:
+        main()
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and "--force" in err
