@@ -46,20 +46,18 @@ from reboundfit import effects as fx
 from reboundfit.constants import HERTZ_CONSTANT_EXACT
 from reboundfit.errors import DomainError
 
-#: Method used by ``method = "auto"``: measured with ``rebound bench`` (see the README).
-AUTO_METHOD_TIGHT = "DOP853"
-AUTO_METHOD_LOOSE = "RK45"
-#: ``auto`` uses the loose-tolerance method at rtol >= this.
-AUTO_LOOSE_RTOL = 1e-4
+#: Method used by ``method = "auto"``.  Measured with ``rebound bench``: the problem is not stiff
+#: (LSODA is no faster at equal accuracy; Radau costs 4-20x more per drop), and DOP853 reaches every
+#: accuracy from 1e-3 to 1e-12 in the least time, RK45 being at best on par at rtol 1e-3.
+AUTO_METHOD = "DOP853"
 
 _SPAN = 1e3  # generous σ span of a phase (a phase lasts ~1-10 in σ units)
 
 
 def resolve_method(method: str, rtol: float) -> str:
-    """The solve_ivp method for ``method`` (``"auto"``: DOP853 below rtol 1e-4, RK45 above)."""
-    if method == "auto":
-        return AUTO_METHOD_LOOSE if rtol >= AUTO_LOOSE_RTOL else AUTO_METHOD_TIGHT
-    return method
+    """The solve_ivp method for ``method`` (``"auto"`` = :data:`AUTO_METHOD`)."""
+    del rtol  # the measured best method does not depend on the tolerance
+    return AUTO_METHOD if method == "auto" else method
 
 
 def _atol(rtol: float) -> float:

@@ -364,11 +364,11 @@ def energy_balance_drops(
     from reboundfit.energy import drag_work
 
     h = np.asarray(drop_height, dtype=float)
-    if vt2 is not None:
-        v_in2 = np.asarray(fall_speed(h, g, vt2), dtype=float) ** 2
-        h_eff = v_in2 / (2.0 * g)
-    else:
-        h_eff = h
+    drag_on = None if vt2 is None else np.isfinite(vt2)  # vt2 = inf: this drop has no air drag
+    h_eff = h
+    if drag_on is not None and drag_on.any():
+        h_eff = h.copy()
+        h_eff[drag_on] = np.asarray(fall_speed(h[drag_on], g, vt2[drag_on]), dtype=float) ** 2 / (2.0 * g)
     ke_in = mass * g * h_eff
     motor = alpha0 * ke_in  # Eq 13
     drag = np.zeros_like(h)
@@ -384,10 +384,11 @@ def energy_balance_drops(
     ke_out = np.where(stuck, 0.0, np.maximum(motor - drag, 0.0))  # Eq 18 (times Mg)
     crack = np.where(stuck, 0.0, motor - ke_out)
     rebound_contact = ke_out / (mass * g)
-    if vt2 is not None:
-        rebound = np.where(ke_out > 0, np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact), g, vt2)), 0.0)
-    else:
-        rebound = rebound_contact
+    rebound = rebound_contact
+    if drag_on is not None and drag_on.any():
+        rebound = rebound_contact.copy()
+        up = drag_on & (ke_out > 0)
+        rebound[up] = np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact[up]), g, vt2[up]), dtype=float)
     energy = {
         "kinetic_in_J": ke_in,
         "kinetic_out_J": ke_out,
@@ -719,6 +720,8 @@ def _map(func, jobs: list, workers: int, progress: ProgressWrapper | None, label
     it: Iterator[Any]
     if workers > 1 and len(jobs) >= min_jobs:
         from concurrent.futures import ProcessPoolExecutor
+
+        import scipy.integrate  # noqa: F401  (imported once here, so forked workers inherit it)
 
         chunk = max(1, len(jobs) // (workers * 8))
         with ProcessPoolExecutor(max_workers=workers) as pool:

@@ -319,3 +319,19 @@ def test_cli_out_single_drop_writes_time_series_and_plot(tmp_path, monkeypatch, 
     assert code == 2 and "--force" in err and len(err.strip().splitlines()) == 1
     code, _, _ = run_cli(["simulate", SCENES / "hertz_elastic.toml", "--out", out, "--force"], monkeypatch, capsys)
     assert code == 0 and not (out / "timeseries.csv").exists()
+
+
+def test_air_drag_per_run_energy_balance_matches_dynamics_flight():
+    # One run with air drag, one without, in the same energy-balance scene: no NaN leaks between them.
+    runs = [
+        {"name": "ball3", "surface": "talc", "drop_heights_mm": [2000], "effects": ["bulk_loss", "air_drag"]},
+        {"name": "ball3", "surface": "talc", "drop_heights_mm": [2000], "effects": ["bulk_loss"]},
+    ]
+    air = {"air_drag": {"density": 1.204, "drag_coefficient": 0.47}}
+    eb = simulate.simulate_scene(scene(runs, **air)).drops
+    assert eb.rebound_height[1] == pytest.approx(0.625 * 2.0, rel=1e-14)
+    assert eb.rebound_height[0] < 0.99 * eb.rebound_height[1]
+    assert eb.energy["air_drag_J"][0] > 0 and eb.energy["air_drag_J"][1] == 0.0
+    dyn = simulate.simulate_scene(scene(runs, fidelity="dynamics", simulation={"rtol": 1e-10}, **air)).drops
+    assert dyn.rebound_height == pytest.approx(eb.rebound_height, rel=1e-8)
+    assert dyn.energy["air_drag_J"] == pytest.approx(eb.energy["air_drag_J"], rel=1e-6)
