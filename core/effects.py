@@ -249,7 +249,7 @@ class ScaledAdhesion:
     w_hat
         ŵ = w/G_s.
     ln_speed
-        ln(t_s/a_s) [ln of s m^-1 ... dimensionless once multiplied by V].
+        ln(t_s/a_s), with t_s [s] and a_s [m] (so that ``V̂ = V t_s/a_s`` is dimensionless).
     ln_wk
         ln(ŵ) + ln(k) (k in SI).
     inv_n
