@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 from pathlib import Path
 
@@ -63,9 +64,12 @@ def fit_cmd(
         typer.echo(" ".join(f"{k}={v:.4f}" for k, v in result.timings.items()), err=True)
     if json_out:
         print_json(result.to_dict())
-        return
-    typer.echo(format_summary(result))
-    typer.echo(f"\nreport written to {out}/ (report.md, report.json{', figures/' if result.figures else ''})")
+    else:
+        typer.echo(format_summary(result))
+        typer.echo(f"\nreport written to {out}/ (report.md, report.json{', figures/' if result.figures else ''})")
+    # The work is done and written: spare the interpreter's final sweep over every object that
+    # lmfit, scipy and numpy created (about 0.1 s at exit).  Objects made later are still collected.
+    gc.freeze()
 
 
 class _progress_callback:

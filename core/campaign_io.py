@@ -412,7 +412,8 @@ def _warn_duplicates(col: _Collected) -> None:
                 continue  # repeated stuck drops are identical by nature
             k = key(r)
             if k in first:
-                dups.append(f"{r[-1]} row {r[-2]} = {first[k][0]} row {first[k][1]}")
+                same = first[k][0] == r[-1]
+                dups.append(f"{r[-1]} row {r[-2]} = {'' if same else first[k][0] + ' '}row {first[k][1]}")
             else:
                 first[k] = (r[-1], r[-2])
         if dups:

@@ -64,7 +64,7 @@ _GROUP_RTOL = 0.01
 PNG_COMPRESS_LEVEL = 1
 #: rc settings of these figures (on top of the house style): a fixed title height skips the
 #: automatic title placement, which measures every tick label at every draw.
-_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0}
+_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0, "figure.dpi": 200}
 
 #: A figure builder yields its skeleton, then adds the joint-fit layer; returning a string means
 #: "not drawn, because ...".
@@ -128,45 +128,52 @@ def _finish(
     folder.mkdir(parents=True, exist_ok=True)
     figs: dict[str, list[Path]] = {}
     notes: list[str] = []
-    for name, (gen, fig) in staged.items():
-        if gen is None:
+    for name, entry in staged.items():
+        fig = _complete(ctx, entry)
+        if isinstance(fig, str):
             notes.append(f"{name} not drawn: {fig}")
             continue
-        reason = None
-        try:
-            next(gen)
-        except StopIteration as stop:
-            reason = stop.value
-        if reason:
-            ctx.plt.close(fig)
-            notes.append(f"{name} not drawn: {reason}")
-            continue
-        figs[name] = _save(ctx.plt, fig, folder / name, formats)
+        figs[name] = [_save_one(ctx.plt, fig, folder / name, f) for f in formats]
+        ctx.plt.close(fig)
     return figs, notes
 
 
-def _save(plt: Any, fig: Any, path: Path, formats: Sequence[str]) -> list[Path]:
+def _complete(ctx: _Context, entry: tuple[Builder | None, Any]) -> Any:
+    """Run stage 2 of one staged figure: the figure, or the reason it is not drawn."""
+    gen, fig = entry
+    if gen is None:
+        return fig
+    try:
+        next(gen)
+    except StopIteration as stop:
+        if stop.value:
+            ctx.plt.close(fig)
+            return stop.value
+    return fig
+
+
+def _save_one(plt: Any, fig: Any, path: Path, fmt: str) -> Path:
     """As :func:`reboundfit.plotting.save_figure` (no dates in the metadata), without a tight bbox."""
-    targets = [path.with_suffix(f".{f}") for f in formats]
+    target = path.with_suffix(f".{fmt}")
+    suffix = target.suffix.lower()
+    meta = {"Date": None} if suffix in (".svg", ".pdf") else None
+    extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if suffix == ".png" else {}
     with plt.rc_context({"savefig.bbox": "standard"}):
-        for t in targets:
-            suffix = t.suffix.lower()
-            meta = {"Date": None} if suffix in (".svg", ".pdf") else None
-            extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if suffix == ".png" else {}
-            fig.savefig(t, metadata=meta, **extra)
-    plt.close(fig)
-    return targets
+        fig.savefig(target, metadata=meta, **extra)
+    return target
 
 
 # --------------------------------------------------------------------------- parallel drawing
 
-#: Figures finished and saved by the second drawing process (the first does the rest).
-SECOND_SHARE: tuple[str, ...] = (
-    "fig5_critical_height",
+#: Files in decreasing drawing cost: the two drawing processes take them one by one from a shared
+#: queue (longest first), which balances them whatever the campaign.
+_JOB_ORDER: tuple[str, ...] = (
+    "fig4_rebound",
+    "residuals",
+    "fig8_master_curve",
     "fig6_constant_curvature",
     "fig7_constant_mass",
-    "fig8_master_curve",
-    "residuals",
+    "fig5_critical_height",
 )
 #: Order in which the skeletons are pre-drawn while the fit runs (the costliest first).
 _PREDRAW_ORDER = (
@@ -186,7 +193,8 @@ class FigureWorkers:
     result, without the joint fit), it forks one worker (Linux only) which imports matplotlib,
     builds every figure's skeleton and pre-draws them while the parent imports lmfit and fits.
     :meth:`draw` then sends the finished result; the worker forks a second one (which inherits the
-    skeletons), and the two add the joint-fit layers and save :data:`SECOND_SHARE` and the rest.
+    skeletons), and the two add the joint-fit layers and save the files, taking them one by one from a
+    shared queue, the costliest first.
     This keeps the second core busy during the fit and halves the drawing time after it.
 
     Anything the workers fail to deliver is drawn again in the parent, so the figures never depend
@@ -251,16 +259,26 @@ class FigureWorkers:
                 pass  # the worker is gone: draw here
             os.close(self.send)
             self.send = -1
+            saved: dict[str, list[Path]] = {}
+            skipped: dict[str, str] = {}
             for fd in self.replies:
                 try:
                     status, *rest = pickle.loads(_read_all(fd))
                 except Exception:  # no reply, or half of one, from a dead worker
                     continue
                 if status == "ok":
-                    figs.update(rest[0])
-                    notes.extend(rest[1])
-                    missing = [n for n in missing if n not in rest[2]]
+                    for name, path in rest[0]:
+                        saved.setdefault(name, []).append(Path(path))
+                    skipped.update(rest[1])
             self.close()
+            for name in list(missing):
+                paths = saved.get(name, [])
+                if name in skipped:
+                    notes.append(skipped[name])
+                    missing.remove(name)
+                elif {p.suffix[1:] for p in paths} == set(formats):
+                    figs[name] = sorted(paths, key=lambda p: list(formats).index(p.suffix[1:]))
+                    missing.remove(name)
         if missing:
             more, more_notes = make_figures(result, folder, formats, only=missing)
             figs.update(more)
@@ -308,6 +326,9 @@ def _worker(preliminary: FitResult, receive: int, replies: list[int]) -> int:  #
         os.close(fd)
 
     try:
+        import gc
+
+        gc.disable()  # a short-lived process that leaves by os._exit: no cyclic garbage collection needed
         ctx = _Context(preliminary)
         with ctx.plt.rc_context(_RC):
             staged = _stage(ctx, list(FIGURE_CAPTIONS))
@@ -325,13 +346,24 @@ def _worker(preliminary: FitResult, receive: int, replies: list[int]) -> int:  #
                 return 0  # the parent gave up (bad input, nothing fitted)
             result, folder, formats = pickle.loads(data)
             ctx.attach(result)
-            shares = [[n for n in staged if n not in SECOND_SHARE], [n for n in staged if n in SECOND_SHARE]]
+            jobs = [(n, f) for n in _JOB_ORDER if n in staged for f in formats]
+            queue_r, queue_w = os.pipe()
+            _write_all(queue_w, bytes(range(len(jobs))))  # one byte per file (fewer than 256)
+            os.close(queue_w)
             pid = os.fork()
             me = 1 if pid == 0 else 0
             os.close(replies[1 - me])
             try:
-                figs, notes = _finish(ctx, {n: staged[n] for n in shares[me]}, folder, formats)
-                reply(replies[me], ("ok", figs, notes, shares[me]))
+                done: dict[str, Any] = {}
+                saved: list[tuple[str, Path]] = []
+                while job := os.read(queue_r, 1):  # a 1-byte read from a pipe is atomic
+                    name, fmt = jobs[job[0]]
+                    if name not in done:
+                        done[name] = _complete(ctx, staged[name])
+                    if not isinstance(done[name], str):
+                        saved.append((name, _save_one(ctx.plt, done[name], Path(folder) / name, fmt)))
+                skipped = {n: f"{n} not drawn: {r}" for n, r in done.items() if isinstance(r, str)}
+                reply(replies[me], ("ok", saved, skipped))
             except Exception as exc:
                 reply(replies[me], ("error", f"{exc.__class__.__name__}: {exc}"))
             if pid == 0:

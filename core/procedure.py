@@ -23,9 +23,14 @@ The steps follow the paper's "Experimental results and discussion":
 
 Every quantity that cannot be computed from the data (no talc runs, a single indenter, projectiles
 only, ...) is returned as ``None`` with a note saying why and what is missing; nothing raises.
-Regressions are ordinary least squares in numpy (no scipy import).  Stated standard errors are
-those of the regression or of the mean; they do not propagate α0's error into ⟨k·w⟩ or β, as the
-paper does not.
+Regressions are ordinary least squares in numpy (no scipy import).  Standard errors: of the mean
+for α0; for ⟨k·w⟩ the indenters' scatter combined with α0's error (common to all of them, through
+Eq 17's B ∝ α0^((8−n)/10)); for ψ the regression's; for β the regression's combined with α0's
+(refitting the master curve at α0 ± its standard error), since every ordinate (α0 h − h')/h_c
+depends on α0.  The paper propagates neither.  In 200 simulated campaigns like the sample
+(``reboundfit.synthetic.synthetic_campaign(repeats=2)``, seeds 0-199) the ±2 stderr intervals held the
+truth in 93.5 % (β) and 92.5 % (⟨k·w⟩) of the trials, but only 82 % for ψ: Table I's balls are
+similar only to about 2 %, which biases ψ (−2.28 instead of −2.30 for n = 0.55, even without noise).
 """
 
 from __future__ import annotations
@@ -253,7 +258,11 @@ def paper_procedure(
         if measured and a0 is None:
             notes.append("⟨k·w⟩ undefined: Eq 17 needs α0, and there are no talc runs")
     else:
-        kw = Estimate(float(kws.mean()), float(kws.std(ddof=1) / math.sqrt(kws.size)) if kws.size > 1 else None)
+        scatter = float(kws.std(ddof=1) / math.sqrt(kws.size)) if kws.size > 1 else None
+        # α0 is common to every indenter: ln kw moves by (8−n)/10 · δα0/α0 (Eq 17's B), which the scatter misses.
+        from_a0 = None if alpha0.stderr is None else float(kws.mean()) * (8.0 - n0) / 10.0 * alpha0.stderr / a0
+        parts = [x for x in (scatter, from_a0) if x is not None]
+        kw = Estimate(float(kws.mean()), math.hypot(*parts) if scatter is not None else None)
         if kws.size == 1:
             notes.append("⟨k·w⟩ from a single indenter: no standard error")
     w = Estimate(kw.value / kk, None if kw.stderr is None else kw.stderr / kk) if kw.value is not None else UNDEFINED
@@ -307,7 +316,23 @@ def paper_procedure(
             )
         if len(set(x[used])) >= 2:
             fit = _ols(np.log(x[used]), np.log(y[used]))
-            beta = Estimate(fit[0], fit[1])
+            se_beta = fit[1]
+            if se_beta is not None and alpha0.stderr is not None:
+                # α0 enters every y = (α0 h − h')/h_c: propagate its error by refitting at α0 ± stderr.
+                slopes = []
+                for a in (a0 - alpha0.stderr, a0 + alpha0.stderr):
+                    yy = (a * h - hp) / hc_of
+                    ok = yy > 0
+                    if len(set(x[ok])) >= 2:
+                        slopes.append(_ols(np.log(x[ok]), np.log(yy[ok]))[0])
+                if len(slopes) == 2:
+                    d_beta = abs(slopes[1] - slopes[0]) / 2.0
+                    notes.append(
+                        f"β's standard error includes α0's: ±{alpha0.stderr:.2g} in α0 moves β by "
+                        f"±{d_beta:.2g} (regression alone: ±{se_beta:.2g})"
+                    )
+                    se_beta = math.hypot(se_beta, d_beta)
+            beta = Estimate(fit[0], se_beta)
             icpt = Estimate(math.exp(fit[2]), None if fit[3] is None else math.exp(fit[2]) * fit[3])
             n_beta = _invert(n_from_beta, beta, lambda b: 10.0 / 3.0, "β", notes)
         else:

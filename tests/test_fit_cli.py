@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-SAMPLE = sorted(str(p) for p in (ROOT / "sample_data").glob("*.csv"))
+SAMPLE = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
 DROPS = "indenter,diameter_mm,mass_g,surface,drop_height_mm,rebound_height_mm\n"
 GOOD = DROPS + "ball3,,,talc,100,62\nball3,,,clean,200,70\n"
 
@@ -150,3 +150,12 @@ def test_json_bootstrap_no_plots(tmp_path):
     assert {"alpha0", "kw", "w", "n", "beta", "psi", "n_from_psi", "n_from_beta", "indenters"} <= set(obj)
     assert not (tmp_path / "out" / "figures").exists()
     assert json.loads((tmp_path / "out" / "report.json").read_text())["alpha0"] == obj["alpha0"]
+
+
+def test_sample_data_are_what_the_documented_simulate_command_writes(tmp_path):
+    """sample_data/README.md: `rebound simulate sample_data/scenes/paper_campaign.toml --out ...` makes them."""
+    out = tmp_path / "campaign"
+    r = rebound("simulate", "sample_data/scenes/paper_campaign.toml", "--out", str(out), "--no-progress", cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    for name in ("drops.csv", "critical_heights.csv"):
+        assert (out / name).read_bytes() == (ROOT / "sample_data" / "synthetic_paper_campaign" / name).read_bytes()

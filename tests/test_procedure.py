@@ -216,3 +216,16 @@ def test_repeated_critical_heights_enter_as_their_geometric_mean():
 def test_result_is_json_ready_without_nan():
     for c in (campaign(), campaign(talc=()), campaign(indenters=(CATALOG["ball2"],), talc=("ball2",))):
         json.dumps(paper_procedure(c).to_dict(), allow_nan=False)
+
+
+def test_interval_coverage_on_simulated_campaigns():
+    """±2 stderr of β and ⟨k·w⟩ (α0's error propagated) hold the truth in about 95 % of noisy campaigns."""
+    from reboundfit.synthetic import synthetic_campaign
+
+    beta_in, kw_in = [], []
+    for seed in range(100):
+        r = paper_procedure(synthetic_campaign(seed=seed, repeats=2))
+        beta_in.append(abs(r.beta.value - 0.565) < 2 * r.beta.stderr)
+        kw_in.append(abs(r.kw.value - 35.15) < 2 * r.kw.stderr)
+    assert np.mean(beta_in) >= 0.88
+    assert np.mean(kw_in) >= 0.88

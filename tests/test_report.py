@@ -20,7 +20,7 @@ from reboundfit.report import JOINT_NAMES, format_pm
 from reboundfit.synthetic import synthetic_campaign
 from reboundfit.units import PARAMETERS
 
-SAMPLE = sorted((Path(__file__).resolve().parents[1] / "sample_data").glob("*.csv"))
+SAMPLE = sorted((Path(__file__).resolve().parents[1] / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
 FIGURES = (
     "fig4_rebound",
     "fig5_critical_height",
@@ -96,7 +96,7 @@ def test_indenters_list_measured_and_fitted_critical_heights(sample):
         assert 0.005 < hc["measured"] < 0.6
         assert hc["fitted"] == pytest.approx(indenter_critical_height(CATALOG[name], params), rel=1e-6)
         assert abs(math.log(hc["measured"] / hc["fitted"])) < 0.15  # 3 % noise on the measured h_c
-    assert rows["ball3"]["critical_height_m"]["measured"] == pytest.approx(0.0793)  # sample_data value
+    assert rows["ball3"]["critical_height_m"]["measured"] == pytest.approx(0.0863)  # sample_data value
 
 
 def test_report_json_is_a_parameter_set_for_predict(sample):

@@ -1,0 +1,133 @@
+"""How long ``rebound fit`` takes on the sample campaign, and where the time goes.
+
+    .venv/bin/python benchmarks/fit_speed.py [--repeats 5] [--bootstrap 1000]
+
+Prints two tables:
+
+1. **stages**, in one process and drawing the figures serially (the plain library path
+   ``run_fit(..., parallel_plots=False)``): the imports (``reboundfit.cli.app``, lmfit with scipy,
+   ``matplotlib.pyplot``), reading the CSVs, the paper's procedure, the joint fit, the figures, and
+   writing the reports;
+2. **whole commands**, wall clock of fresh processes (median and best of ``--repeats``): the bare
+   import of the dependencies (``python -c "import lmfit, matplotlib.pyplot, pandas"``), and
+   ``rebound fit sample_data/synthetic_paper_campaign/*.csv`` with figures (the default: figures drawn
+   by a forked worker that overlaps the joint fit), with the figures drawn serially
+   (``REBOUNDFIT_PLOT_WORKERS=0``), without figures, and with ``--bootstrap N``.
+
+Targets (issue 3): the whole command within 1.5x the bare import; ``--bootstrap 1000`` adding < 2 s.
+Other processes on the machine inflate every number; the load average is printed with the tables.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
+PY = sys.executable
+
+STAGES = r"""
+import sys, time, json
+t0 = time.perf_counter()
+import reboundfit.cli.app
+t1 = time.perf_counter()
+import lmfit
+t2 = time.perf_counter()
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot
+t3 = time.perf_counter()
+from reboundfit.fit import run_fit
+r = run_fit(sys.argv[1:-1], sys.argv[-1], force=True, parallel_plots=False)
+print(json.dumps({"import reboundfit + typer": t1 - t0, "import lmfit (+ scipy)": t2 - t1,
+                  "import matplotlib.pyplot": t3 - t2, **r.timings}))
+"""
+
+
+def wall(cmd: list[str], env: dict[str, str] | None = None) -> float:
+    t = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    dt = time.perf_counter() - t
+    if r.returncode != 0:
+        raise SystemExit(f"failed: {' '.join(cmd)}\n{r.stderr}")
+    return dt
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--bootstrap", type=int, default=1000)
+    args = ap.parse_args()
+    tmp = Path(tempfile.mkdtemp(prefix="fit-speed-"))
+    out = str(tmp / "rebound-report")
+    try:
+        import json
+
+        stages = [
+            json.loads(
+                subprocess.run([PY, "-c", STAGES, *SAMPLE, out], capture_output=True, text=True, check=True).stdout
+            )
+            for _ in range(max(3, args.repeats // 2))
+        ]
+        print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}   cpus: {os.cpu_count()}")
+        print()
+        print("stages (one process, figures drawn serially; best of", len(stages), "runs)")
+        print(f"  {'stage':<28} {'seconds':>8}")
+        total = 0.0
+        for key in stages[0]:
+            best = min(s[key] for s in stages)
+            total += best
+            print(f"  {key:<28} {best:8.3f}")
+        print(f"  {'sum':<28} {total:8.3f}")
+        print()
+
+        rebound = [PY, "-m", "reboundfit", "fit", *SAMPLE, "--out", out, "--force"]
+        serial_env = {**os.environ, "REBOUNDFIT_PLOT_WORKERS": "0"}
+        rows = [
+            (
+                'python -c "import lmfit, matplotlib.pyplot, pandas"',
+                [PY, "-c", "import lmfit, matplotlib.pyplot, pandas"],
+                None,
+            ),
+            ("rebound fit (figures, default)", rebound, None),
+            ("rebound fit (figures serial)", rebound, serial_env),
+            ("rebound fit --no-plots", [*rebound, "--no-plots"], None),
+            (f"rebound fit --bootstrap {args.bootstrap}", [*rebound, "--bootstrap", str(args.bootstrap)], None),
+        ]
+        results: dict[str, tuple[float, float]] = {}
+        for _ in range(args.repeats):  # interleaved, so that load changes hit every row alike
+            for label, cmd, env in rows:
+                results.setdefault(label, [])  # type: ignore[arg-type]
+                results[label].append(wall(cmd, env))  # type: ignore[attr-defined]
+        bare = statistics.median(results[rows[0][0]])  # type: ignore[arg-type]
+        print(f"whole commands (wall clock, {args.repeats} interleaved runs; sample: {len(SAMPLE)} CSV files)")
+        print(f"  {'command':<52} {'median':>7} {'best':>7} {'/ bare':>7}")
+        for label, _cmd, _env in rows:
+            ts = results[label]
+            med = statistics.median(ts)  # type: ignore[arg-type]
+            print(f"  {label:<52} {med:7.2f} {min(ts):7.2f} {med / bare:7.2f}")  # type: ignore[type-var]
+        fit = statistics.median(results[rows[1][0]])  # type: ignore[arg-type]
+        boot = statistics.median(results[rows[4][0]])  # type: ignore[arg-type]
+        print()
+        print(
+            f"target 1: rebound fit / bare import = {fit / bare:.2f} (target <= 1.5): "
+            f"{'met' if fit / bare <= 1.5 else 'MISSED'}"
+        )
+        print(
+            f"target 2: --bootstrap {args.bootstrap} adds {boot - fit:.2f} s (target < 2 s): "
+            f"{'met' if boot - fit < 2 else 'MISSED'}"
+        )
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
