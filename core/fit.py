@@ -244,7 +244,17 @@ def _joint(
     progress: Callable[[int], None] | None,
 ) -> tuple[dict[str, Any] | None, str | None]:
     """Run analysis B; ``(to_dict(), None)``, or ``(None, reason)`` when nothing could be fitted."""
-    from reboundfit.jointfit import fit_joint
+    import gc
+
+    # Importing lmfit and scipy builds some 10^5 objects; the cyclic collector scanning them over and
+    # over while they load costs ~0.08 s and finds nothing to free.
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        from reboundfit.jointfit import fit_joint
+    finally:
+        if enabled:
+            gc.enable()
 
     intervals = "bootstrap" if bootstrap > 0 else "profile"
     try:

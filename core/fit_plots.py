@@ -808,7 +808,7 @@ def _fig67(ctx: _Context, key: str) -> Builder:
             hc = indenter_critical_height(Indenter("model", d, m), ctx.pset)
             y = np.asarray(rebound_height(grid, hc, ctx.pset.alpha0, ctx.pset.n)) / grid
             ax.plot(grid * 1e3, np.where(y > 0, y, np.nan), "-", color="0.72", lw=0.9, zorder=1)
-            if hc * 1.6 < grid[-10]:
+            if y[-1] > 0.03:
                 lab = f"M = {m * 1e3:.3g} g" if key == "diameter" else f"D = {d * 1e3:.3g} mm"
                 ax.annotate(
                     lab,
@@ -947,7 +947,9 @@ def _residuals(ctx: _Context) -> Builder:
         ax.text(0.5, 0.5, "no master curve", ha="center", transform=ax.transAxes)
     ax = axes[0]
     ax.set_xscale("log")
-    _log_ticks(ax.xaxis)
+    h = ctx.camp.drops.drop_height
+    wide = h.size > 0 and h.max() / h.min() > 150  # more than ~2 decades in a narrow panel: label decades only
+    _log_ticks(ax.xaxis, subs=(1.0,) if wide else (1.0, 2.0, 5.0))
     for yy in (-2, 2):
         ax.axhline(yy, color="0.5", ls=":", lw=0.8)
     ax.axhline(0, color="0.3", lw=0.6)

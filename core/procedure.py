@@ -2,8 +2,9 @@
 
 The steps follow the paper's "Experimental results and discussion":
 
-1. **α0** from the talc runs (the rectilinear curve II of Fig 4): the mean of h'/h over every talc
-   drop that bounced, with the standard error of that mean.
+1. **α0** from the talc runs (the rectilinear curve II of Fig 4): ``α0 = Σh'/Σh`` over every talc
+   drop that bounced (each h'/h weighted by its h, which keeps low drops with few-mm rebounds from
+   dominating), with a standard error from the scatter.
 2. **⟨k·w⟩ from Eq 17** for each indenter with a measured critical height: Eq 17 solved for kw in log
    space, ``ln kw = (6−3n)/10·ln h_c − ln A(kw=1) + ln B``, with α0 from step 1 and an *assumed* n.
    The paper used n = 0.55 from its earlier rolling experiments (ref. 28) to draw its curves, so the
@@ -23,14 +24,15 @@ The steps follow the paper's "Experimental results and discussion":
 
 Every quantity that cannot be computed from the data (no talc runs, a single indenter, projectiles
 only, ...) is returned as ``None`` with a note saying why and what is missing; nothing raises.
-Regressions are ordinary least squares in numpy (no scipy import).  Standard errors: of the mean
+Regressions are ordinary least squares in numpy (no scipy import).  Standard errors: from the scatter
 for α0; for ⟨k·w⟩ the indenters' scatter combined with α0's error (common to all of them, through
 Eq 17's B ∝ α0^((8−n)/10)); for ψ the regression's; for β the regression's combined with α0's
 (refitting the master curve at α0 ± its standard error), since every ordinate (α0 h − h')/h_c
 depends on α0.  The paper propagates neither.  In 200 simulated campaigns like the sample
 (``reboundfit.synthetic.synthetic_campaign(repeats=2)``, seeds 0-199) the ±2 stderr intervals held the
-truth in 93.5 % (β) and 92.5 % (⟨k·w⟩) of the trials, but only 82 % for ψ: Table I's balls are
-similar only to about 2 %, which biases ψ (−2.28 instead of −2.30 for n = 0.55, even without noise).
+truth in 88 % (α0), 91.5 % (⟨k·w⟩) and 90 % (β) of the trials, but only 82.5 % for ψ: Table I's
+balls are similar only to about 2 %, which biases ψ (−2.28 instead of −2.30 for n = 0.55, even
+without noise).
 """
 
 from __future__ import annotations
@@ -227,10 +229,19 @@ def paper_procedure(
         alpha0 = UNDEFINED
         notes.append("α0 undefined: no talc runs (needed for α0, ⟨k·w⟩ and the master curve β)")
     else:
-        se = float(ratios.std(ddof=1) / math.sqrt(ratios.size)) if ratios.size > 1 else None
-        if se is None:
+        # The talc line of Fig 4 (curve II) as α0 = Σh'/Σh: each h'/h weighted by its h.  The plain mean
+        # of h'/h is thrown off by low drops, whose few-mm rebounds carry a large relative error; the
+        # least-squares slope through the origin over-weights the highest drops.  Standard error from
+        # the scatter (a sandwich estimate, valid whatever the error model).
+        h, hp = talc.drop_height[bounced], talc.rebound_height[bounced]
+        slope = float(hp.sum() / h.sum())
+        se = None
+        if ratios.size > 1:
+            n_t = ratios.size
+            se = math.sqrt(n_t / (n_t - 1) * float(((hp - slope * h) ** 2).sum())) / float(h.sum())
+        else:
             notes.append("α0 from a single talc drop: no standard error")
-        alpha0 = Estimate(float(ratios.mean()), se)
+        alpha0 = Estimate(min(slope, 1.0), se)
     a0 = alpha0.value
 
     # Measured critical heights: geometric mean per indenter.

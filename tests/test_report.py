@@ -258,3 +258,48 @@ def test_a_dead_figure_worker_is_replaced_by_drawing_in_the_parent(tmp_path):
     assert "fig4_rebound" in figs and "fig8_master_curve" in figs
     check_figures(tmp_path / "figs", [n for n in FIGURES if n in figs])
     assert np.all([Path(p).exists() for ps in figs.values() for p in ps])
+
+
+def test_heights_spanning_four_decades(tmp_path):
+    heights = tuple(np.geomspace(1e-3, 10.0, 13))  # 1 mm to 10 m
+    c = synthetic_campaign(
+        indenters=("ball1", "ball6", "projectile4"),
+        clean_heights=heights,
+        max_height=10.0,
+        talc_heights=(1e-3, 0.1, 10.0),
+        seed=7,
+    )
+    r = run_fit(write_csv(c, tmp_path / "in"), tmp_path / "out")
+    assert r.joint["success"]
+    assert r.procedure.beta.value == pytest.approx(0.565, abs=0.05)
+    assert set(r.figures) >= {"fig4_rebound", "fig5_critical_height", "fig8_master_curve", "residuals"}
+    check_figures(tmp_path / "out" / "figures", list(r.figures))
+
+
+def test_a_joint_fit_that_did_not_converge_is_reported_not_crashed(sample, tmp_path):
+    """Every stderr, interval and correlation of the joint fit may be None (lmfit guards): the report says so."""
+    import copy
+
+    from reboundfit.report import format_summary, render_markdown, report_dict
+
+    result, _out, _rep = sample
+    failed = copy.copy(result)
+    joint = copy.deepcopy(result.joint)
+    joint.update(
+        success=False,
+        message="maximum number of function evaluations exceeded",
+        correlation=None,
+        free_hc=None,
+        chi2_red=None,
+    )
+    for p in joint["parameters"].values():
+        p.update(stderr=None, ci_low=None, ci_high=None)
+    for i in joint["indenters"]:
+        i["critical_height_fitted_stderr_m"] = None
+    failed.joint = joint
+    rep = report_dict(failed)
+    json.dumps(rep, allow_nan=False)
+    assert rep["alpha0"]["stderr"] is None and rep["alpha0"]["value"] is not None
+    assert any("did not succeed" in w and "maximum number" in w for w in rep["warnings"])
+    assert "NOT converged" in format_summary(failed)
+    assert "success: False" in render_markdown(failed, rep)
