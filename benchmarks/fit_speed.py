@@ -108,23 +108,26 @@ def main() -> None:
                 results.setdefault(label, [])  # type: ignore[arg-type]
                 results[label].append(wall(cmd, env))  # type: ignore[attr-defined]
         bare = statistics.median(results[rows[0][0]])  # type: ignore[arg-type]
+        bare_best = min(results[rows[0][0]])  # type: ignore[type-var]
         print(f"whole commands (wall clock, {args.repeats} interleaved runs; sample: {len(SAMPLE)} CSV files)")
-        print(f"  {'command':<52} {'median':>7} {'best':>7} {'/ bare':>7}")
+        print(f"  {'command':<52} {'median':>7} {'best':>7} {'ratio':>7} {'ratio':>7}")
+        print(f"  {'':<52} {'':>7} {'':>7} {'median':>7} {'best':>7}")
         for label, _cmd, _env in rows:
             ts = results[label]
             med = statistics.median(ts)  # type: ignore[arg-type]
-            print(f"  {label:<52} {med:7.2f} {min(ts):7.2f} {med / bare:7.2f}")  # type: ignore[type-var]
+            best = min(ts)  # type: ignore[type-var]
+            print(f"  {label:<52} {med:7.2f} {best:7.2f} {med / bare:7.2f} {best / bare_best:7.2f}")
         fit = statistics.median(results[rows[1][0]])  # type: ignore[arg-type]
+        fit_best = min(results[rows[1][0]])  # type: ignore[type-var]
         boot = statistics.median(results[rows[4][0]])  # type: ignore[arg-type]
+        boot_best = min(results[rows[4][0]])  # type: ignore[type-var]
+        print(f"  load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
         print()
-        print(
-            f"target 1: rebound fit / bare import = {fit / bare:.2f} (target <= 1.5): "
-            f"{'met' if fit / bare <= 1.5 else 'MISSED'}"
-        )
-        print(
-            f"target 2: --bootstrap {args.bootstrap} adds {boot - fit:.2f} s (target < 2 s): "
-            f"{'met' if boot - fit < 2 else 'MISSED'}"
-        )
+        for what, a, b in (("median", fit / bare, boot - fit), ("best", fit_best / bare_best, boot_best - fit_best)):
+            print(
+                f"{what:>6}: rebound fit / bare import = {a:.2f} (target <= 1.5: {'met' if a <= 1.5 else 'MISSED'}); "
+                f"--bootstrap {args.bootstrap} adds {b:.2f} s (target < 2 s: {'met' if b < 2 else 'MISSED'})"
+            )
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

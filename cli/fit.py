@@ -21,7 +21,9 @@ def register(app: typer.Typer) -> None:
 
 @user_errors
 def fit_cmd(
-    files: list[Path] = typer.Argument(..., help="Campaign CSV files: drops, and optionally critical heights."),
+    files: list[Path] = typer.Argument(
+        ..., metavar="CSV...", help="Campaign CSV files: drops, and optionally critical heights."
+    ),
     out: Path = typer.Option(Path("rebound-report"), "--out", help="Output folder (report.md, report.json, figures)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing non-empty --out folder."),
     json_out: bool = typer.Option(False, "--json", help="Print the result object (SI) to stdout."),

@@ -406,14 +406,13 @@ class _Context:
     """Data shared by the figures; :meth:`attach` adds the joint fit."""
 
     def __init__(self, result: FitResult) -> None:
-        from reboundfit.catalog import CATALOG
         from reboundfit.plotting import pyplot
+        from reboundfit.report import indenter_order
 
         self.plt = pyplot()
         self.camp = result.campaign
         self.proc = result.procedure
-        order = list(CATALOG)
-        self.names = sorted(self.camp.indenters, key=lambda n: (order.index(n) if n in order else 99, n))
+        self.names = indenter_order(self.camp.indenters)
         self.color = {n: _PALETTE[i % len(_PALETTE)] for i, n in enumerate(self.names)}
         self.marker = {n: _MARKERS[i % len(_MARKERS)] for i, n in enumerate(self.names)}
         crit = self.camp.critical

@@ -82,7 +82,7 @@ def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
     free = (joint.get("free_hc") or {}).get("critical_heights") or {}
     pset = result.joint_parameter_set()
     rows = []
-    for name in sorted(camp.indenters, key=_indenter_order):
+    for name in indenter_order(camp.indenters):
         ind = camp.indenters[name]
         hc_meas = camp.critical.critical_height[camp.critical.indenter == name]
         d = camp.drops.select(camp.drops.indenter == name)
@@ -453,8 +453,16 @@ def _mm(value: Any, stderr: Any = None) -> str:
     return format_pm(value, stderr, 1e3)
 
 
-def _indenter_order(name: str) -> tuple[int, str]:
+def indenter_order(indenters: dict[str, Any]) -> list[str]:
+    """Names in report order: Table I's first (in its order), then the others by diameter, mass, name."""
     from reboundfit.catalog import CATALOG
 
     order = list(CATALOG)
-    return (order.index(name), name) if name in order else (len(order), name)
+
+    def key(name: str) -> tuple[int, float, float, str]:
+        if name in order:
+            return (order.index(name), 0.0, 0.0, name)
+        ind = indenters[name]
+        return (len(order), ind.diameter, ind.mass, name)
+
+    return sorted(indenters, key=key)
