@@ -162,13 +162,13 @@ def run_fit(
     kk = float(v.positive("k", k))
     if not isinstance(bootstrap, int) or bootstrap < 0:
         raise ReboundError(f"--bootstrap must be a whole number >= 0, got {bootstrap}")
-    if out is not None:
-        check_output_dir(out, force)  # refuse early, before any work
     timings: dict[str, float] = {}
     t = time.perf_counter()
     warnings: list[str] = []
     campaign = read_campaign(list(paths), warnings=warnings)
     timings["read"] = time.perf_counter() - t
+    if out is not None:
+        check_output_dir(out, force)  # refuse before the fit, after the (cheap) input checks
 
     t = time.perf_counter()
     procedure = paper_procedure(campaign, young_modulus=E, poisson=nu, k=kk, n_assumed=n_assumed)
