@@ -407,6 +407,7 @@ class _Context:
 
     def __init__(self, result: FitResult) -> None:
         from reboundfit.plotting import pyplot
+        from reboundfit.procedure import geometric_mean
         from reboundfit.report import indenter_order
 
         self.plt = pyplot()
@@ -416,9 +417,7 @@ class _Context:
         self.color = {n: _PALETTE[i % len(_PALETTE)] for i, n in enumerate(self.names)}
         self.marker = {n: _MARKERS[i % len(_MARKERS)] for i, n in enumerate(self.names)}
         crit = self.camp.critical
-        self.hc_meas = {
-            n: float(np.exp(np.log(crit.critical_height[crit.indenter == n]).mean())) for n in set(crit.indenter)
-        }
+        self.hc_meas = {n: geometric_mean(crit.critical_height[crit.indenter == n]) for n in set(crit.indenter)}
         self.attach(result)
 
     def attach(self, result: FitResult) -> None:

@@ -249,7 +249,7 @@ def paper_procedure(
     measured: dict[str, tuple[float, int]] = {}
     for name in sorted(set(crit.indenter)):
         hc = crit.critical_height[crit.indenter == name]
-        measured[name] = (float(np.exp(np.log(hc).mean())), int(hc.size))
+        measured[name] = (geometric_mean(hc), int(hc.size))
     if not measured:
         notes.append(
             "no measured critical heights: ⟨k·w⟩, ψ and β of the procedure are undefined "
@@ -430,6 +430,12 @@ def similar_balls(
                 )
     members.sort(key=lambda n: indenters[n].diameter)
     return members, excluded
+
+
+def geometric_mean(values: np.ndarray) -> float:
+    """Geometric mean of positive values (the value itself for one: no rounding through exp(log))."""
+    v = np.asarray(values, dtype=float)
+    return float(v[0]) if v.size == 1 else float(np.exp(np.log(v).mean()))
 
 
 def _kw_from_hc(

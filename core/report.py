@@ -76,6 +76,8 @@ def report_dict(result: FitResult) -> dict[str, Any]:
 
 def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
     """Per indenter: size, mass, counts and critical heights (measured / procedure / fitted / free)."""
+    from reboundfit.procedure import geometric_mean
+
     camp = result.campaign
     joint = result.joint or {}
     by_joint = {d.get("indenter"): d for d in (joint.get("indenters") or [])}
@@ -103,7 +105,7 @@ def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
                 "n_clean": int(clean.sum()),
                 "n_stuck": int((clean & d.stuck).sum()),
                 "critical_height_m": {
-                    "measured": float(np.exp(np.log(hc_meas).mean())) if hc_meas.size else None,
+                    "measured": geometric_mean(hc_meas) if hc_meas.size else None,
                     "measured_all": [float(x) for x in hc_meas],
                     "procedure": result.procedure.critical_heights.get(name),
                     "fitted": _num(fitted),
