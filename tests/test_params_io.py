@@ -78,7 +78,11 @@ def test_missing_and_binary_files(tmp_path):
 def test_crack_speed_inverts_the_drag_law(speed, n, k):
     w = 0.024
     g = kinetics.driving_energy(speed, w, k, n)
-    assert kinetics.crack_speed(g, w, k, n) == pytest.approx(speed, rel=1e-8)
+    # Recovering V from G subtracts w from G: the excess k V^n carries a relative rounding error of
+    # about eps/(k V^n), which the 1/n power passes on to V divided by n.
+    drag = k * speed**n
+    tol = 1e-10 + 4 * np.finfo(float).eps * (1 + drag) / drag / n
+    assert kinetics.crack_speed(g, w, k, n) == pytest.approx(speed, rel=tol)
 
 
 def test_crack_is_pinned_below_w_and_finite_at_extremes():
