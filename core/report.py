@@ -251,7 +251,7 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
     if joint:
         L += ["", "### Joint fit", ""]
         L.append(
-            f"success: {joint.get('success')}; {joint.get('message', '')}. Fitted: "
+            f"success: {joint.get('success')}; {str(joint.get('message', '')).rstrip('.')}. Fitted: "
             f"{', '.join(joint.get('fitted') or []) or 'nothing'}. χ²_red = {_g(joint.get('chi2_red'))} "
             f"(χ² = {_g(joint.get('chi2'))}, {joint.get('ndata')} data, {joint.get('nvarys')} free parameters); "
             f"AIC = {_g(joint.get('aic'))}, BIC = {_g(joint.get('bic'))}."

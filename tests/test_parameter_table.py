@@ -1,6 +1,7 @@
 """One table of parameter names and units: every parameter the package exposes is checked against it."""
 
 import inspect
+from pathlib import Path
 
 import pytest
 
@@ -54,3 +55,30 @@ def test_parameter_set_serialises_every_field_with_the_table_unit():
 def test_symbols_and_descriptions_are_present():
     for info in PARAMETERS.values():
         assert info.symbol and info.description and info.unit
+
+
+SAMPLE = sorted((Path(__file__).resolve().parents[1] / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
+
+
+def test_joint_fit_parameters_carry_the_table_units():
+    from reboundfit.jointfit import fit_joint
+    from reboundfit.synthetic import sample_like_campaign
+
+    d = fit_joint(
+        sample_like_campaign(),
+        young_modulus=PAPER.young_modulus,
+        poisson=PAPER.poisson,
+        k=PAPER.k,
+        intervals="covariance",
+    ).to_dict()
+    for name in ("alpha0", "n", "kw", "w", "beta", "psi"):
+        assert d["parameters"][name]["unit"] == PARAMETERS[name].unit, name
+
+
+def test_fit_report_json_carries_the_table_units():
+    from reboundfit.fit import run_fit
+
+    rep = run_fit(SAMPLE, out=None, plots=False).to_dict()
+    for name in ("alpha0", "n", "kw", "w", "beta", "psi", "n_from_psi", "n_from_beta", "young_modulus", "poisson", "k"):
+        table_name = "n" if name.startswith("n_from") else name
+        assert rep[name]["unit"] == PARAMETERS[table_name].unit, name
