@@ -45,19 +45,9 @@ def user_errors(func: F) -> F:
 
 def print_json(obj: Any) -> None:
     """Print ``obj`` as JSON on stdout (no NaN: non-finite floats become null)."""
-    typer.echo(json.dumps(_finite(obj), indent=2, ensure_ascii=False))
+    from reboundfit.jsonsafe import json_safe
 
-
-def _finite(obj: Any) -> Any:
-    import math
-
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
+    typer.echo(json.dumps(json_safe(obj), indent=2, ensure_ascii=False))
 
 
 def refuse_overwrite(path: Path, force: bool) -> None:

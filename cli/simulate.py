@@ -62,6 +62,7 @@ def write_outputs(result, out: Path, force: bool, scene_file: Path, plots: bool 
     import json
     import shutil
 
+    from reboundfit.jsonsafe import json_safe
     from reboundfit.outputs import atomic_output_dir
     from reboundfit.simulate import (
         timeseries_figure,
@@ -80,7 +81,7 @@ def write_outputs(result, out: Path, force: bool, scene_file: Path, plots: bool 
         shutil.copyfile(scene_file, tmp / "scene.toml")
         names.append("scene.toml")
         (tmp / "simulation.json").write_text(
-            json.dumps(_finite(result.to_dict()), indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
+            json.dumps(json_safe(result.to_dict()), indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
         )
         names.append("simulation.json")
         if result.series is not None:
@@ -99,18 +100,6 @@ def write_outputs(result, out: Path, force: bool, scene_file: Path, plots: bool 
                 ):
                     names.append(p.name)
     return [out / n for n in names]
-
-
-def _finite(obj):
-    import math
-
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    return obj
 
 
 def format_result(result) -> str:

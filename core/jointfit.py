@@ -52,6 +52,7 @@ from reboundfit import validate as v
 from reboundfit.campaign import Campaign
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 from reboundfit.errors import ReboundError
+from reboundfit.jsonsafe import finite_or_none, json_safe
 from reboundfit.likelihood import ErrorModel, Problem, build_problem, covariance, solve
 from reboundfit.params import PAPER, ParameterSet
 from reboundfit.units import PARAMETERS
@@ -71,34 +72,6 @@ LNHC_BOUNDS = (math.log(1e-7), math.log(1e4))
 N_STARTS = (0.25, 0.55, 0.9, 1.3)
 _Z95 = 1.959963984540054
 _REPORTED = ("alpha0", "n", "kw", "w", "beta", "psi")
-
-
-def _f(x: Any) -> float | None:
-    """A finite Python float, or None."""
-    if x is None:
-        return None
-    try:
-        y = float(x)
-    except (TypeError, ValueError):
-        return None
-    return y if math.isfinite(y) else None
-
-
-def _clean(obj: Any) -> Any:
-    """Recursively turn numpy scalars into Python ones and non-finite floats into None."""
-    if isinstance(obj, dict):
-        return {str(k): _clean(val) for k, val in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_clean(x) for x in obj]
-    if isinstance(obj, np.ndarray):
-        return [_clean(x) for x in obj.tolist()]
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return _f(obj)
-    return obj
 
 
 @dataclass
@@ -198,7 +171,7 @@ class JointFit:
             "material": {"young_modulus": self.young_modulus, "poisson": self.poisson, "k": self.k},
         }
         out.update(self.extra)
-        return _clean(out)
+        return json_safe(out)
 
 
 # ---------------------------------------------------------------------------- data inventory
@@ -758,7 +731,7 @@ def _bootstrap_all(campaign, prob, theta, vary, est, ci, nboot, seed, progress, 
             ci[j] = np.nan
             warnings.append(f"bootstrap interval of {THETA_NAMES[j]} not available (too few converged refits)")
         vals = np.exp(col) if j == 2 else col
-        std[THETA_NAMES[j]] = _f(np.std(vals, ddof=1)) if len(vals) > 1 else None
+        std[THETA_NAMES[j]] = finite_or_none(np.std(vals, ddof=1)) if len(vals) > 1 else None
     return {
         "resamples": int(nboot),
         "converged": int(conv.sum()),
@@ -772,7 +745,13 @@ def _parameters(theta, vary, fixed, se, ci, k, vary_kw) -> dict[str, dict[str, A
     out: dict[str, dict[str, Any]] = {}
 
     def entry(value, stderr, lo, hi, unit):
-        return {"value": _f(value), "stderr": _f(stderr), "ci_low": _f(lo), "ci_high": _f(hi), "unit": unit}
+        return {
+            "value": finite_or_none(value),
+            "stderr": finite_or_none(stderr),
+            "ci_low": finite_or_none(lo),
+            "ci_high": finite_or_none(hi),
+            "unit": unit,
+        }
 
     known = {
         "alpha0": bool(vary[0]) or "alpha0" in fixed,
@@ -829,9 +808,9 @@ def _per_indenter(campaign, inv, prob, theta, vary_kw, cov_full, est):
                 "indenter": str(src_arr_ind),
                 "source": str(src),
                 "row": int(rowno),
-                "drop_height_m": _f(h),
-                "value_m": _f(value),
-                "normalized": _f(norm),
+                "drop_height_m": finite_or_none(h),
+                "value_m": finite_or_none(value),
+                "normalized": finite_or_none(norm),
             }
         )
 
@@ -885,14 +864,16 @@ def _per_indenter(campaign, inv, prob, theta, vary_kw, cov_full, est):
                 "indenter": nm,
                 "diameter_m": campaign.indenters[nm].diameter,
                 "mass_kg": campaign.indenters[nm].mass,
-                "critical_height_fitted_m": _f(hc),
-                "critical_height_fitted_stderr_m": _f(se_hc),
-                "critical_height_measured_m": _f(float(np.exp(np.mean(np.log(meas))))) if len(meas) else None,
+                "critical_height_fitted_m": finite_or_none(hc),
+                "critical_height_fitted_stderr_m": finite_or_none(se_hc),
+                "critical_height_measured_m": finite_or_none(float(np.exp(np.mean(np.log(meas)))))
+                if len(meas)
+                else None,
                 "n_clean": inv.n_bounce[nm],
                 "n_stuck": inv.n_stuck[nm],
                 "n_talc": inv.n_talc[nm],
                 "n_critical": inv.n_crit[nm],
-                "residual_rms": _f(math.sqrt(float(np.mean(np.square(res))))) if res else None,
+                "residual_rms": finite_or_none(math.sqrt(float(np.mean(np.square(res))))) if res else None,
             }
         )
     return out, residuals
@@ -982,9 +963,11 @@ def _free_hc(
     for i, nm in enumerate(names):
         lh = thf[2 + i]
         hc = math.exp(lh)
-        crit_h[nm] = {"value": hc, "stderr": _f(hc * sef[2 + i]), "at_bound": bool(at_b[2 + i])}
-        implied[nm] = _f(math.exp(lh / e - (prob.p[i] + prob.q[i] * nf - (8.0 - nf) / 10.0 * math.log(a0f))))
-        pulls[nm] = _f((lh - lhc0[i]) / sef[2 + i]) if np.isfinite(sef[2 + i]) else None
+        crit_h[nm] = {"value": hc, "stderr": finite_or_none(hc * sef[2 + i]), "at_bound": bool(at_b[2 + i])}
+        implied[nm] = finite_or_none(
+            math.exp(lh / e - (prob.p[i] + prob.q[i] * nf - (8.0 - nf) / 10.0 * math.log(a0f)))
+        )
+        pulls[nm] = finite_or_none((lh - lhc0[i]) / sef[2 + i]) if np.isfinite(sef[2 + i]) else None
     lower_bounds = {}
     d = campaign.drops
     for nm in inv.stuck_only:
@@ -1005,8 +988,8 @@ def _free_hc(
         "delta_bic": d_bic,
         "lr_pvalue": p_lr,
         "lr_dof": ddof,
-        "alpha0": _f(a0f),
-        "n": _f(nf) if n_free else None,
+        "alpha0": finite_or_none(a0f),
+        "n": finite_or_none(nf) if n_free else None,
         "critical_heights": crit_h,
         "critical_height_lower_bounds_m": lower_bounds,
         "kw_implied": implied,

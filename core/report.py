@@ -17,8 +17,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
+from reboundfit.jsonsafe import finite_or_none, json_safe
 from reboundfit.units import PARAMETERS
 
 if TYPE_CHECKING:
@@ -47,15 +46,15 @@ def report_dict(result: FitResult) -> dict[str, Any]:
     }
     for name in JOINT_NAMES:
         p = jp.get(name) or {}
-        if _num(p.get("value")) is None:
+        if finite_or_none(p.get("value")) is None:
             # null, not {"value": null}: load_parameters then falls back to the paper's value (and says so).
             out[name] = None
             continue
         out[name] = {
-            "value": _num(p.get("value")),
-            "stderr": _num(p.get("stderr")),
-            "ci_low": _num(p.get("ci_low")),
-            "ci_high": _num(p.get("ci_high")),
+            "value": finite_or_none(p.get("value")),
+            "stderr": finite_or_none(p.get("stderr")),
+            "ci_low": finite_or_none(p.get("ci_low")),
+            "ci_high": finite_or_none(p.get("ci_high")),
             "unit": PARAMETERS[name].unit,
             "source": "joint fit",
             "fitted": name in (joint.get("fitted") or []) if joint else False,
@@ -71,7 +70,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
     out["seed"] = result.seed
     out["figures"] = dict(result.figures)
     out["warnings"] = all_warnings(result)
-    return _finite(out)
+    return json_safe(out)
 
 
 def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
@@ -108,13 +107,13 @@ def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
                     "measured": geometric_mean(hc_meas) if hc_meas.size else None,
                     "measured_all": [float(x) for x in hc_meas],
                     "procedure": result.procedure.critical_heights.get(name),
-                    "fitted": _num(fitted),
-                    "fitted_stderr": _num(j.get("critical_height_fitted_stderr_m")),
-                    "free_fit": _num((free.get(name) or {}).get("value")),
-                    "free_fit_stderr": _num((free.get(name) or {}).get("stderr")),
+                    "fitted": finite_or_none(fitted),
+                    "fitted_stderr": finite_or_none(j.get("critical_height_fitted_stderr_m")),
+                    "free_fit": finite_or_none((free.get(name) or {}).get("value")),
+                    "free_fit_stderr": finite_or_none((free.get(name) or {}).get("stderr")),
                 },
-                "kw_procedure": _num((result.procedure.kw_by_indenter.get(name) or (None, None, None))[2]),
-                "residual_rms": _num(j.get("residual_rms")),
+                "kw_procedure": finite_or_none((result.procedure.kw_by_indenter.get(name) or (None, None, None))[2]),
+                "residual_rms": finite_or_none(j.get("residual_rms")),
             }
         )
     return rows
@@ -395,47 +394,19 @@ def format_summary(result: FitResult) -> str:
 # --------------------------------------------------------------------------- formatting
 
 
-def _num(x: Any) -> float | None:
-    if x is None or isinstance(x, bool):
-        return None
-    try:
-        f = float(x)
-    except (TypeError, ValueError):
-        return None
-    return f if math.isfinite(f) else None
-
-
-def _finite(obj: Any) -> Any:
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, np.floating):
-        return _finite(float(obj))
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, dict):
-        return {str(k): _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return [_finite(v) for v in obj.tolist()]
-    return obj
-
-
 def _g(x: Any, digits: int = 4) -> str:
-    x = _num(x)
+    x = finite_or_none(x)
     return "—" if x is None else f"{x:.{digits}g}"
 
 
 def _pct(x: Any) -> str:
-    x = _num(x)
+    x = finite_or_none(x)
     return "—" if x is None else f"{x:.0%}"
 
 
 def format_pm(value: Any, stderr: Any = None, scale: float = 1.0) -> str:
     """``value ± stderr`` rounded to the stderr's second significant digit."""
-    value, stderr = _num(value), _num(stderr)
+    value, stderr = finite_or_none(value), finite_or_none(stderr)
     if value is None:
         return "—"
     value *= scale
