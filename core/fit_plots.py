@@ -133,7 +133,7 @@ def _finish(
         if isinstance(fig, str):
             notes.append(f"{name} not drawn: {fig}")
             continue
-        figs[name] = [_save_one(ctx.plt, fig, folder / name, f) for f in formats]
+        figs[name] = [_save_one(fig, folder / name, f) for f in formats]
         ctx.plt.close(fig)
     return figs, notes
 
@@ -152,14 +152,11 @@ def _complete(ctx: _Context, entry: tuple[Builder | None, Any]) -> Any:
     return fig
 
 
-def _save_one(plt: Any, fig: Any, path: Path, fmt: str) -> Path:
-    """As :func:`reboundfit.plotting.save_figure` (no dates in the metadata), without a tight bbox."""
-    target = path.with_suffix(f".{fmt}")
-    suffix = target.suffix.lower()
-    meta = {"Date": None} if suffix in (".svg", ".pdf") else None
-    extra = {"pil_kwargs": {"compress_level": PNG_COMPRESS_LEVEL}} if suffix == ".png" else {}
-    with plt.rc_context({"savefig.bbox": "standard"}):
-        fig.savefig(target, metadata=meta, **extra)
+def _save_one(fig: Any, path: Path, fmt: str) -> Path:
+    """One file of a figure, without the tight bounding box (it costs an extra draw per file)."""
+    from reboundfit.plotting import save_figure
+
+    (target,) = save_figure(fig, path, [fmt], tight=False, png_compress_level=PNG_COMPRESS_LEVEL, close=False)
     return target
 
 
@@ -361,7 +358,7 @@ def _worker(preliminary: FitResult, receive: int, replies: list[int]) -> int:  #
                     if name not in done:
                         done[name] = _complete(ctx, staged[name])
                     if not isinstance(done[name], str):
-                        saved.append((name, _save_one(ctx.plt, done[name], Path(folder) / name, fmt)))
+                        saved.append((name, _save_one(done[name], Path(folder) / name, fmt)))
                 skipped = {n: f"{n} not drawn: {r}" for n, r in done.items() if isinstance(r, str)}
                 reply(replies[me], ("ok", saved, skipped))
             except Exception as exc:

@@ -39,18 +39,50 @@ def pyplot() -> Any:
     return plt
 
 
-def save_figure(fig: Any, path: str | Path, formats: Sequence[str] | None = None) -> list[Path]:
+def save_figure(
+    fig: Any,
+    path: str | Path,
+    formats: Sequence[str] | None = None,
+    *,
+    tight: bool = True,
+    png_compress_level: int | None = None,
+    close: bool = True,
+) -> list[Path]:
     """Save ``fig`` to ``path`` (its suffix), or to ``path`` with each of ``formats``.
 
     Metadata dates are dropped so that the same data give byte-identical SVGs.
+
+    Parameters
+    ----------
+    fig
+        A matplotlib figure.
+    path
+        Target file; with ``formats`` its suffix is replaced by each format.
+    formats
+        File formats such as ``("png", "svg")``.
+    tight
+        Crop to a tight bounding box (costs one more draw per file).
+    png_compress_level
+        zlib level for PNG files (``None``: matplotlib's default).
+    close
+        Close the figure afterwards.
     """
-    plt = pyplot()
+    import matplotlib.pyplot as plt
+
     p = Path(path)
     targets = [p] if formats is None else [p.with_suffix(f".{f}") for f in formats]
     for t in targets:
-        meta = {"Date": None} if t.suffix.lower() in (".svg", ".pdf") else {}
-        fig.savefig(t, metadata=meta or None)
-    plt.close(fig)
+        suffix = t.suffix.lower()
+        meta = {"Date": None} if suffix in (".svg", ".pdf") else None
+        extra = (
+            {"pil_kwargs": {"compress_level": png_compress_level}}
+            if suffix == ".png" and png_compress_level is not None
+            else {}
+        )
+        with plt.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
+            fig.savefig(t, metadata=meta, **extra)
+    if close:
+        plt.close(fig)
     return targets
 
 
