@@ -316,3 +316,16 @@ def test_critical_height_needs_adhesion():
 
     with pytest.raises(DomainError, match="adhesion"):
         dynamics.critical_height(model(alpha0=PAPER.alpha0))
+
+
+def test_dynamic_to_eq17_critical_height_ratio_is_the_same_for_every_indenter():
+    # The dynamics replace the paper's ⟨V⟩ = a_max/τ by the integrated crack kinetics: for n = 0.55 the
+    # ratio of critical heights is 0.643 (README), and the same for light, heavy, narrow and wide indenters,
+    # since both models scale alike with R and M.
+    ratios = []
+    for name in ("ball1", "ball6", "projectile4"):
+        ind = CATALOG[name]
+        hc = dynamics.critical_height(adhesive(ind, rtol=1e-9), tolerance=1e-6).critical_height
+        ratios.append(hc / indenter_critical_height(ind, PAPER))
+    assert ratios == pytest.approx([0.643] * 3, abs=0.002)
+    assert max(ratios) - min(ratios) < 0.002
