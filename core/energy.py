@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
-from reboundfit.impact import log_epsilon, log_theta
+from reboundfit.impact import log_epsilon, log_speed_coefficient
 
 
 def motor_work(
@@ -42,13 +42,10 @@ def log_gamma(
     ``W_drag = Γ h^β`` with ``Γ = π ε² kw (R (2g)^(1/2) / (εθ))^n`` and
     ``β = (4 + 3n)/10`` (Eqs 16, 23).
     """
-    r = v.positive("radius", radius)
-    a0 = v.resilience(alpha0)
     nn = v.exponent_n(n)
     kwv = v.positive("kw", kw)
-    c = v.positive("hertz_constant", hertz_constant)
-    le = log_epsilon(mass, r, elastic_constant, a0, g)
-    log_speed_coef = np.log(r) + 0.5 * np.log(2.0 * g) - le - log_theta(a0, c)
+    log_speed_coef = log_speed_coefficient(mass, radius, elastic_constant, alpha0, g, hertz_constant)
+    le = log_epsilon(mass, radius, elastic_constant, alpha0, g)
     return np.log(np.pi) + 2.0 * le + np.log(kwv) + nn * log_speed_coef
 
 

@@ -133,6 +133,25 @@ def impact_duration(
     return v.scalar_or_array(np.exp(lt + 2.0 * le - np.log(r) - 0.5 * np.log(2.0 * g) - 0.1 * np.log(h)))
 
 
+def log_speed_coefficient(
+    mass: ArrayLike,
+    radius: ArrayLike,
+    elastic_constant: ArrayLike,
+    alpha0: ArrayLike,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+) -> v.FloatArray:
+    """Natural log of the prefactor ``R (2g)^(1/2) / (εθ)`` of Eq 14 [ln m^(7/10) s^-1], validated.
+
+    ``⟨V⟩ = (R (2g)^(1/2)/(εθ)) h^(3/10)``; Eq 16 raises the same prefactor to the power n.
+    """
+    r = v.positive("radius", radius)
+    a0 = v.resilience(alpha0)
+    c = v.positive("hertz_constant", hertz_constant)
+    le = log_epsilon(mass, r, elastic_constant, a0, g)
+    return np.log(r) + 0.5 * np.log(2.0 * g) - le - log_theta(a0, c)
+
+
 def log_mean_crack_speed(
     drop_height: ArrayLike,
     mass: ArrayLike,
@@ -144,11 +163,7 @@ def log_mean_crack_speed(
 ) -> v.FloatArray:
     """Natural log of ⟨V⟩ (Eq 14), validated."""
     h = v.positive("drop_height", drop_height)
-    r = v.positive("radius", radius)
-    a0 = v.resilience(alpha0)
-    c = v.positive("hertz_constant", hertz_constant)
-    le = log_epsilon(mass, r, elastic_constant, a0, g)
-    return np.log(r) + 0.5 * np.log(2.0 * g) - le - log_theta(a0, c) + 0.3 * np.log(h)
+    return log_speed_coefficient(mass, radius, elastic_constant, alpha0, g, hertz_constant) + 0.3 * np.log(h)
 
 
 def mean_crack_speed(
