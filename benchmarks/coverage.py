@@ -1,7 +1,8 @@
 """Coverage of the joint fit's intervals on seeded synthetic campaigns (prints a table).
 
-The campaign is the one of ``tests/test_coverage.py`` (balls 2 and 4 and projectile 1 on the clean
-surface, six talc drops of ball 3), drawn from the paper's parameters with the default error model.
+The campaign is ``reboundfit.synthetic.coverage_campaign``, as in ``tests/test_coverage.py``: balls 2 and 4
+and projectile 1 on the clean surface, six talc drops of ball 3, drawn from the paper's parameters with the
+default error model.
 
     python benchmarks/coverage.py [--trials 200] [--bootstrap 200]
 """
@@ -13,21 +14,10 @@ import time
 
 from reboundfit.jointfit import fit_joint
 from reboundfit.params import PAPER
-from reboundfit.synthetic import synthetic_campaign
+from reboundfit.synthetic import coverage_campaign
 
 MATERIAL = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
 TRUTH = {"alpha0": PAPER.alpha0, "n": PAPER.n, "kw": PAPER.kw}
-
-
-def campaign(seed: int):
-    return synthetic_campaign(
-        PAPER,
-        ("ball2", "ball4", "projectile1"),
-        talc_indenters=("ball3",),
-        talc_heights=(0.03, 0.06, 0.12, 0.25, 0.5, 1.0),
-        clean_factors=(0.6, 0.9, 1.5, 2.5, 4.0, 7.0, 12.0),
-        seed=seed,
-    )
 
 
 def main() -> None:
@@ -47,7 +37,12 @@ def main() -> None:
         t0 = time.perf_counter()
         for seed in range(a.trials):
             fit = fit_joint(
-                campaign(seed), intervals=method, bootstrap=a.bootstrap, seed=seed, compare_free_hc=False, **MATERIAL
+                coverage_campaign(seed),
+                intervals=method,
+                bootstrap=a.bootstrap,
+                seed=seed,
+                compare_free_hc=False,
+                **MATERIAL,
             )
             for name, true in TRUTH.items():
                 if method == "covariance":

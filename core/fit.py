@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -174,42 +174,29 @@ def run_fit(
     procedure = paper_procedure(campaign, young_modulus=E, poisson=nu, k=kk, n_assumed=n_assumed)
     timings["procedure"] = time.perf_counter() - t
 
+    preliminary = FitResult(
+        files=[str(p) for p in paths],
+        campaign=campaign,
+        procedure=procedure,
+        joint=None,
+        joint_error=None,
+        young_modulus=E,
+        poisson=nu,
+        k=kk,
+        bootstrap=bootstrap,
+        seed=seed,
+    )
     workers = None
     if plots and out is not None:
         from reboundfit.fit_plots import FigureWorkers
 
-        preliminary = FitResult(
-            files=[str(p) for p in paths],
-            campaign=campaign,
-            procedure=procedure,
-            joint=None,
-            joint_error=None,
-            young_modulus=E,
-            poisson=nu,
-            k=kk,
-            bootstrap=bootstrap,
-            seed=seed,
-        )
         workers = FigureWorkers(preliminary, enabled=parallel_plots)
     try:
         t = time.perf_counter()
         joint, joint_error = _joint(campaign, E, nu, kk, bootstrap, seed, progress)
         timings["joint"] = time.perf_counter() - t
 
-        result = FitResult(
-            files=[str(p) for p in paths],
-            campaign=campaign,
-            procedure=procedure,
-            joint=joint,
-            joint_error=joint_error,
-            young_modulus=E,
-            poisson=nu,
-            k=kk,
-            bootstrap=bootstrap,
-            seed=seed,
-            warnings=warnings,
-            timings=timings,
-        )
+        result = replace(preliminary, joint=joint, joint_error=joint_error, warnings=warnings, timings=timings)
         if not result.something_fitted():
             why = "; ".join([*procedure.notes[:3], *([joint_error] if joint_error else [])])
             raise NothingFitted(f"nothing could be fitted from {', '.join(result.files)}: {why}")

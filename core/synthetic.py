@@ -163,3 +163,20 @@ def sample_like_campaign(seed: int = 20240601, errors: ErrorModel | None = None)
     """A campaign like the paper's, from its parameters: all ten Table I indenters on the
     clean surface below and above h_c, talc runs with balls 3 and 6, a measured h_c each."""
     return synthetic_campaign(PAPER, tuple(CATALOG), errors=errors, seed=seed)
+
+
+def coverage_campaign(seed: int, errors: ErrorModel | None = None) -> Campaign:
+    """The small campaign of the coverage checks (``tests/test_coverage.py``, ``benchmarks/coverage.py``).
+
+    Balls 2 and 4 and projectile 1 on the clean surface, seven drops each from 0.6 to 12 h_c, one
+    measured h_c each, and six talc drops of ball 3 from 3 cm to 1 m, from the paper's parameters.
+    """
+    return synthetic_campaign(
+        PAPER,
+        ("ball2", "ball4", "projectile1"),
+        talc_indenters=("ball3",),
+        talc_heights=(0.03, 0.06, 0.12, 0.25, 0.5, 1.0),
+        clean_factors=(0.6, 0.9, 1.5, 2.5, 4.0, 7.0, 12.0),
+        errors=errors,
+        seed=seed,
+    )

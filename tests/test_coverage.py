@@ -12,21 +12,14 @@ import pytest
 
 from reboundfit.jointfit import fit_joint
 from reboundfit.params import PAPER
-from reboundfit.synthetic import synthetic_campaign
+from reboundfit.synthetic import coverage_campaign
 
 MATERIAL = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
 TRUTH = {"alpha0": PAPER.alpha0, "n": PAPER.n, "kw": PAPER.kw}
 
 
 def trial(seed):
-    return synthetic_campaign(
-        PAPER,
-        ("ball2", "ball4", "projectile1"),
-        talc_indenters=("ball3",),
-        talc_heights=(0.03, 0.06, 0.12, 0.25, 0.5, 1.0),
-        clean_factors=(0.6, 0.9, 1.5, 2.5, 4.0, 7.0, 12.0),
-        seed=seed,
-    )
+    return coverage_campaign(seed)
 
 
 def test_two_sigma_intervals_cover_the_truth_in_200_trials():
