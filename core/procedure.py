@@ -345,6 +345,16 @@ def paper_procedure(
                     se_beta = math.hypot(se_beta, d_beta)
             beta = Estimate(fit[0], se_beta)
             icpt = Estimate(math.exp(fit[2]), None if fit[3] is None else math.exp(fit[2]) * fit[3])
+            spread = math.hypot(icpt.stderr or 0.0, alpha0.stderr or 0.0)
+            if spread > 0:
+                # Eq 25's intercept is α0 itself: a clear disagreement says the clean bounces and the talc
+                # runs do not follow one model (or one rubber).
+                gap = (icpt.value - a0) / spread
+                if abs(gap) > 3.0:
+                    notes.append(
+                        f"master curve: its intercept gives α0 = {icpt.value:.4g} ± {icpt.stderr:.2g}, "
+                        f"{abs(gap):.1f}σ from the talc runs' {a0:.4g} ± {alpha0.stderr:.2g} (Eq 25: they are equal)"
+                    )
             n_beta = _invert(n_from_beta, beta, lambda b: 10.0 / 3.0, "β", notes)
         else:
             notes.append("β undefined: fewer than two usable clean bounces at distinct h/h_c")

@@ -229,3 +229,32 @@ def test_interval_coverage_on_simulated_campaigns():
         kw_in.append(abs(r.kw.value - 35.15) < 2 * r.kw.stderr)
     assert np.mean(beta_in) >= 0.88
     assert np.mean(kw_in) >= 0.88
+
+
+def _jitter(c, rel=0.01):
+    """The same campaign with rebounds scaled by 1 ± rel alternately (a deterministic scatter)."""
+    d = c.drops
+    sign = np.where(np.arange(len(d)) % 2 == 0, 1.0, -1.0)
+    hp = np.minimum(d.rebound_height * (1 + rel * sign), d.drop_height)
+    return Campaign(Drops(d.indenter, d.surface, d.drop_height, hp, d.row, d.source), c.critical, c.indenters)
+
+
+def test_master_curve_intercept_disagreeing_with_talc_is_flagged():
+    consistent = paper_procedure(_jitter(campaign()))
+    assert not [n for n in consistent.notes if n.startswith("master curve:")]
+    # Clean bounces of a rubber with α0 = 0.55 but talc runs at 0.625: Eq 25's intercept is not the talc α0.
+    clean = campaign(params=PAPER.with_(alpha0=0.55), talc=())
+    talc = campaign(indenters=(), critical=False)
+    both = Campaign(
+        Drops(
+            *(
+                np.concatenate([getattr(clean.drops, f), getattr(talc.drops, f)])
+                for f in ("indenter", "surface", "drop_height", "rebound_height", "row", "source")
+            )
+        ),
+        clean.critical,
+        {**clean.indenters, **talc.indenters},
+    )
+    r = paper_procedure(_jitter(both))
+    flagged = [n for n in r.notes if n.startswith("master curve:")]
+    assert flagged and "talc" in flagged[0]
