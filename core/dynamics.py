@@ -133,36 +133,21 @@ def receding_rhs(sc: fx.ScaledContact):
     return rhs
 
 
-def _ev_turnaround(_t, state):
-    return state[1]
+def _crossing(index: int, direction: int):
+    """A terminal solve_ivp event: ``state[index]`` crosses 0 in ``direction``."""
+
+    def event(_t, state):
+        return state[index]
+
+    event.terminal = True  # type: ignore[attr-defined]
+    event.direction = direction  # type: ignore[attr-defined]
+    return event
 
 
-_ev_turnaround.terminal = True  # type: ignore[attr-defined]
-_ev_turnaround.direction = -1  # type: ignore[attr-defined]
-
-
-def _ev_stuck(_t, state):
-    return state[1]
-
-
-_ev_stuck.terminal = True  # type: ignore[attr-defined]
-_ev_stuck.direction = 1  # type: ignore[attr-defined]
-
-
-def _ev_hertz_separation(_t, state):
-    return state[0]
-
-
-_ev_hertz_separation.terminal = True  # type: ignore[attr-defined]
-_ev_hertz_separation.direction = -1  # type: ignore[attr-defined]
-
-
-def _ev_crack_separation(_t, state):
-    return state[2]
-
-
-_ev_crack_separation.terminal = True  # type: ignore[attr-defined]
-_ev_crack_separation.direction = -1  # type: ignore[attr-defined]
+_ev_turnaround = _crossing(1, -1)  # velocity reaches 0: maximum penetration
+_ev_stuck = _crossing(1, 1)  # the ball moves back in while still attached
+_ev_hertz_separation = _crossing(0, -1)  # penetration returns to 0
+_ev_crack_separation = _crossing(2, -1)  # the scaled contact radius α reaches 0
 
 
 # ----------------------------------------------------------------------------------------------
@@ -561,20 +546,8 @@ def simulate_drop(model: DropModel, drop_height: float, record: bool = False) ->
     return DropResult(drop_height, start + rise, v_in, contact, air)
 
 
-def _ev_ground(_t, state):
-    return state[0]
-
-
-_ev_ground.terminal = True  # type: ignore[attr-defined]
-_ev_ground.direction = -1  # type: ignore[attr-defined]
-
-
-def _ev_apex(_t, state):
-    return state[1]
-
-
-_ev_apex.terminal = True  # type: ignore[attr-defined]
-_ev_apex.direction = -1  # type: ignore[attr-defined]
+_ev_ground = _crossing(0, -1)  # the falling ball reaches the surface
+_ev_apex = _crossing(1, -1)  # the rising ball stops
 
 
 def fall_with_drag(drop_height: float, g: float, vt2: float, rtol: float = 1e-9, method: str = "auto") -> float:
