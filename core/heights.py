@@ -72,11 +72,7 @@ def rebound_height_energy(
     a0 = v.resilience(alpha0)
     nn = v.exponent_n(n)
     lg = log_gamma(m, radius, elastic_constant, a0, nn, kw, g, hertz_constant)
-    b = (4.0 + 3.0 * nn) / 10.0
-    # h'/(α0 h) = 1 − Γ h^(β−1)/(α0 M g): evaluate the ratio in log space.
-    log_frac = lg + (b - 1.0) * np.log(h) - np.log(a0 * m * g)
-    out = -a0 * h * np.expm1(np.minimum(log_frac, 0.0))
-    return v.scalar_or_array(np.where(log_frac < 0.0, out, 0.0))
+    return v.scalar_or_array(_rebound_from_log_gamma(h, m, lg, a0, (4.0 + 3.0 * nn) / 10.0, g))
 
 
 def master_curve(
@@ -131,6 +127,14 @@ def rebound_height_gamma(
     gam = v.positive("gamma", gamma)
     a0 = v.resilience(alpha0)
     b = np.asarray(beta_from_n(n))
-    log_frac = np.log(gam) + (b - 1.0) * np.log(h) - np.log(a0 * m * g)
+    return v.scalar_or_array(_rebound_from_log_gamma(h, m, np.log(gam), a0, b, g))
+
+
+def _rebound_from_log_gamma(
+    h: v.FloatArray, m: v.FloatArray, log_gamma_: ArrayLike, a0: v.FloatArray, beta: ArrayLike, g: float
+) -> v.FloatArray:
+    """h' [m] of Eqs 20/23 from ln Γ; arguments already validated, 0 where the ball sticks."""
+    # h'/(α0 h) = 1 − Γ h^(β−1)/(α0 M g): evaluate the ratio in log space.
+    log_frac = log_gamma_ + (beta - 1.0) * np.log(h) - np.log(a0 * m * g)
     out = -a0 * h * np.expm1(np.minimum(log_frac, 0.0))
-    return v.scalar_or_array(np.where(log_frac < 0.0, out, 0.0))
+    return np.where(log_frac < 0.0, out, 0.0)
