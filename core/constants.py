@@ -24,3 +24,6 @@ HERTZ_CONSTANTS: dict[str, float] = {
     "paper": HERTZ_CONSTANT_PAPER,
     "exact": HERTZ_CONSTANT_EXACT,
 }
+
+#: The standard normal 97.5 % quantile: a two-sided 95 % interval is ±Z95 standard errors.
+Z95 = 1.959963984540054

@@ -7,6 +7,9 @@ import numpy as np
 import pytest
 
 from reboundfit.analysis.jointfit import ErrorModel, fit_joint
+from reboundfit.analysis.likelihood import build_problem
+from reboundfit.analysis.solver import solve
+from reboundfit.analysis.uncertainty import CHI2_95, profile_interval
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.errors import ReboundError
@@ -248,3 +251,25 @@ def test_the_exact_hertz_constant_moves_kw_not_n():
     assert b.value("kw") / a.value("kw") == pytest.approx(expected, rel=1e-3)
     assert b.value("n") == pytest.approx(a.value("n"), abs=1e-6)
     assert b.value("alpha0") == pytest.approx(a.value("alpha0"), abs=1e-9)
+
+
+def test_profile_interval_ends_lie_on_the_95_percent_level():
+    # The Newton search stops where the profile rises by chi2_1(0.95) = 3.84, to well below a printed digit.
+
+    c = synthetic_campaign(PAPER, ("ball2", "ball5", "projectile3"), seed=3)
+    prob = build_problem(c, PAPER.elastic_constant, ErrorModel())
+    lo, hi = np.array([1e-3, 0.02, -18.0]), np.array([1.0, 1.9, 23.0])
+    vary = np.ones(3, dtype=bool)
+    fit = solve(prob, np.array([[0.6, 0.5, 3.5]]), vary, lo, hi)
+    theta, s_min = fit.theta[0], float(fit.objective[0])
+    for j, step in enumerate((0.003, 0.01, 0.01)):
+        low, high, s_best = profile_interval(prob, theta, s_min, j, vary, lo, hi, step)
+        assert s_best >= s_min - 1e-6
+        for end in (low, high):
+            inner = vary.copy()
+            inner[j] = False
+            th = theta.copy()
+            th[j] = end.value
+            prof = solve(prob, th[None, :], inner, lo, hi)
+            assert float(prof.objective[0]) - s_min == pytest.approx(CHI2_95, abs=1e-5)
+        assert low.value < theta[j] < high.value

@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import norm
 
-from reboundfit.analysis.likelihood import ErrorModel, build_problem, covariance, indenter_coefficients, solve
+from reboundfit.analysis.likelihood import ErrorModel, build_problem, indenter_coefficients
+from reboundfit.analysis.solver import covariance, solve
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
 from reboundfit.catalog import CATALOG
 from reboundfit.equations.critical import log_critical_height
@@ -169,3 +170,48 @@ def test_error_model_defaults_and_validation():
         ErrorModel(critical_rel=0)
     with pytest.raises(DomainError):
         ErrorModel(sigma_from="guess")
+
+
+@pytest.mark.parametrize("kind", ["shared", "free"])
+def test_compact_normal_equations_equal_the_dense_ones(kind):
+    # solve() never forms the (B, N, P) Jacobian: its Jᵀ W r and Jᵀ W J must be the dense ones.
+    prob = mixed_problem(kind)
+    rng = np.random.default_rng(2)
+    th = np.array([prob_theta(prob, rng) for _ in range(3)])
+    r, cj = prob.evaluate_compact(th)
+    jac = cj.dense()
+    for w in (None, rng.uniform(0.0, 3.0, r.shape)):
+        g, hess = cj.normal_equations(r, w)
+        ww = np.ones_like(r) if w is None else w
+        np.testing.assert_allclose(g, np.einsum("bn,bnp->bp", ww * r, jac), rtol=1e-10, atol=1e-12)
+        np.testing.assert_allclose(hess, np.einsum("bn,bnp,bnq->bpq", ww, jac, jac), rtol=1e-10, atol=1e-12)
+
+
+def prob_theta(prob, rng):
+    if prob.kind == "shared":
+        return THETA + rng.normal(0, [0.05, 0.1, 0.3])
+    return np.array([0.62, 0.55, *np.log(rng.uniform(0.01, 0.1, len(prob.names)))])
+
+
+def test_hard_case_censoring_far_from_threshold_is_exactly_zero_and_nan_still_rejects():
+    # log_ndtr is skipped beyond z = 38, where it is exactly -0: residual and derivative 0 bit for bit.
+    prob = mixed_problem()
+    z = np.array([[-3.0, 0.0, 5.0, 37.0, 38.0, 60.0, np.inf, np.nan]])
+    r, e = prob.censoring(z * prob.censor_scale, 1.0, True)
+    assert np.all(r[0, 4:7] == 0.0) and np.all(e[0, 4:7] == 0.0)
+    np.testing.assert_allclose(r[0, :4] ** 2, -2 * norm.logcdf(z[0, :4]), rtol=1e-10)
+    assert np.isnan(r[0, 7])  # a NaN residual is what rejects a trial step
+    bad = THETA.copy()
+    bad[0] = np.nan
+    assert np.isnan(prob.evaluate(bad[None, :], False)[0]).any()
+
+
+def test_thinned_problem_keeps_every_indenter_and_every_measured_hc():
+    c = synthetic_campaign(PAPER, ("ball2", "ball5", "projectile3"), repeats=5, seed=3)
+    prob = build_problem(c, K, ErrorModel())
+    thin = prob.thinned(4)
+    for ind_all, ind_thin in ((prob.bounce_ind, thin.bounce_ind), (prob.stuck_ind, thin.stuck_ind)):
+        for i in np.unique(ind_all):
+            assert np.sum(ind_thin == i) == -(-np.sum(ind_all == i) // 4)
+    assert len(thin.crit_lnhc) == len(prob.crit_lnhc)
+    assert thin.n_obs < prob.n_obs / 2

@@ -161,17 +161,15 @@ class _Model:
         return hp[: len(p.talc_h)], hp[len(p.talc_h) :]
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        from scipy.special import log_ndtr
-
         self.evaluations += 1
         p = self.prob
         lhc = np.log(self.critical_heights(theta))[None, :]
         talc, clean = self.rebounds(theta)
         rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]
         if len(p.bounce_h):
-            rs.append(p._censor(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], None, -1.0, False, log_ndtr)[0][0])
+            rs.append(p.censoring(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], -1.0)[0][0])
         if len(p.stuck_h):
-            rs.append(p._censor(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], None, 1.0, False, log_ndtr)[0][0])
+            rs.append(p.censoring(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], 1.0)[0][0])
         if len(p.crit_lnhc):
             rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
         return np.concatenate(rs)

@@ -31,7 +31,8 @@ from reboundfit.analysis.error_model import (
     ErrorSettings,
     ml_sigma,
 )
-from reboundfit.analysis.likelihood import Problem, solve
+from reboundfit.analysis.likelihood import Problem
+from reboundfit.analysis.solver import solve
 from reboundfit.diagnostics import DiagnosticLog
 
 #: Rebound heights needed per estimated parameter (physics + σ), plus a margin, to estimate σ.

@@ -14,7 +14,8 @@ import numpy as np
 from reboundfit.analysis.joint_result import FreeHcComparison, FreeHeight
 from reboundfit.analysis.jointfit_results import Statistics
 from reboundfit.analysis.jointfit_setup import LNHC_BOUNDS, LOWER, UPPER, Inventory, ModelSetup
-from reboundfit.analysis.likelihood import Problem, build_problem, covariance, solve
+from reboundfit.analysis.likelihood import Problem, build_problem
+from reboundfit.analysis.solver import covariance, solve
 from reboundfit.campaign.data import Campaign
 from reboundfit.diagnostics import DiagnosticLog
 from reboundfit.jsonsafe import finite_or_none

@@ -195,10 +195,15 @@ def fit_joint(
         prob, campaign, sol, pl.vary, IntervalOptions(intervals, bootstrap, seed, progress), log, theta_bounds
     )
     t_int = time.perf_counter() - t0
-    # No stderr and no profile interval bounded on both sides inside the parameter's range: not identified.
+    # No stderr (or one wider than the parameter's whole range: a covariance singular but for rounding)
+    # and no profile interval bounded on both sides inside the range: not identified.
     bounded = np.isfinite(unc.ci).all(axis=1) & (unc.ci[:, 0] > theta_bounds[0]) & (unc.ci[:, 1] < theta_bounds[1])
-    unidentified = unc.est & ~np.isfinite(unc.se) & ~bounded if sol.success else np.zeros(3, dtype=bool)
+    no_se = ~(unc.se <= theta_bounds[1] - theta_bounds[0])
+    unidentified = unc.est & no_se & ~bounded if sol.success else np.zeros(3, dtype=bool)
     for j in np.flatnonzero(unidentified):
+        unc.se[j] = np.nan
+        unc.ci[j] = np.nan
+        unc.cov[j, :] = unc.cov[:, j] = np.nan
         log.add(
             "underdetermined",
             f"{THETA_NAMES[j]} cannot be identified by these data (its covariance is singular): reported as "

@@ -20,8 +20,10 @@ from reboundfit.analysis.error_estimate import ErrorEstimate, fit_errors, full_c
 from reboundfit.analysis.error_model import ErrorModel, ErrorSettings
 from reboundfit.analysis.joint_result import THETA_NAMES, BootstrapSummary
 from reboundfit.analysis.jointfit_setup import LOWER, UPPER
-from reboundfit.analysis.likelihood import Problem, covariance, solve
+from reboundfit.analysis.likelihood import Problem
+from reboundfit.analysis.solver import covariance, solve
 from reboundfit.analysis.uncertainty import bootstrap, percentile_interval, profile_interval, strata_of
+from reboundfit.constants import Z95
 from reboundfit.diagnostics import DiagnosticLog
 from reboundfit.jsonsafe import finite_or_none
 
@@ -29,8 +31,6 @@ if TYPE_CHECKING:
     from collections.abc import Callable
 
     from reboundfit.campaign.data import Campaign
-
-_Z95 = 1.959963984540054
 
 
 @dataclass
@@ -55,6 +55,11 @@ class Uncertainty:
     se: np.ndarray
     ci: np.ndarray  # 3×2
     bootstrap: BootstrapSummary | None = None
+
+
+#: Above this many observations the multi-start runs on every k-th observation of each indenter
+#: (about this many in all): the starts only pick the basin, and the whole campaign is solved from the best.
+MULTISTART_OBSERVATIONS = 20_000
 
 
 @dataclass(frozen=True)
@@ -84,7 +89,13 @@ def minimise(
     """
     max_iter = 200 if max_nfev is None else max(1, int(max_nfev))
     lo, hi = (LOWER, UPPER) if bounds is None else bounds
-    pre = solve(prob, starts, vary, lo, hi, max_iter=max_iter)
+    every = -(-prob.n_obs // MULTISTART_OBSERVATIONS)
+    if every > 1 and len(starts) > 1:
+        # A big campaign: the basin is picked on a thinned copy, then the whole campaign is solved from it.
+        pre = solve(prob.thinned(every), starts, vary, lo, hi, max_iter=max_iter)
+        pre = solve(prob, pre.theta[[int(np.argmin(pre.objective))]], vary, lo, hi, max_iter=max_iter)
+    else:
+        pre = solve(prob, starts, vary, lo, hi, max_iter=max_iter)
     ib = int(np.argmin(pre.objective))
     theta = pre.theta[ib].copy()
     lm_conv = bool(pre.converged[ib])
@@ -269,7 +280,7 @@ def uncertainty(
     if sol.success:
         for j in np.flatnonzero(est):
             if np.isfinite(se[j]):
-                out.ci[j] = theta[j] - _Z95 * se[j], theta[j] + _Z95 * se[j]
+                out.ci[j] = theta[j] - Z95 * se[j], theta[j] + Z95 * se[j]
         if opts.method == "profile" and est.any():
             _profile_all(prob, out, s_min, vary, log, inflate, lo, hi)
         elif opts.method == "bootstrap" and est.any():

@@ -32,7 +32,7 @@ zero).  The continuation is made linear in ``u = (1−β) ln(h_c/h)`` beyond
 
 Everything is vectorised over a *batch* of parameter vectors (shape ``(B, P)``)
 with analytic Jacobians, so that the bootstrap refits and the profile likelihood
-are cheap; :func:`solve` is a small batched Levenberg-Marquardt solver with
+are cheap; :func:`reboundfit.analysis.solver.solve` is a small batched Levenberg-Marquardt solver with
 box bounds.
 
 Two parametrisations share the residuals:
@@ -53,12 +53,15 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.analysis.error_model import ErrorModel
+from reboundfit.analysis.normal_equations import CompactJacobian, JacobianBlock
 from reboundfit.campaign.data import Campaign
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 from reboundfit.equations.exponents import critical_exponent
 
 #: Linear continuation of exp(u) beyond this u (see the module docstring).
 _U_MAX = 3.0
+#: z beyond which scipy's ``log_ndtr(z)`` is exactly −0 (its last non-zero value is at z ≈ 37.68).
+_Z_FAR = 38.0
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
@@ -190,20 +193,29 @@ class Problem:
 
         With ``unscaled`` (residuals only), the talc and clean blocks hold h' − model [m], not yet
         divided by σ(h'): a caller varying σ at fixed θ divides them itself (bit for bit the same).
+        The dense Jacobian is expanded from :meth:`evaluate_compact`'s factors (the solver never forms it).
+        """
+        r, cj = self.evaluate_compact(theta, derivatives=jacobian and not unscaled, unscaled=unscaled)
+        return r, None if cj is None else cj.dense()
+
+    def evaluate_compact(
+        self, theta: np.ndarray, derivatives: bool = True, *, unscaled: bool = False
+    ) -> tuple[np.ndarray, CompactJacobian | None]:
+        """Residuals ``(B, N)`` and their Jacobian as per-row factors (:class:`CompactJacobian`).
+
+        Every residual depends on θ through its indenter's ln h_c, α0 and n only, so its row of the
+        Jacobian is ``a·∂ln h_c/∂θ + b·e_n + c·e_α0``: three numbers a row instead of P.
 
         Evaluated under ``np.errstate(all="ignore")``: a non-finite value marks
-        a trial step as rejected by :func:`solve`, it never reaches a report.
+        a trial step as rejected by :func:`~reboundfit.analysis.solver.solve`, it never reaches a report.
         Each block is written into one preallocated array (no concatenation: at
-        10^5-10^6 observations every copy of the Jacobian costs milliseconds).
+        10^5-10^6 observations every copy costs milliseconds).
         """
-        from scipy.special import log_ndtr
-
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
-        bsz, npar = theta.shape
         nt, nb, ns, nc = len(self.talc_h), len(self.bounce_h), len(self.stuck_h), len(self.crit_lnhc)
-        r = np.empty((bsz, nt + 2 * nb + ns + nc))
-        jac = np.empty((bsz, r.shape[1], npar)) if jacobian and not unscaled else None
+        r = np.empty((theta.shape[0], nt + 2 * nb + ns + nc))
         sig_t, sig_b = (1.0, 1.0) if unscaled else (self.talc_sig, self.bounce_sig)
+        blocks: list[JacobianBlock] = []
         with np.errstate(all="ignore"):
             lhc, dlhc = self.log_critical_heights(theta)
             a0 = theta[:, 0:1]
@@ -211,9 +223,8 @@ class Problem:
             # talc: h' = α0 h
             if nt:
                 np.divide(self.talc_y - a0 * self.talc_h, sig_t, out=r[:, :nt])
-                if jac is not None:
-                    jac[:, :nt, :] = 0.0
-                    jac[:, :nt, 0] = -self.talc_h / self.talc_sig
+                if derivatives:
+                    blocks.append(JacobianBlock(slice(0, nt), c=np.broadcast_to(-self.talc_h / sig_t, (len(a0), nt))))
             # clean bounces: Eq 22, analytically continued below h_c
             if nb:
                 h = self.bounce_h
@@ -222,38 +233,32 @@ class Problem:
                 u = c * x
                 eu = np.exp(np.minimum(u, _U_MAX))
                 big = np.maximum(u - _U_MAX, 0.0)
-                ee = eu * (1.0 + big)
+                one_m = 1.0 - eu * (1.0 + big)
                 a0h = a0 * h
-                np.divide(self.bounce_y - a0h * (1.0 - ee), sig_b, out=r[:, nt : nt + nb])
-                jb = None
-                if jac is not None:
-                    jc = jac[:, nt : nt + nb, :]
-                    # dln h_c of each row gathered straight into its Jacobian rows (mode "wrap" = fancy indexing).
-                    np.take(dlhc, self.bounce_ind, axis=1, out=jc, mode="wrap")
-                    jb = jac[:, nt + nb : nt + 2 * nb, :]
-                    jb[...] = jc
-                    jc *= c[:, :, None]  # du
-                    jc[:, :, 1] += -0.3 * x
-                    np.multiply(-(a0h * eu)[:, :, None], jc, out=jc)  # dm
-                    jc[:, :, 0] += h * (1.0 - ee)
-                    np.negative(jc, out=jc)
-                    np.divide(jc, self.bounce_sig[None, :, None], out=jc)
+                np.divide(self.bounce_y - a0h * one_m, sig_b, out=r[:, nt : nt + nb])
+                if derivatives:
+                    # d(residual) = a0 h e^u du/σ − h (1 − e^u) dα0/σ, du = c dln h_c − 0.3 x dn.
+                    t = a0h * eu / sig_b
+                    blocks.append(
+                        JacobianBlock(slice(nt, nt + nb), self.bounce_ind, t * c, -0.3 * x * t, -h * one_m / sig_b)
+                    )
                 # bounce censoring: h > h_c; ln(h/h_c) = −x exactly
-                self._censor(-x, jb, -1.0, jac is not None, log_ndtr, out=(r[:, nt + nb : nt + 2 * nb], jb))
+                _, f = self.censoring(-x, -1.0, derivatives, out=r[:, nt + nb : nt + 2 * nb])
+                if derivatives:
+                    blocks.append(JacobianBlock(slice(nt + nb, nt + 2 * nb), self.bounce_ind, f))
             if ns:
                 o = nt + 2 * nb
-                js = None
-                if jac is not None:
-                    js = jac[:, o : o + ns, :]
-                    np.take(dlhc, self.stuck_ind, axis=1, out=js, mode="wrap")
                 x = lhc[:, self.stuck_ind] - self._log_stuck_h[None, :]
-                self._censor(x, js, 1.0, jac is not None, log_ndtr, out=(r[:, o : o + ns], js))
+                _, f = self.censoring(x, 1.0, derivatives, out=r[:, o : o + ns])
+                if derivatives:
+                    blocks.append(JacobianBlock(slice(o, o + ns), self.stuck_ind, f))
             if nc:
                 o = nt + 2 * nb + ns
                 np.divide(self.crit_lnhc - lhc[:, self.crit_ind], self.crit_sig, out=r[:, o:])
-                if jac is not None:
-                    np.divide(-dlhc[:, self.crit_ind, :], self.crit_sig, out=jac[:, o:, :])
-        return r, jac
+                if derivatives:
+                    a = np.full((len(a0), nc), -1.0 / self.crit_sig)
+                    blocks.append(JacobianBlock(slice(o, o + nc), self.crit_ind, a))
+        return r, CompactJacobian(dlhc, blocks, r.shape[1]) if derivatives else None
 
     @cached_property
     def _log_bounce_h(self) -> np.ndarray:
@@ -263,39 +268,81 @@ class Problem:
     def _log_stuck_h(self) -> np.ndarray:
         return np.log(self.stuck_h)
 
-    def _censor(self, x, dx_lhc, sign, jacobian, log_ndtr, out=None):
-        """Censoring residual sqrt(−2 ln Φ(x/s)); ``x`` is ln(h/h_c) (bounce) or ln(h_c/h) (stuck).
+    def censoring(
+        self, x: np.ndarray, sign: float, derivatives: bool = False, out: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Censoring residuals sqrt(−2 ln Φ(x/s)) ``(B, n)`` and their derivatives with respect to ln h_c.
 
-        ``sign`` is the derivative of x with respect to ln h_c.  ``out`` = (residual, Jacobian) arrays
-        to write into (the Jacobian one ignored without ``jacobian``; it may be ``dx_lhc`` itself); then
-        they are returned.  The temporaries are reused in place (the same operations, in the same order).
+        ``x`` is ln(h/h_c) (a bounce) or ln(h_c/h) (a stuck drop), and ``sign`` (−1 or +1) its
+        derivative with respect to ln h_c; ``out`` receives the residuals.
+
+        ``log_ndtr`` and the logarithms of the derivative are evaluated only where z = x/s is below
+        :data:`_Z_FAR`: beyond it ``log_ndtr(z)`` is exactly −0, so the residual and its derivative are 0
+        bit for bit, and at 10^5 drops most bounces lie there (log_ndtr costs ~90 ns a value).
         """
+        from scipy.special import log_ndtr
+
         s = self.censor_scale
         z = x / s
-        lp = log_ndtr(z)
-        q = np.multiply(lp, -2.0)
-        np.maximum(q, 0.0, out=q)
-        r = np.sqrt(q) if out is None else np.sqrt(q, out=out[0])
-        if not jacobian:
+        near = ~(z >= _Z_FAR)  # NaN stays "near", so that it reaches the residual and rejects the step
+        whole = bool(near.all())
+        zn = z if whole else z[near]
+        lpn = log_ndtr(zn)
+        qn = np.multiply(lpn, -2.0)
+        np.maximum(qn, 0.0, out=qn)
+        if whole:
+            r = np.sqrt(qn, out=out)
+        else:
+            r = np.zeros_like(z) if out is None else out
+            r[...] = 0.0
+            r[near] = np.sqrt(qn)
+        if not derivatives:
             return r, None
         # dr/dz = −φ(z)/(Φ(z) r), in logs; 0 where r underflows to 0 (z ≳ 38).
-        pos = q > 0
-        q[~pos] = 1.0
-        np.log(q, out=q)
-        q *= 0.5  # ln r
-        e = np.multiply(z, -0.5)
-        e *= z
-        e -= _LOG_SQRT_2PI
-        e -= lp
-        e -= q
-        np.exp(e, out=e)
-        np.negative(e, out=e)
-        e[~pos] = 0.0  # dr/dz
-        e *= sign
-        e /= s
-        f = e[:, :, None]
-        j = f * dx_lhc if out is None else np.multiply(f, dx_lhc, out=out[1])
-        return r, j
+        pos = qn > 0
+        qn[~pos] = 1.0
+        np.log(qn, out=qn)
+        qn *= 0.5  # ln r
+        en = np.multiply(zn, -0.5)
+        en *= zn
+        en -= _LOG_SQRT_2PI
+        en -= lpn
+        en -= qn
+        np.exp(en, out=en)
+        np.negative(en, out=en)
+        en[~pos] = 0.0  # dr/dz
+        if whole:
+            e = en
+        else:
+            e = np.zeros_like(z)
+            e[near] = en
+        e *= sign / s
+        return r, e
+
+    def thinned(self, every: int) -> Problem:
+        """Every ``every``-th talc drop, bounce and stuck drop of each indenter, and every measured h_c.
+
+        The same likelihood, a fraction of the work: where a campaign is large, the multi-start that picks
+        the basin runs on it (:func:`~reboundfit.analysis.jointfit_solve.minimise`).
+        """
+        from dataclasses import replace
+
+        t, b, s = (_every_per_indenter(ind, every) for ind in (self.talc_ind, self.bounce_ind, self.stuck_ind))
+        return replace(
+            self,
+            talc_h=self.talc_h[t],
+            talc_y=self.talc_y[t],
+            talc_sig=self.talc_sig[t],
+            talc_ind=self.talc_ind[t],
+            bounce_h=self.bounce_h[b],
+            bounce_y=self.bounce_y[b],
+            bounce_sig=self.bounce_sig[b],
+            bounce_ind=self.bounce_ind[b],
+            stuck_h=self.stuck_h[s],
+            stuck_ind=self.stuck_ind[s],
+            obs_block=np.zeros(0, dtype=object),
+            obs_src=np.zeros(0, dtype=int),
+        )
 
     def model_rebounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Model h' [m] of the talc drops and of the clean bounces at one θ (Eq 22, 0 below h_c)."""
@@ -320,7 +367,7 @@ class Problem:
     def objective(self, theta: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
         """``Σ w r²`` (= −2 ln L + const) per row of θ; +inf where not finite."""
         r, _ = self.evaluate(theta, jacobian=False)
-        s = _weighted_ss(r, self._res_weights(weights, r.shape[0]))
+        s = weighted_ss(r, self._res_weights(weights, r.shape[0]))
         return np.where(np.isfinite(s), s, np.inf)
 
     def _res_weights(self, weights: np.ndarray | None, bsz: int) -> np.ndarray | None:
@@ -329,7 +376,16 @@ class Problem:
         return np.asarray(weights, dtype=float)[:, self.residual_obs()]
 
 
-def _weighted_ss(r: np.ndarray, w: np.ndarray | None) -> np.ndarray:
+def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
+    """Indices (sorted) of every ``every``-th row of each indenter's rows, starting with its first."""
+    order = np.argsort(ind, kind="stable")
+    grouped = ind[order]
+    rank = np.arange(len(ind)) - np.searchsorted(grouped, grouped, side="left")
+    return np.sort(order[rank % every == 0])
+
+
+def weighted_ss(r: np.ndarray, w: np.ndarray | None) -> np.ndarray:
+    """``Σ w r²`` over each row of ``r`` ``(B, N)`` (``w`` None: 1); no floating-point warnings."""
     with np.errstate(all="ignore"):
         return np.sum(r * r, axis=1) if w is None else np.sum(w * r * r, axis=1)
 
@@ -414,164 +470,3 @@ def build_problem(
         ),
         obs_src=np.concatenate([ti, bi, si, ci]).astype(int),
     )
-
-
-@dataclass
-class SolveResult:
-    """Outcome of :func:`solve` for a batch.
-
-    Attributes
-    ----------
-    theta
-        Final parameters ``(B, P)``.
-    objective
-        ``Σ w r²`` at ``theta`` ``(B,)``.
-    converged
-        Per row ``(B,)``.
-    iterations
-        Iterations used (the batch maximum).
-    """
-
-    theta: np.ndarray
-    objective: np.ndarray
-    converged: np.ndarray
-    iterations: int
-
-
-def solve(
-    problem: Problem,
-    theta0: np.ndarray,
-    vary: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    weights: np.ndarray | None = None,
-    *,
-    max_iter: int = 200,
-    ftol: float = 1e-11,
-    xtol: float = 1e-10,
-) -> SolveResult:
-    """Batched Levenberg-Marquardt with box bounds (projected steps, active set at the bounds).
-
-    Each row of ``theta0`` is an independent problem ``min Σ_i w_i r_i(θ)²`` (the
-    bootstrap passes resampling counts as ``weights``, one row per resample;
-    the profile likelihood passes ``vary`` with the profiled parameter fixed).
-
-    Parameters
-    ----------
-    problem, theta0
-        The residuals, and the starting points ``(B, P)`` (clipped into the bounds).
-    vary, lower, upper
-        Which parameters vary, and their bounds, each ``(P,)``.
-    weights
-        Per-observation weights ``(B, n_obs)`` or ``None``.
-    max_iter
-        Iteration cap; rows not converged by then are flagged.
-    ftol, xtol
-        Relative reduction of the objective and relative step below which a row has converged.
-    """
-    theta = np.clip(np.atleast_2d(np.asarray(theta0, dtype=float)).copy(), lower, upper)
-    bsz, npar = theta.shape
-    vary = np.asarray(vary, dtype=bool)
-    wres_all = problem._res_weights(weights, bsz)
-    r, jac = problem.evaluate(theta)
-    obj = _weighted_ss(r, wres_all)
-    obj = np.where(np.isfinite(obj), obj, np.inf)
-    lam = np.full(bsz, 1e-3)
-    done = np.zeros(bsz, dtype=bool)
-    converged = np.zeros(bsz, dtype=bool)
-    if not vary.any() or r.shape[1] == 0:
-        return SolveResult(theta, obj, np.isfinite(obj), 0)
-    eye = np.eye(npar)
-    # A row whose state is not finite everywhere is "bad" (a masked Jacobian column would carry its NaN).
-    nonfinite = ~(np.all(np.isfinite(r), axis=1) & np.all(np.isfinite(jac), axis=(1, 2)))
-    it = 0
-    for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
-        act = np.flatnonzero(~done)
-        if act.size == 0:
-            break
-        whole = act.size == bsz  # no copies of r and the Jacobian while every row is active
-        th = theta[act]
-        rr = r if whole else r[act]
-        jj = jac if whole else jac[act]
-        w = None if wres_all is None else wres_all[act]
-        with np.errstate(all="ignore"):
-            wr = rr if w is None else w * rr
-            # Columns of fixed parameters are not masked here: ``free`` (a subset of ``vary``) zeroes them below.
-            g = np.einsum("bn,bnp->bp", wr, jj)
-            wj = jj if w is None else jj * w[:, :, None]
-            hess = np.einsum("bnp,bnq->bpq", wj, jj)
-        at_lo = (th <= lower) & (g > 0)
-        at_hi = (th >= upper) & (g < 0)
-        free = vary[None, :] & ~at_lo & ~at_hi
-        bad = ~np.all(np.isfinite(g), axis=1) | ~np.all(np.isfinite(hess), axis=(1, 2)) | nonfinite[act]
-        g = np.where(free, g, 0.0)
-        hess = hess * free[:, :, None] * free[:, None, :]
-        diag = np.einsum("bpp->bp", hess)
-        floor = 1e-12 * np.maximum(diag.max(axis=1, keepdims=True), 1e-300)
-        dscale = np.maximum(diag, floor)
-        a = hess + (lam[act, None] * dscale)[:, :, None] * eye[None]
-        a = a + (~free)[:, :, None] * eye[None]
-        a = np.where(np.isfinite(a), a, 0.0) + bad[:, None, None] * eye[None]
-        try:
-            step = -np.linalg.solve(a, np.where(np.isfinite(g), g, 0.0)[:, :, None])[:, :, 0]
-        except np.linalg.LinAlgError:
-            step = -np.einsum("bpq,bq->bp", np.linalg.pinv(a), g)
-        step = np.where(free, step, 0.0)
-        trial = np.clip(th + step, lower, upper)
-        r_new, j_new = problem.evaluate(trial)
-        obj_new = _weighted_ss(r_new, w)
-        obj_new = np.where(np.isfinite(obj_new) & np.all(np.isfinite(j_new), axis=(1, 2)), obj_new, np.inf)
-        better = obj_new <= obj[act]
-        gain = obj[act] - obj_new
-        small_step = np.all(np.abs(trial - th) <= xtol * (np.abs(th) + xtol), axis=1)
-        conv = (better & (gain <= ftol * (1.0 + obj_new))) | small_step
-        acc = act[better]
-        theta[acc] = trial[better]
-        if whole and better.all():
-            r, jac = r_new, j_new
-        else:
-            r[acc] = r_new[better]
-            jac[acc] = j_new[better]
-        obj[acc] = obj_new[better]
-        nonfinite[acc] = ~np.isfinite(obj_new[better])  # a finite objective had finite r and Jacobian
-        lam[act] = np.where(better, np.maximum(lam[act] / 3.0, 1e-12), lam[act] * 4.0)
-        stalled = lam[act] > 1e12
-        finished = conv | stalled
-        converged[act[conv]] = True
-        # A stall at the bounds with a zero projected gradient is a converged constrained optimum.
-        gnorm = np.max(np.abs(g), axis=1)
-        converged[act[stalled & (gnorm <= 1e-8 * (1.0 + obj[act]))]] = True
-        done[act[finished]] = True
-    return SolveResult(theta, obj, converged & np.isfinite(obj), it)
-
-
-def covariance(problem: Problem, theta: np.ndarray, vary: np.ndarray) -> tuple[np.ndarray | None, str | None]:
-    """Gauss-Newton covariance ``(JᵀJ)⁻¹`` of the varied parameters at ``theta`` (one row).
-
-    The residuals are normalised by their σ, so no χ² rescaling is applied.
-
-    Returns
-    -------
-    cov, problem
-        ``cov`` is ``(k, k)`` over the varied parameters, or ``None`` with a
-        message when the Jacobian is rank deficient or not finite.
-    """
-    vary = np.asarray(vary, dtype=bool)
-    _, jac = problem.evaluate(np.atleast_2d(theta))
-    j = jac[0][:, vary]
-    if j.size == 0:
-        return None, "no varied parameter"
-    if not np.all(np.isfinite(j)):
-        return None, "the Jacobian is not finite"
-    h = j.T @ j
-    scale = np.sqrt(np.diag(h))
-    if np.any(scale == 0):
-        return None, "the data do not constrain every parameter (a zero column in the Jacobian)"
-    hn = h / np.outer(scale, scale)
-    cond = np.linalg.cond(hn)
-    if not np.isfinite(cond) or cond > 1e12:
-        return None, f"the Jacobian is singular (condition number {cond:.2g})"
-    cov = np.linalg.inv(hn) / np.outer(scale, scale)
-    if not np.all(np.isfinite(cov)) or np.any(np.diag(cov) <= 0):
-        return None, "the covariance matrix is not positive definite"
-    return cov, None

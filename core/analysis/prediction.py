@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.catalog import Indenter
-from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
+from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY, Z95
 from reboundfit.equations import peers
 from reboundfit.equations.model import default_height_grid, indenter_critical_height, rebound_curve
 from reboundfit.params import ParameterSet
@@ -158,9 +158,6 @@ class Prediction:
         }
 
 
-_Z95 = 1.959963984540054
-
-
 @dataclass(frozen=True)
 class ParameterCovariance:
     """Covariance of fitted parameters: ``names`` of (alpha0, n, kw), ``kw`` as ln⟨k·w⟩ (``report.json``)."""
@@ -286,5 +283,5 @@ def predict(
         return Prediction(indenter, params, hc, h, hp, hertz_constant)
     se = log_critical_height_stderr(indenter, params, covariance, hertz_constant)
     band = rebound_band(indenter, params, covariance, h, hertz_constant)
-    interval = (hc * math.exp(-_Z95 * se), hc * math.exp(_Z95 * se))
+    interval = (hc * math.exp(-Z95 * se), hc * math.exp(Z95 * se))
     return Prediction(indenter, params, hc, h, hp, hertz_constant, se, interval, band, covariance)

@@ -4,9 +4,9 @@ Both work on a :class:`reboundfit.analysis.likelihood.Problem` whose objective
 ``S(θ) = Σ r²`` is ``−2 ln L`` up to a constant.
 
 * **Profile likelihood**: the 95 % interval of parameter j is where
-  ``min_{θ_−j} S(θ) − S_min ≤ χ²₁(0.95) = 3.84``; both ends are bracketed by
-  stepping out in multiples of the covariance stderr and located by ``brentq``,
-  every inner minimisation warm-started from the previous one.
+  ``min_{θ_−j} S(θ) − S_min ≤ χ²₁(0.95) = 3.84``; each end is found by a safeguarded
+  Newton iteration started at the covariance prediction (the profile's slope is the
+  inner fit's gradient), every inner minimisation warm-started from the previous one.
 * **Bootstrap**: drops are resampled with replacement *within strata* (each
   indenter's talc drops, each indenter's clean drops, and the measured
   critical heights as one stratum), with the Rao-Wu rescaling so that small
@@ -23,10 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reboundfit.analysis.likelihood import Problem, solve
+from reboundfit.analysis.likelihood import Problem
+from reboundfit.analysis.solver import solve
+from reboundfit.constants import Z95
 
-#: χ²₁ quantile of a two-sided 95 % interval.
+#: χ²₁ quantile of a two-sided 95 % interval (Z95²).
 CHI2_95 = 3.841458820694124
+#: Inner fits per profile end at most, and how far from the fit an end is looked for [stderr].
+_PROFILE_ITERATIONS = 60
+_PROFILE_REACH = 2.0**13
 
 
 @dataclass
@@ -54,6 +59,12 @@ def profile_interval(
 ) -> tuple[ProfileEnd, ProfileEnd, float]:
     """Profile-likelihood interval of parameter ``j``.
 
+    Each end is a root of ``f(x) = min_{θ_−j} S(θ) − S_min − level_delta``, found by a safeguarded
+    Newton iteration: ``f′(x) = ∂S/∂θ_j`` at the inner minimum (the envelope theorem, so it costs
+    nothing more than the inner fit), the first point at the covariance prediction ``θ_j ± 1.96·step``,
+    then bisection whenever a Newton step would leave the bracket.  Where the profile is nearly
+    quadratic (large campaigns) an end takes two or three inner fits.
+
     Parameters
     ----------
     problem, theta_hat, s_min
@@ -63,7 +74,7 @@ def profile_interval(
     vary, lower, upper
         As for :func:`reboundfit.analysis.likelihood.solve`.
     step
-        Initial step in θ_j (the covariance stderr, or a guess).
+        The covariance stderr of θ_j (or a guess).
     level_delta
         Rise of S that defines the interval (3.84 for 95 %).
 
@@ -73,72 +84,67 @@ def profile_interval(
         The two ends, and the lowest objective seen on the profile (below
         ``s_min`` means the main fit had not found the minimum).
     """
-    from scipy.optimize import brentq
-
     inner = np.asarray(vary, dtype=bool).copy()
     inner[j] = False
     best = [float(s_min)]
 
-    def prof(x: float, start: np.ndarray) -> tuple[float, np.ndarray]:
+    def prof(x: float, start: np.ndarray) -> tuple[float, float, np.ndarray]:
         th = start.copy()
         th[j] = x
         res = solve(problem, th[None, :], inner, lower, upper, max_iter=max_iter)
         s = float(res.objective[0])
         best[0] = min(best[0], s)
-        return s - s_min - level_delta, res.theta[0]
+        slope = 2.0 * float(res.gradient[0, j]) if res.gradient is not None else np.nan
+        return s - s_min - level_delta, slope, res.theta[0]
 
-    ends: list[ProfileEnd] = []
-    for side in (-1.0, 1.0):
-        x0 = float(theta_hat[j])
-        bound = float(lower[j] if side < 0 else upper[j])
-        prev_x, start = x0, np.asarray(theta_hat, dtype=float).copy()
-        k = 1.0
-        bracket = None
-        # Profile values (and inner minima) already known at the bracket's ends: brentq starts with them.
-        known: dict[float, tuple[float, np.ndarray]] = {}
-        for _ in range(14):
-            x = x0 + side * k * step
-            hit = (x <= bound) if side < 0 else (x >= bound)
-            if hit:
-                x = bound
-            fx, th = prof(x, start)
-            if np.isfinite(fx) and fx > 0:
-                bracket = (prev_x, x, start)
-                known[x] = (fx, th)
-                break
-            if hit:
-                break
-            known = {x: (fx, th)}
-            prev_x, start = x, th
-            k *= 2.0
-        if bracket is None:
-            note = "reaches its bound before the 95 % level" if hit else "does not reach the 95 % level"
-            ends.append(ProfileEnd(None, note, at_bound=hit))
-            continue
-        a, b, st = bracket
-        # Each root-finding step starts from the previous step's inner minimum (the path, not the optimum, changes).
-        last = [st]
-
-        def warm(x: float, last: list[np.ndarray] = last, known: dict = known) -> float:
-            if x in known:
-                fx, last[0] = known.pop(x)
-            else:
-                fx, last[0] = prof(x, last[0])
-            return fx
-
-        try:
-            root = brentq(
-                warm,
-                min(a, b),
-                max(a, b),
-                xtol=1e-7 * max(abs(step), 1e-12),
-                rtol=1e-10,
-                maxiter=60,
-            )
-            ends.append(ProfileEnd(float(root)))
-        except (ValueError, RuntimeError) as exc:
-            ends.append(ProfileEnd(None, f"root not found ({exc})"))
+    theta_hat = np.asarray(theta_hat, dtype=float)
+    ends = [
+        _profile_end(prof, theta_hat, j, side, float(lower[j] if side < 0 else upper[j]), abs(step))
+        for side in (-1.0, 1.0)
+    ]
     return ends[0], ends[1], best[0]
+
+
+def _profile_end(prof, theta_hat: np.ndarray, j: int, side: float, bound: float, step: float) -> ProfileEnd:
+    """One end of a profile interval (see :func:`profile_interval`); ``prof(x, start)`` gives f, f′, θ."""
+    x0 = float(theta_hat[j])
+    step = max(step, 1e-12)
+    # Converged when the Newton step is below xtol, or f within ftol of the level [χ² units]: both are
+    # far below a printed digit (|f′| ≈ 2·1.96/σ at the end, so ftol moves x by ~1e-7 σ).
+    xtol, ftol = 1e-7 * step, 1e-6
+    inside, start = x0, theta_hat.copy()  # f(x0) = −level < 0
+    outside: float | None = None
+    x = x0 + side * Z95 * step
+    for _ in range(_PROFILE_ITERATIONS):
+        hit = (x <= bound) if side < 0 else (x >= bound)
+        x = bound if hit else x
+        fx, slope, th = prof(x, start)
+        if np.isfinite(fx) and fx > 0:
+            outside = x
+        else:
+            if hit and outside is None:
+                return ProfileEnd(None, "reaches its bound before the 95 % level", at_bound=True)
+            inside, start = x, th
+        if np.isfinite(fx) and abs(fx) <= ftol:
+            return ProfileEnd(float(x))
+        newton = x - fx / slope if np.isfinite(fx) and np.isfinite(slope) and side * slope > 0 else np.nan
+        if outside is None:
+            # Still inside: Newton outwards, at most doubling the distance from the fit.
+            reach = x0 + side * 2.0 * abs(x - x0)
+            ok = np.isfinite(newton) and side * (newton - x) > 0
+            nxt = min(newton, reach) if side > 0 else max(newton, reach)
+            nxt = nxt if ok else reach
+            if abs(nxt - x0) > _PROFILE_REACH * step:
+                return ProfileEnd(None, "does not reach the 95 % level")
+        else:
+            lo_x, hi_x = sorted((inside, outside))
+            nxt = newton if np.isfinite(newton) and lo_x < newton < hi_x else 0.5 * (inside + outside)
+            if hi_x - lo_x <= xtol:
+                return ProfileEnd(float(nxt))
+        if abs(nxt - x) <= xtol:
+            return ProfileEnd(float(nxt))
+        x = float(nxt)
+    return ProfileEnd(None, f"root not found in {_PROFILE_ITERATIONS} inner fits")
 
 
 def strata_of(problem: Problem, drop_keys: Sequence[str]) -> list[np.ndarray]:
