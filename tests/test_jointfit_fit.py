@@ -271,5 +271,5 @@ def test_profile_interval_ends_lie_on_the_95_percent_level():
             th = theta.copy()
             th[j] = end.value
             prof = solve(prob, th[None, :], inner, lo, hi)
-            assert float(prof.objective[0]) - s_min == pytest.approx(CHI2_95, abs=1e-5)
+            assert float(prof.objective[0]) - s_min == pytest.approx(CHI2_95, abs=1e-4)
         assert low.value < theta[j] < high.value

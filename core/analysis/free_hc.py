@@ -71,10 +71,8 @@ def compare_free_hc(
     if not names:
         return None
     prob = _problem(campaign, names, shared, ms)
-    sub = build_problem(
-        campaign, ms.elastic, ms.errors, "shared", names=names, g=ms.g, hertz_constant=ms.hertz_constant
-    )
-    lhc0 = sub.log_critical_heights(shared.theta[None, :])[0][0]
+    lhc_all = shared.problem.log_critical_heights(shared.theta[None, :])[0][0]
+    lhc0 = lhc_all[[shared.problem.names.index(nm) for nm in names]]
     m = len(names)
     need = 2 if inv.has_talc else 3
     n_free = bool(shared.vary[1]) and any(inv.bounce_heights[nm] >= need for nm in names)

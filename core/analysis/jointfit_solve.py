@@ -308,7 +308,8 @@ def _profile_all(
     default_step = np.array([0.01, 0.05, 0.1])
     for j in np.flatnonzero(u.est):
         step = u.se[j] / inflate[j] if np.isfinite(u.se[j]) and u.se[j] > 0 else default_step[j]
-        lo, hi, s_best = profile_interval(prob, u.theta, s_min, j, vary, lower, upper, float(step))
+        path = u.cov[:, j] / u.cov[j, j] if np.isfinite(u.cov[j, j]) and u.cov[j, j] > 0 else None
+        lo, hi, s_best = profile_interval(prob, u.theta, s_min, j, vary, lower, upper, float(step), path=path)
         if s_best < s_min - 1e-3:
             log.add(
                 "fit_note",

@@ -160,13 +160,12 @@ def covariance(problem: Problem, theta: np.ndarray, vary: np.ndarray) -> tuple[n
         message when the Jacobian is rank deficient or not finite.
     """
     vary = np.asarray(vary, dtype=bool)
-    _, jac = problem.evaluate(np.atleast_2d(theta))
-    j = jac[0][:, vary]
-    if j.size == 0:
+    if not vary.any():
         return None, "no varied parameter"
-    if not np.all(np.isfinite(j)):
+    r, cj = problem.evaluate_compact(np.atleast_2d(theta))
+    h = cj.normal_equations(r)[1][0][np.ix_(vary, vary)]
+    if not np.all(np.isfinite(h)):
         return None, "the Jacobian is not finite"
-    h = j.T @ j
     scale = np.sqrt(np.diag(h))
     if np.any(scale == 0):
         return None, "the data do not constrain every parameter (a zero column in the Jacobian)"

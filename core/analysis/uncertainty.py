@@ -56,6 +56,7 @@ def profile_interval(
     *,
     level_delta: float = CHI2_95,
     max_iter: int = 200,
+    path: np.ndarray | None = None,
 ) -> tuple[ProfileEnd, ProfileEnd, float]:
     """Profile-likelihood interval of parameter ``j``.
 
@@ -77,6 +78,9 @@ def profile_interval(
         The covariance stderr of θ_j (or a guess).
     level_delta
         Rise of S that defines the interval (3.84 for 95 %).
+    path
+        ``dθ/dθ_j`` along the profile ``(P,)``, e.g. ``Σ[:, j]/Σ[j, j]`` of the covariance: each inner fit
+        starts from the previous one moved along it (a start, so an approximate path only costs iterations).
 
     Returns
     -------
@@ -88,8 +92,11 @@ def profile_interval(
     inner[j] = False
     best = [float(s_min)]
 
+    slope_path = np.zeros(len(theta_hat)) if path is None else np.where(inner, np.asarray(path, dtype=float), 0.0)
+    slope_path = np.where(np.isfinite(slope_path), slope_path, 0.0)
+
     def prof(x: float, start: np.ndarray) -> tuple[float, float, np.ndarray]:
-        th = start.copy()
+        th = start + slope_path * (x - start[j])
         th[j] = x
         res = solve(problem, th[None, :], inner, lower, upper, max_iter=max_iter)
         s = float(res.objective[0])
@@ -110,8 +117,8 @@ def _profile_end(prof, theta_hat: np.ndarray, j: int, side: float, bound: float,
     x0 = float(theta_hat[j])
     step = max(step, 1e-12)
     # Converged when the Newton step is below xtol, or f within ftol of the level [χ² units]: both are
-    # far below a printed digit (|f′| ≈ 2·1.96/σ at the end, so ftol moves x by ~1e-7 σ).
-    xtol, ftol = 1e-7 * step, 1e-6
+    # far below a printed digit (|f′| ≈ 2·1.96/σ at the end, so ftol moves x by ~3e-5 σ).
+    xtol, ftol = 1e-7 * step, 1e-4
     inside, start = x0, theta_hat.copy()  # f(x0) = −level < 0
     outside: float | None = None
     x = x0 + side * Z95 * step
