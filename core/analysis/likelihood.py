@@ -384,6 +384,11 @@ def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
     return np.sort(order[rank % every == 0])
 
 
+def _codes(names: np.ndarray, index: dict[str, int]) -> np.ndarray:
+    """``index[name]`` of each name (−1 for a name not in it), as integers."""
+    return np.fromiter((index.get(nm, -1) for nm in names), dtype=int, count=len(names))
+
+
 def weighted_ss(r: np.ndarray, w: np.ndarray | None) -> np.ndarray:
     """``Σ w r²`` over each row of ``r`` ``(B, N)`` (``w`` None: 1); no floating-point warnings."""
     with np.errstate(all="ignore"):
@@ -434,7 +439,8 @@ def build_problem(
     d = campaign.drops
     keep = np.ones(len(d), dtype=bool) if drop_mask is None else np.asarray(drop_mask, dtype=bool)
     talc = keep & (d.surface == "talc") & (d.rebound_height > 0)
-    clean = keep & (d.surface == "clean") & np.array([nm in index for nm in d.indenter], dtype=bool)
+    codes = _codes(d.indenter, index)
+    clean = keep & (d.surface == "clean") & (codes >= 0)
     bounce = clean & (d.rebound_height > 0)
     stuck = clean & (d.rebound_height == 0)
     ti = np.flatnonzero(talc)
@@ -444,7 +450,7 @@ def build_problem(
     ci = np.array([i for i, nm in enumerate(crit.indenter) if nm in index], dtype=int)
 
     def ind(names_arr, rows):
-        return np.array([index.get(nm, -1) for nm in names_arr[rows]], dtype=int)
+        return codes[rows] if names_arr is d.indenter else _codes(names_arr[rows], index)
 
     return Problem(
         kind=kind,
