@@ -114,9 +114,9 @@ def test_censoring_residual_is_minus_two_log_phi():
     lhc, _ = prob.log_critical_heights(THETA[None, :])
     s = prob.censor_scale
     z_stuck = (lhc[0, prob.stuck_ind] - np.log(prob.stuck_h)) / s
-    np.testing.assert_allclose(r[0, blocks == "stuck"] ** 2, -2 * norm.logcdf(z_stuck), rtol=1e-10, atol=1e-300)
+    np.testing.assert_allclose(r[0, blocks == "stuck"] ** 2, -2 * norm.logcdf(z_stuck), rtol=1e-10, atol=1.6e-23)
     z_b = (np.log(prob.bounce_h) - lhc[0, prob.bounce_ind]) / s
-    np.testing.assert_allclose(r[0, blocks == "bounce"] ** 2, -2 * norm.logcdf(z_b), rtol=1e-10, atol=1e-300)
+    np.testing.assert_allclose(r[0, blocks == "bounce"] ** 2, -2 * norm.logcdf(z_b), rtol=1e-10, atol=1.6e-23)
     # The stuck drop above h_c is penalised like a Gaussian residual of about z standard deviations.
     wrong = int(np.flatnonzero(prob.stuck_h == 0.02)[0])  # ball6, h_c = 10 mm
     assert r[0, blocks == "stuck"][wrong] > 10
@@ -193,13 +193,16 @@ def prob_theta(prob, rng):
     return np.array([0.62, 0.55, *np.log(rng.uniform(0.01, 0.1, len(prob.names)))])
 
 
-def test_hard_case_censoring_far_from_threshold_is_exactly_zero_and_nan_still_rejects():
-    # log_ndtr is skipped beyond z = 38, where it is exactly -0: residual and derivative 0 bit for bit.
+def test_hard_case_censoring_far_from_threshold_is_zero_and_nan_still_rejects():
+    # log_ndtr is skipped beyond z = 10, where the residual is below 4e-12 (its square 1.6e-23): 0 there.
     prob = mixed_problem()
-    z = np.array([[-3.0, 0.0, 5.0, 37.0, 38.0, 60.0, np.inf, np.nan]])
+    z = np.array([[-3.0, 0.0, 5.0, 9.99, 10.0, 60.0, np.inf, np.nan]])
     r, e = prob.censoring(z * prob.censor_scale, 1.0, True)
     assert np.all(r[0, 4:7] == 0.0) and np.all(e[0, 4:7] == 0.0)
     np.testing.assert_allclose(r[0, :4] ** 2, -2 * norm.logcdf(z[0, :4]), rtol=1e-10)
+    # What is dropped: at z = 10 the residual and its derivative d r/d z are below the documented bounds.
+    r10 = math.sqrt(-2 * norm.logcdf(10.0))
+    assert 0 < r[0, 3] and r10 < 4e-12 and norm.pdf(10.0) / (norm.cdf(10.0) * r10) < 2e-11
     assert np.isnan(r[0, 7])  # a NaN residual is what rejects a trial step
     bad = THETA.copy()
     bad[0] = np.nan

@@ -60,8 +60,10 @@ from reboundfit.equations.exponents import critical_exponent
 
 #: Linear continuation of exp(u) beyond this u (see the module docstring).
 _U_MAX = 3.0
-#: z beyond which scipy's ``log_ndtr(z)`` is exactly −0 (its last non-zero value is at z ≈ 37.68).
-_Z_FAR = 38.0
+#: z beyond which a censoring residual is taken as 0: there sqrt(−2 ln Φ(z)) < 4·10⁻¹², its square
+#: below 1.6·10⁻²³ (seven orders of magnitude under one ulp of a χ² of 1) and dr/dz below
+#: 2·10⁻¹¹; scipy's ``log_ndtr`` (~50-90 ns a value) is then not worth calling.
+_Z_FAR = 10.0
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
@@ -231,9 +233,12 @@ class Problem:
                 x = lhc[:, self.bounce_ind] - self._log_bounce_h
                 c = (6.0 - 3.0 * n) / 10.0
                 u = c * x
-                eu = np.exp(np.minimum(u, _U_MAX))
-                big = np.maximum(u - _U_MAX, 0.0)
-                one_m = 1.0 - eu * (1.0 + big)
+                if np.any(u > _U_MAX):
+                    eu = np.exp(np.minimum(u, _U_MAX))
+                    one_m = 1.0 - eu * (1.0 + np.maximum(u - _U_MAX, 0.0))
+                else:  # the usual case, bit for bit the same
+                    eu = np.exp(u)
+                    one_m = 1.0 - eu
                 a0h = a0 * h
                 np.divide(self.bounce_y - a0h * one_m, sig_b, out=r[:, nt : nt + nb])
                 if derivatives:
@@ -277,8 +282,8 @@ class Problem:
         derivative with respect to ln h_c; ``out`` receives the residuals.
 
         ``log_ndtr`` and the logarithms of the derivative are evaluated only where z = x/s is below
-        :data:`_Z_FAR`: beyond it ``log_ndtr(z)`` is exactly −0, so the residual and its derivative are 0
-        bit for bit, and at 10^5 drops most bounces lie there (log_ndtr costs ~90 ns a value).
+        :data:`_Z_FAR`; beyond it the residual and its derivative are 0 (r and dr/dz are below 4·10⁻¹² and
+        2·10⁻¹¹ there), and in a large campaign most drops lie there.
         """
         from scipy.special import log_ndtr
 

@@ -81,10 +81,10 @@ class CompactJacobian:
                 for col, x in ((1, blk.b), (0, blk.c)):
                     if x is not None:
                         wx = x if ww is None else ww * x
-                        g[:, col] += np.sum(wx * rr, axis=1)
-                        hess[:, col, col] += np.sum(wx * x, axis=1)
+                        g[:, col] += _row_dot(wx, rr)
+                        hess[:, col, col] += _row_dot(wx, x)
                         if col == 1 and blk.c is not None:
-                            cross = np.sum(wx * blk.c, axis=1)
+                            cross = _row_dot(wx, blk.c)
                             hess[:, 0, 1] += cross
                             hess[:, 1, 0] += cross
             g += np.einsum("bk,bkp->bp", sums["ar"], d)
@@ -94,6 +94,11 @@ class CompactJacobian:
                 hess[:, :, col] += t
                 hess[:, col, :] += t
         return g, hess
+
+
+def _row_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``Σ_i x[b, i] y[b, i]`` per row ``(B,)``, without the product array."""
+    return np.einsum("bn,bn->b", x, y)
 
 
 def _per_indenter(x: np.ndarray, ind: np.ndarray, m: int) -> np.ndarray:
