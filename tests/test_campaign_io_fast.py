@@ -103,11 +103,55 @@ def test_fast_path_across_two_files_and_a_critical_heights_file(tmp_path, monkey
     b.write_text(text_of(rows[2500:]).replace("steel #7,5.0", "steel #7,5.000001"), encoding="utf-8")
     c = tmp_path / "c.csv"
     c.write_text("indenter,diameter_mm,mass_g,critical_height_mm\nball3,,,86.3\nsteel #7,5,0.51,40\n", encoding="utf-8")
-    fast = read_campaign([b, c, a])
+    b.write_text(b.read_text(encoding="utf-8") + ",".join(rows[0]) + "\n", encoding="utf-8")  # a's row 1, again
+    w_fast: list = []
+    fast = read_campaign([b, c, a], warnings=w_fast)
     with monkeypatch.context() as m:
         m.setattr(csv_io, "fast_drops", lambda *x, **k: False)
-        ref = read_campaign([b, c, a])
+        w_ref: list = []
+        ref = read_campaign([b, c, a], warnings=w_ref)
     assert_same(fast, ref)
+    assert w_fast == w_ref and any(f"{b} row" in w.message for w in w_fast if w.code == "duplicate_rows")
+
+
+@pytest.mark.parametrize(
+    ("line", "read_fast"),
+    [
+        ("#ball3,4,0.262,talc,100,60", True),  # a commented-out data row is a comment
+        ("  \t ", True),  # a line of white space
+        (" , ,,\t, , ", True),  # a row of blank fields
+        ("ball3,\u00a04\u00a0,0.262,talc,\u2003100,60\u00a0", True),  # white space that str.strip removes
+        ("ball3,4,0.262,talc,100,60,", False),  # a field too many: the row reader names the row
+    ],
+)
+def test_skipped_and_unusual_lines_read_as_the_row_reader_reads_them(tmp_path, monkeypatch, line, read_fast):
+    body = [",".join(r) for r in generated_rows(3_000)]
+    body.insert(1500, line)
+    p = tmp_path / "d.csv"
+    p.write_text(HEADER + "\n" + "\n".join(body) + "\n\n", encoding="utf-8")
+    calls = []
+    real = csv_io.fast_drops
+    monkeypatch.setattr(csv_io, "fast_drops", lambda *a: calls.append(real(*a)) or calls[-1])
+    if not read_fast:
+        with pytest.raises(InputError, match="has 7 fields") as exc:
+            read_campaign([p])
+        assert calls == [False] and exc.value.row == 1501
+        return
+    fast, w_fast, ref, w_ref = read_both(p, monkeypatch)
+    assert calls == [True]
+    assert_same(fast, ref)
+    assert w_fast == w_ref
+
+
+@pytest.mark.parametrize("cell", ["inf", "+nan", "1e999", " 1 2", "0x10", "1d5"])
+def test_a_height_that_numpy_might_read_is_refused_with_its_row(tmp_path, cell):
+    rows = generated_rows(3_000)
+    rows[2222][5] = cell
+    p = tmp_path / "drops.csv"
+    p.write_text(HEADER + "\n" + "\n".join(",".join(r) for r in rows) + "\n", encoding="utf-8")
+    with pytest.raises(InputError, match="not a") as exc:
+        read_campaign([p])
+    assert exc.value.row == 2223 and exc.value.column == "rebound_height_mm"
 
 
 @pytest.mark.parametrize(

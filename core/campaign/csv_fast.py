@@ -1,4 +1,4 @@
-"""The column-wise fast path of the drops reader: a clean file parsed a column at a time.
+"""The column-wise fast path of the drops reader: a clean file parsed by numpy's C text reader.
 
 Any doubt (a quote, a bad or empty cell, a wrong field count, a bad name or surface, a size that conflicts
 across rows) makes :func:`fast_drops` record nothing and return False, and the row reader of
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from reboundfit.campaign.csv_model import Collected, Column, DropBlock, IndenterInfo, objects
+from reboundfit.campaign.csv_model import Collected, Column, DropBlock, IndenterInfo
 from reboundfit.campaign.data import SURFACES
 from reboundfit.catalog import lookup
 
@@ -32,95 +32,169 @@ def fast_drops(
 
     The row-by-row reader then reads the file again and raises the located error (file, row,
     column) exactly as it always has: this path only ever accepts a file that one accepts, and
-    records the same values (the same float operations, in the same order).  Lines with a quote
-    go to the row-by-row reader too.
-    """
-    decimal_comma = delimiter == ";"
-    row_numbers = [i for i, line in enumerate(body, start=1) if line.strip() and line[0] != "#"]
-    split_rows = [body[i - 1].split(delimiter) for i in row_numbers]
-    if set(map(len, split_rows)) != {ncols}:
-        # Rows of blank fields are skipped; any other count (or a quote) is for the row reader.
-        keep = [k for k, r in enumerate(split_rows) if len(r) == ncols or any(c.strip() for c in r)]
-        if any(len(split_rows[k]) != ncols for k in keep):
-            return False
-        split_rows = [split_rows[k] for k in keep]
-        row_numbers = [row_numbers[k] for k in keep]
-    name_at = columns["indenter"].index
-    blank = [k for k, r in enumerate(split_rows) if not r[name_at].strip() and not any(c.strip() for c in r)]
-    if blank:  # a row of blank fields, as many as the header's
-        drop = set(blank)
-        split_rows = [r for k, r in enumerate(split_rows) if k not in drop]
-        row_numbers = [n for k, n in enumerate(row_numbers) if k not in drop]
-    if not split_rows:
-        return False
-    cols = list(zip(*split_rows, strict=True))
-    del split_rows
-    if any('"' in "".join(col_cells) for col_cells in cols):
-        return False  # a quoted field: the row reader parses it
-    rows = np.array(row_numbers, dtype=int)
+    records the same values (the same float operations, in the same order).  The caller sends
+    files with a quote in their data lines to the row reader.
 
-    canon: dict[str, str] = {}
-    for raw in set(cols[columns["indenter"].index]):
-        name = raw.strip()
-        if not name or any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in name):
+    ``numpy.loadtxt`` splits the lines at the delimiter (no quote handling) and converts the
+    height columns with ``PyOS_string_to_double`` after skipping whitespace on both sides, as
+    Python's ``float`` does after ``str.strip``; what it accepts beyond :data:`NUMBER` is
+    ``inf`` and ``nan`` (refused here as not finite) and nothing else (no ``_``, no non-ASCII
+    digit).  A ``;`` file's heights, with their decimal commas, go through :func:`_fast_numbers`.
+    """
+    n = len(body)
+    while n and not body[n - 1].strip():  # trailing blank lines (the file's last line break)
+        n -= 1
+    lines, rows = body[:n], None
+    table = _load(lines, delimiter, ncols, columns)
+    if table is None or len(table) != len(lines) or _starts_with_hash(table, columns):
+        # Comment lines, blank lines or rows of blank fields: skip them as the row reader does.
+        keep = [i for i, line in enumerate(lines, start=1) if not _skipped(line, delimiter)]
+        lines = [lines[i - 1] for i in keep]
+        rows = np.array(keep, dtype=int)
+        table = _load(lines, delimiter, ncols, columns)
+        if table is None or len(table) != len(lines):
             return False
-        entry = lookup(name)
-        canon[raw] = entry.name if entry is not None else name
-    names = [canon[x] for x in cols[columns["indenter"].index]]
-    surf: dict[str, str] = {}
-    for raw in set(cols[columns["surface"].index]):
-        if raw.strip().lower() not in SURFACES:
-            return False
-        surf[raw] = raw.strip().lower()
-    surfaces = [surf[x] for x in cols[columns["surface"].index]]
+    if len(lines) == 0:
+        return False
+    del lines
+    if rows is None:
+        rows = np.arange(1, len(table) + 1)
+    decimal_comma = delimiter == ";"
+
+    names = _categories(table[f"f{columns['indenter'].index}"], _canonical_name)
+    surfaces = _categories(table[f"f{columns['surface'].index}"], _surface)
+    if names is None or surfaces is None:
+        return False
+    labels, code = names
 
     hcol, hpcol = columns["drop_height"], columns["rebound_height"]
-    xh = _fast_numbers(cols[hcol.index], decimal_comma, optional=False)
-    xhp = _fast_numbers(cols[hpcol.index], decimal_comma, optional=False)
+    xh, xhp = _heights(table, hcol, decimal_comma), _heights(table, hpcol, decimal_comma)
     if xh is None or xhp is None:
         return False
-    h, hp = xh[0] * hcol.factor, xhp[0] * hpcol.factor
+    h, hp = xh * hcol.factor, xhp * hpcol.factor
     if np.any(h <= 0) or np.any(hp < 0) or np.any(hp > h):
         return False
 
-    order = list(dict.fromkeys(names))  # names in order of first appearance
-    index = {n: i for i, n in enumerate(order)}
-    code = np.fromiter((index[n] for n in names), dtype=int, count=len(names))
-    first_row = {n: int(rows[np.argmax(code == i)]) for i, n in enumerate(order)}
+    first_at = np.full(len(labels), len(code))
+    np.minimum.at(first_at, code, np.arange(len(code)))
     given: dict[tuple[str, str], tuple[float, str, int, str]] = {}
     for stem in ("diameter", "mass"):
         if stem not in columns:
             continue
         cc = columns[stem]
-        parsed = _fast_numbers(cols[cc.index], decimal_comma, optional=True)
+        parsed = _sizes(table[f"f{cc.index}"], decimal_comma)
         if parsed is None:
             return False
         x, has = parsed
         if np.any(has & (x <= 0)):
             return False
         value = x * cc.factor
-        for i, name in enumerate(order):
-            sel = np.flatnonzero(has & (code == i))
-            if sel.size == 0:
-                continue
+        at = np.flatnonzero(has)
+        if at.size == 0:
+            continue
+        first = np.full(len(labels), len(code))
+        np.minimum.at(first, code[at], at)
+        prev = np.zeros(len(labels))
+        for i, name in enumerate(labels):
             info = col.indenters.get(name)
-            prev = None if info is None else getattr(info, stem)
-            if prev is None:
-                prev = (float(value[sel[0]]), path, int(rows[sel[0]]), cc.header)
-                given[(name, stem)] = prev
-            if not np.all(np.abs(value[sel] - prev[0]) <= SAME_VALUE_RTOL * abs(prev[0])):
-                return False
+            before = None if info is None else getattr(info, stem)
+            if before is None and first[i] < len(code):
+                before = (float(value[first[i]]), path, int(rows[first[i]]), cc.header)
+                given[(name, stem)] = before
+            prev[i] = np.nan if before is None else before[0]
+        ref = prev[code[at]]
+        if not np.all(np.abs(value[at] - ref) <= SAME_VALUE_RTOL * np.abs(ref)):
+            return False
 
-    # Everything checked: record.
-    for name in order:
-        info = col.indenters.setdefault(name, IndenterInfo((path, first_row[name])))
+    # Everything checked: record, the names in order of first appearance (as the row reader meets them).
+    for i in np.argsort(first_at, kind="stable"):
+        name = labels[i]
+        info = col.indenters.setdefault(name, IndenterInfo((path, int(rows[first_at[i]]))))
         for stem in ("diameter", "mass"):
             if (name, stem) in given:
                 setattr(info, stem, given[(name, stem)])
-    block = DropBlock(objects(names), objects(surfaces), h, hp, rows, path)
+    block = DropBlock(labels, code, surfaces[0], surfaces[1], h, hp, rows, path)
     col.drops.append(block)
     col.heights.setdefault((path, hcol.header), []).append(h)
     return True
+
+
+def _load(lines: list[str], delimiter: str, ncols: int, columns: dict[str, Column]) -> np.ndarray | None:
+    """The lines as a record array (fields ``f0``, ``f1``, ...; the heights as floats but in a ``;``
+    file, the rest as str), or None if numpy refuses them (a field count, an empty or bad height)."""
+    as_float = set() if delimiter == ";" else {columns["drop_height"].index, columns["rebound_height"].index}
+    dtype = np.dtype([(f"f{i}", np.float64 if i in as_float else object) for i in range(ncols)])
+    if not lines:
+        return np.zeros(0, dtype=dtype)
+    try:
+        return np.loadtxt(lines, dtype=dtype, delimiter=delimiter, comments=None, quotechar=None, ndmin=1)
+    except ValueError:
+        return None
+
+
+def _starts_with_hash(table: np.ndarray, columns: dict[str, Column]) -> bool:
+    """True if a line read as data begins with ``#``: a comment line, for the row reader's rules."""
+    return any(raw.startswith("#") for raw in set(table[f"f{columns['indenter'].index}"]))
+
+
+def _skipped(line: str, delimiter: str) -> bool:
+    """The row reader's skipped lines: blank, ``#`` comments, and rows of blank fields (no quotes here)."""
+    return not line.strip() or line[0] == "#" or not line.replace(delimiter, "").strip()
+
+
+def _categories(cells: np.ndarray, canonical) -> tuple[list[str], np.ndarray] | None:
+    """(labels, code) of a column of str: ``labels[code[k]]`` is row k's canonical value; None if one is refused."""
+    raw_values = list(set(cells))
+    labels: list[str] = []
+    index: dict[str, int] = {}
+    lut: dict[str, int] = {}
+    for raw in raw_values:
+        value = canonical(raw)
+        if value is None:
+            return None
+        if value not in index:
+            index[value] = len(labels)
+            labels.append(value)
+        lut[raw] = index[value]
+    code = np.fromiter(map(lut.__getitem__, cells), dtype=np.intp, count=len(cells))
+    return labels, code
+
+
+def _canonical_name(raw: str) -> str | None:
+    name = raw.strip()
+    if not name or any(unicodedata.category(ch) in ("Cc", "Cf", "Zl", "Zp") for ch in name):
+        return None
+    entry = lookup(name)
+    return entry.name if entry is not None else name
+
+
+def _surface(raw: str) -> str | None:
+    s = raw.strip().lower()
+    return s if s in SURFACES else None
+
+
+def _heights(table: np.ndarray, c: Column, decimal_comma: bool) -> np.ndarray | None:
+    """A required number column (values in the file's unit), or None at any doubt."""
+    x = table[f"f{c.index}"]
+    if x.dtype == object:
+        parsed = _fast_numbers(x.tolist(), decimal_comma, optional=False)
+        return None if parsed is None else parsed[0]
+    x = np.ascontiguousarray(x)
+    return x if np.all(np.isfinite(x)) else None
+
+
+def _sizes(cells: np.ndarray, decimal_comma: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """An optional number column as (values, given), or None at any doubt.
+
+    A size or mass repeats down its indenter's rows, so each distinct cell is parsed once.
+    """
+    raw_values = list(set(cells))
+    parsed = _fast_numbers(raw_values, decimal_comma, optional=True)
+    if parsed is None:
+        return None
+    lut = {raw: k for k, raw in enumerate(raw_values)}
+    k = np.fromiter(map(lut.__getitem__, cells), dtype=np.intp, count=len(cells))
+    return parsed[0][k], parsed[1][k]
 
 
 def _fast_numbers(cells: Sequence[str], decimal_comma: bool, *, optional: bool) -> tuple[np.ndarray, np.ndarray] | None:

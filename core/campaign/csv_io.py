@@ -44,7 +44,7 @@ import numpy as np
 from reboundfit.campaign import csv_assemble
 from reboundfit.campaign.columns import CRITICAL_COLUMNS, DROP_COLUMNS, OPTIONAL_COLUMNS
 from reboundfit.campaign.csv_fast import NUMBER, SAME_VALUE_RTOL, fast_drops
-from reboundfit.campaign.csv_model import Collected, Column, CsvText, DropBlock, IndenterInfo, objects
+from reboundfit.campaign.csv_model import Collected, Column, CsvText, DropBlock, IndenterInfo, coded
 from reboundfit.campaign.data import SURFACES, Campaign
 from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import Diagnostic
@@ -121,10 +121,10 @@ def read_campaign(
         col.warn("input_note", "no drops file among the inputs: only critical heights were read")
     indenters = _resolve_indenters(col)
     csv_assemble.warn_units(col, indenters)
-    csv_assemble.warn_duplicates(col)
+    campaign = csv_assemble.build(col, indenters)  # warns of duplicate rows too
     if warnings is not None:
         warnings.extend(col.warnings)
-    return csv_assemble.build(col, indenters)
+    return campaign
 
 
 def _read_file(path: str, col: Collected, source: str | None = None) -> None:
@@ -134,7 +134,7 @@ def _read_file(path: str, col: Collected, source: str | None = None) -> None:
 
 
 def _parse_text(text: str, path: str, col: Collected) -> None:
-    lines = _LINE_BREAK.split(text)
+    lines = text.split("\n") if "\r" not in text else _LINE_BREAK.split(text)
     # Skip leading blank and comment lines up to the header.
     start = 0
     while start < len(lines) and (not lines[start].strip() or lines[start].startswith("#")):
@@ -150,7 +150,9 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     ncols = len(header)
     body = lines[start + 1 :]
-    if kind == "drops" and "\x00" not in text and fast_drops(body, delimiter, ncols, columns, path, col):
+    # A quoted field anywhere below the header is for the row reader (the fast path splits at delimiters).
+    quoted = text.count('"') != sum(line.count('"') for line in lines[: start + 1])
+    if kind == "drops" and "\x00" not in text and not quoted and fast_drops(body, delimiter, ncols, columns, path, col):
         return
     data_rows = 0
     pending: list[tuple[str, str, float, float, int]] = []
@@ -173,9 +175,13 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
     if data_rows == 0:
         raise InputError("has a header but no data rows", file=path)
     if kind == "drops":
+        indenters, indenter_code = coded([r[0] for r in pending])
+        surfaces, surface_code = coded([r[1] for r in pending])
         block = DropBlock(
-            indenter=objects(r[0] for r in pending),
-            surface=objects(r[1] for r in pending),
+            indenters=indenters,
+            indenter_code=indenter_code,
+            surfaces=surfaces,
+            surface_code=surface_code,
             drop_height=np.array([r[2] for r in pending], dtype=float),
             rebound_height=np.array([r[3] for r in pending], dtype=float),
             row=np.array([r[4] for r in pending], dtype=int),

@@ -6,7 +6,7 @@ Shared by the row reader (:mod:`reboundfit.campaign.csv_io`), its column-wise fa
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -33,10 +33,16 @@ class IndenterInfo:
 
 @dataclass(frozen=True)
 class DropBlock:
-    """The drops of one file, in file order (SI): one array per column."""
+    """The drops of one file, in file order (SI): one array per column.
 
-    indenter: np.ndarray  # object (str)
-    surface: np.ndarray  # object (str)
+    The names and surfaces are coded (``indenters[indenter_code[k]]`` is row k's indenter): sorting
+    and comparing small integers is what makes assembling a big campaign cheap.
+    """
+
+    indenters: list[str]
+    indenter_code: np.ndarray  # int, index into indenters
+    surfaces: list[str]
+    surface_code: np.ndarray  # int, index into surfaces
     drop_height: np.ndarray  # [m]
     rebound_height: np.ndarray  # [m]
     row: np.ndarray  # int, 1-based data row
@@ -44,6 +50,13 @@ class DropBlock:
 
     def __len__(self) -> int:
         return len(self.drop_height)
+
+
+def coded(values: Sequence[str]) -> tuple[list[str], np.ndarray]:
+    """(labels, code) of a sequence of str, the labels in order of first appearance."""
+    index: dict[str, int] = {}
+    code = np.fromiter((index.setdefault(x, len(index)) for x in values), dtype=np.intp, count=len(values))
+    return list(index), code
 
 
 @dataclass

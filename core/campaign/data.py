@@ -57,8 +57,8 @@ class Drops:
         lengths = {len(self.indenter), len(self.surface), n, len(self.rebound_height), len(self.row), len(self.source)}
         if len(lengths) != 1:
             raise ReboundError("drops: columns have different lengths")
-        bad = [s for s in self.surface if s not in SURFACES]
-        if bad:
+        if not set(self.surface) <= set(SURFACES):
+            bad = [s for s in self.surface if s not in SURFACES]
             raise ReboundError(f"drops: unknown surface '{bad[0]}' (expected clean or talc)")
 
     def __len__(self) -> int:
