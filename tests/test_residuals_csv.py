@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from pathlib import Path
 
 from reboundfit.jobs.fit import run_fit
-from reboundfit.report.residuals_csv import RESIDUAL_COLUMNS
+from reboundfit.report.residuals_csv import RESIDUAL_COLUMNS, write_residuals
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
@@ -60,3 +61,33 @@ def test_without_a_joint_fit_there_is_no_residuals_file(tmp_path):
         "report.md",
     ]
     assert "residuals.csv" not in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_the_columnar_writer_writes_what_csv_writer_writes_for_the_rows(tmp_path):
+    """Quoted names, non-finite values, -0.0 and repeated heights (each distinct one formatted once)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from reboundfit.analysis.joint_result import Residual, Residuals
+
+    rng = np.random.default_rng(1)
+    n = 120_000  # more than one chunk
+    heights = np.array([0.02, 0.05, 0.1, 0.2, 1e-05, 1e16 / 3])
+    res = Residuals(
+        rng.choice(["talc", "clean", "stuck", "critical"], n).astype(object),
+        rng.choice(["ball3", 'steel "7"', "a, b", "#2 steel"], n).astype(object),
+        rng.choice(["drops.csv", "my, drops.csv"], n).astype(object),
+        rng.integers(1, 10**6, n),
+        np.where(rng.random(n) < 0.1, np.nan, heights[rng.integers(0, len(heights), n)]),
+        rng.choice([-0.0, 0.0, np.inf, np.nan, 1.5e-300, 0.1], n) * rng.choice([1.0, 1 / 3], n),
+        rng.standard_normal(n),
+    )
+    assert list(Residuals.from_rows(res)) == list(res) and res[-1] == list(res)[-1] and isinstance(res[3], Residual)
+    path = tmp_path / "r.csv"
+    assert write_residuals(SimpleNamespace(residuals=res), path) == n
+    want = io.StringIO()
+    w = csv.writer(want, lineterminator="\n")
+    w.writerow(RESIDUAL_COLUMNS)
+    w.writerows((r.block, r.indenter, r.source, r.row, r.drop_height_m, r.value_m, r.normalized) for r in res)
+    assert path.read_text(encoding="utf-8") == want.getvalue()

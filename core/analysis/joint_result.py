@@ -6,8 +6,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 
@@ -72,6 +73,117 @@ class Residual:
     drop_height_m: float | None
     value_m: float | None
     normalized: float | None
+
+
+class Residuals(Sequence[Residual]):
+    """The residual of every observation, one array per column (SI): ``residuals[k]`` is a :class:`Residual`.
+
+    Columnar because a big campaign has one residual per drop: 10^5-10^6 small objects cost
+    seconds to make and a large part of the memory.  Iterating or indexing gives
+    :class:`Residual` objects (``None`` where a number is not finite, or not defined: the drop
+    height of a critical height), as the list that this replaces did.
+
+    Attributes
+    ----------
+    block, indenter, source
+        Object arrays of str: ``talc``, ``clean``, ``stuck`` or ``critical``; the indenter; the input file.
+    row
+        1-based data row in ``source`` (int).
+    drop_height_m, value_m, normalized
+        h [m] (NaN for a critical height), data − model [m] and the residual over its σ (floats).
+    """
+
+    #: The columns, in the order of :class:`Residual`'s fields.
+    COLUMNS = ("block", "indenter", "source", "row", "drop_height_m", "value_m", "normalized")
+    __slots__ = ("block", "drop_height_m", "indenter", "normalized", "row", "source", "value_m")
+
+    def __init__(self, block, indenter, source, row, drop_height_m, value_m, normalized) -> None:
+        self.block = np.asarray(block, dtype=object)
+        self.indenter = np.asarray(indenter, dtype=object)
+        self.source = np.asarray(source, dtype=object)
+        self.row = np.asarray(row, dtype=int)
+        self.drop_height_m = np.asarray(drop_height_m, dtype=float)
+        self.value_m = np.asarray(value_m, dtype=float)
+        self.normalized = np.asarray(normalized, dtype=float)
+        if len({len(getattr(self, c)) for c in self.COLUMNS}) > 1:
+            raise ValueError("residuals: columns have different lengths")
+
+    @classmethod
+    def from_rows(cls, rows: Iterable[Residual]) -> Residuals:
+        """The columns of a sequence of :class:`Residual` (``None`` becomes NaN)."""
+        rows = list(rows)
+
+        def floats(name: str) -> np.ndarray:
+            return np.array([np.nan if getattr(r, name) is None else getattr(r, name) for r in rows], dtype=float)
+
+        return cls(
+            [r.block for r in rows],
+            [r.indenter for r in rows],
+            [r.source for r in rows],
+            np.array([r.row for r in rows], dtype=int),
+            floats("drop_height_m"),
+            floats("value_m"),
+            floats("normalized"),
+        )
+
+    def __len__(self) -> int:
+        return len(self.row)
+
+    @overload
+    def __getitem__(self, k: int) -> Residual: ...
+    @overload
+    def __getitem__(self, k: slice) -> list[Residual]: ...
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return list(self._rows(k))
+        n = len(self)
+        if not -n <= k < n:
+            raise IndexError("residual index out of range")
+        k = k + n if k < 0 else k
+        return next(self._rows(slice(k, k + 1)))
+
+    def __iter__(self) -> Iterator[Residual]:
+        return self._rows(slice(None))
+
+    def _rows(self, sel: slice) -> Iterator[Residual]:
+        return map(
+            Residual,
+            self.block[sel].tolist(),
+            self.indenter[sel].tolist(),
+            self.source[sel].tolist(),
+            self.row[sel].tolist(),
+            finite_list(self.drop_height_m[sel]),
+            finite_list(self.value_m[sel]),
+            finite_list(self.normalized[sel]),
+        )
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, Residuals):
+            return len(self) == len(other) and all(
+                np.array_equal(getattr(self, c), getattr(other, c), equal_nan=getattr(self, c).dtype == float)
+                for c in self.COLUMNS
+            )
+        if isinstance(other, Sequence) and not isinstance(other, str):
+            return list(self) == list(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"Residuals({len(self)} observations)"
+
+    def to_list(self) -> list[dict[str, Any]]:
+        """One dict per observation (``asdict`` of each :class:`Residual`)."""
+        return [asdict(r) for r in self]
+
+
+def finite_list(x: np.ndarray) -> list[float | None]:
+    """``x`` as Python floats, ``None`` where not finite."""
+    x = np.asarray(x, dtype=float)
+    out: list[float | None] = x.tolist()
+    for j in np.flatnonzero(~np.isfinite(x)).tolist():
+        out[j] = None
+    return out
 
 
 @dataclass(frozen=True)
@@ -164,7 +276,7 @@ class JointFit:
     aic: float
     bic: float
     indenters: list[IndenterFit]
-    residuals: list[Residual]
+    residuals: Residuals
     free_hc: FreeHcComparison | None
     warnings: list[Diagnostic]
     young_modulus: float
@@ -173,6 +285,10 @@ class JointFit:
     error_model: dict[str, Any] = field(default_factory=dict)
     bootstrap: BootstrapSummary | None = None
     timing_s: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.residuals, Residuals):  # a list of Residual, as before the columns
+            self.residuals = Residuals.from_rows(self.residuals)
 
     def value(self, name: str) -> float | None:
         """Fitted value of ``name`` (alpha0, n, kw, w, beta, psi), or None."""
@@ -221,7 +337,7 @@ class JointFit:
             "aic": self.aic,
             "bic": self.bic,
             "indenters": [asdict(r) for r in self.indenters],
-            "residuals": [asdict(r) for r in self.residuals],
+            "residuals": self.residuals.to_list(),
             "free_hc": None if self.free_hc is None else asdict(self.free_hc),
             "warnings": [w.to_dict() for w in self.warnings],
             "material": {"young_modulus": self.young_modulus, "poisson": self.poisson, "k": self.k},

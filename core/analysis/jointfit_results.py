@@ -18,7 +18,7 @@ from reboundfit.analysis.joint_result import (
     Correlation,
     IndenterFit,
     JointParameter,
-    Residual,
+    Residuals,
 )
 from reboundfit.analysis.jointfit_setup import Inventory
 from reboundfit.analysis.likelihood import Problem
@@ -129,11 +129,11 @@ def statistics(prob: Problem, theta: np.ndarray, vary: np.ndarray) -> Statistics
 
 
 def _residual_rows(
-    campaign: Campaign, prob: Problem, theta: np.ndarray, lhc: np.ndarray | None, per: dict[str, list[float]]
-) -> list[Residual]:
-    """One :class:`Residual` per observation; appends each Gaussian residual to its indenter in ``per``.
+    campaign: Campaign, prob: Problem, theta: np.ndarray, lhc: np.ndarray | None
+) -> tuple[Residuals, np.ndarray]:
+    """Every observation's residual, and the mask of the Gaussian ones (all but ``stuck``).
 
-    Columnar (no per-observation Python arithmetic): at 10^5-10^6 drops a loop here cost seconds.
+    Columnar (no per-observation Python work): at 10^5-10^6 drops a loop here cost seconds.
     """
     d, crit = campaign.drops, campaign.critical
     r_all = prob.evaluate(theta[None, :], jacobian=False)[0][0]
@@ -156,35 +156,39 @@ def _residual_rows(
         i = prob.obs_src[nt + nb + ns : nt + nb + ns + nc]
         value = crit.critical_height[i] - np.exp(lhc[prob.crit_ind])
         parts.append(("critical", i, None, value, nt + 2 * nb + ns + np.arange(nc)))
-    rows: list[Residual] = []
-    for block, i, h, value, k in parts:
-        table = crit if block == "critical" else d
-        names = table.indenter[i]
-        if block != "stuck":
-            for nm in dict.fromkeys(names.tolist()):
-                per[nm].extend(r_all[k[names == nm]].tolist())
-        hs = [None] * len(i) if h is None else _finite_list(h)
-        rows.extend(
-            map(
-                Residual,
-                [block] * len(i),
-                [str(x) for x in names],
-                [str(x) for x in table.source[i]],
-                table.row[i].tolist(),
-                hs,
-                _finite_list(value),
-                _finite_list(r_all[k]),
-            )
-        )
-    return rows
+    tables = [crit if block == "critical" else d for block, *_ in parts]
+    labels = np.array([block for block, *_ in parts], dtype=object)
+    res = Residuals(
+        labels.repeat([len(p[1]) for p in parts]),
+        _concat([t.indenter[p[1]] for t, p in zip(tables, parts, strict=True)], object),
+        _concat([t.source[p[1]] for t, p in zip(tables, parts, strict=True)], object),
+        _concat([t.row[p[1]] for t, p in zip(tables, parts, strict=True)], int),
+        _concat([np.full(len(p[1]), np.nan) if p[2] is None else p[2] for p in parts], float),
+        _concat([p[3] for p in parts], float),
+        _concat([r_all[p[4]] for p in parts], float),
+    )
+    return res, res.block != "stuck"
 
 
-def _finite_list(x: np.ndarray) -> list[float | None]:
-    """``x`` as Python floats, ``None`` where not finite (:func:`finite_or_none` on a whole array)."""
-    x = np.asarray(x, dtype=float)
-    out: list[float | None] = x.tolist()
-    for j in np.flatnonzero(~np.isfinite(x)).tolist():
-        out[j] = None
+def _concat(arrays: list[np.ndarray], dtype) -> np.ndarray:
+    return np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype=dtype)
+
+
+def _residual_rms(res: Residuals, gaussian: np.ndarray, names: list[str]) -> dict[str, float | None]:
+    """Root mean square of each indenter's Gaussian residuals (None if it has none).
+
+    Each indenter's residuals are averaged in the order of the observations (talc, clean, critical),
+    so the sum rounds as it always has.
+    """
+    z = res.normalized[gaussian]
+    index = {nm: i for i, nm in enumerate(names)}
+    code = np.fromiter(map(index.__getitem__, res.indenter[gaussian]), dtype=np.intp, count=len(z))
+    order = np.argsort(code, kind="stable")
+    bounds = np.searchsorted(code[order], np.arange(len(names) + 1))
+    out: dict[str, float | None] = {}
+    for i, nm in enumerate(names):
+        mine = z[order[bounds[i] : bounds[i + 1]]]
+        out[nm] = finite_or_none(math.sqrt(float(np.mean(np.square(mine))))) if mine.size else None
     return out
 
 
@@ -196,15 +200,15 @@ def per_indenter(
     vary_kw: bool,
     cov: np.ndarray,
     est: np.ndarray,
-) -> tuple[list[IndenterFit], list[Residual]]:
+) -> tuple[list[IndenterFit], Residuals]:
     """Every indenter's fitted h_c (with its stderr from the covariance) and every observation's residual."""
     crit = campaign.critical
     lhc = dlhc = None
     if vary_kw and prob.names:
         lhc_b, dlhc_b = prob.log_critical_heights(theta[None, :])
         lhc, dlhc = lhc_b[0], dlhc_b[0]
-    per: dict[str, list[float]] = {nm: [] for nm in inv.names}
-    residuals = _residual_rows(campaign, prob, theta, lhc, per)
+    residuals, gaussian = _residual_rows(campaign, prob, theta, lhc)
+    rms = _residual_rms(residuals, gaussian, list(inv.names))
     idx_of = {nm: i for i, nm in enumerate(prob.names)}
     eidx = np.flatnonzero(est)
     sub = cov[np.ix_(eidx, eidx)] if eidx.size else np.zeros((0, 0))
@@ -219,7 +223,6 @@ def per_indenter(
                 var = float(gvec @ sub @ gvec)
                 se_hc = hc * math.sqrt(var) if var >= 0 else None
         meas = crit.critical_height[crit.indenter == nm]
-        res = per[nm]
         out.append(
             IndenterFit(
                 indenter=nm,
@@ -232,7 +235,7 @@ def per_indenter(
                 n_stuck=inv.n_stuck[nm],
                 n_talc=inv.n_talc[nm],
                 n_critical=inv.n_crit[nm],
-                residual_rms=finite_or_none(math.sqrt(float(np.mean(np.square(res))))) if res else None,
+                residual_rms=rms[nm],
             )
         )
     return out, residuals
