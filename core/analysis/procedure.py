@@ -338,7 +338,7 @@ def _beta(
                 f"{n_excl} clean bounce(s) with α0·h − h' <= 0 left out of the master curve "
                 f"(no logarithm; noise at large h): {where}{' ...' if n_excl > 5 else ''}"
             )
-        if len(set(x[used])) >= 2:
+        if _two_distinct(x[used]):
             fit = _ols(np.log(x[used]), np.log(y[used]))
             se_beta = fit[1]
             if se_beta is not None and alpha0.stderr is not None:
@@ -347,7 +347,7 @@ def _beta(
                 for a in (a0 - alpha0.stderr, a0 + alpha0.stderr):
                     yy = (a * h - hp) / hc_of
                     ok = yy > 0
-                    if len(set(x[ok])) >= 2:
+                    if _two_distinct(x[ok]):
                         slopes.append(_ols(np.log(x[ok]), np.log(yy[ok]))[0])
                 if len(slopes) == 2:
                     d_beta = abs(slopes[1] - slopes[0]) / 2.0
@@ -472,6 +472,11 @@ def _kw_from_hc(
         hertz_constant=hertz_constant,
     )
     return float(np.exp(lkw))
+
+
+def _two_distinct(x: np.ndarray) -> bool:
+    """True if the (finite) values hold at least two different numbers (a regression needs them)."""
+    return x.size >= 2 and bool(np.any(x != x[0]))
 
 
 def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float | None, float, float | None]:

@@ -6,6 +6,7 @@ the analyses and ``rebound simulate``.  Plain numpy arrays, no pandas.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -74,6 +75,12 @@ class Drops:
             self.row[mask],
             self.source[mask],
         )
+
+    def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
+        """Each drop's position of its indenter in ``names`` (-1 if not there): one pass over the drops
+        in place of a comparison of every drop's name per indenter."""
+        index = {nm: i for i, nm in enumerate(names)}
+        return np.fromiter((index.get(x, -1) for x in self.indenter.tolist()), dtype=np.intp, count=len(self))
 
     @property
     def stuck(self) -> np.ndarray:

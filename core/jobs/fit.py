@@ -12,6 +12,7 @@ in the tables of :class:`FitResult`.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -413,8 +414,11 @@ def _tell(stage: Callable[[str], None] | None, name: str) -> None:
 
 def _input_rows(campaign: Campaign, names: Sequence[str]) -> list[tuple[str, int]]:
     """Each input with the number of data rows read from it (drops and critical heights)."""
-    src = [str(x) for x in campaign.drops.source] + [str(x) for x in campaign.critical.source]
-    return [(name, sum(1 for s in src if s == name)) for name in names]
+    counts: Counter[str] = Counter()
+    for column in (campaign.drops.source, campaign.critical.source):
+        for source, n in Counter(column.tolist()).items():
+            counts[str(source)] += n
+    return [(name, counts[name]) for name in names]
 
 
 def _procedure(

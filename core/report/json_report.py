@@ -18,6 +18,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from reboundfit.analysis.prediction import thornton_ning
 from reboundfit.analysis.procedure import geometric_mean
 from reboundfit.campaign.data import Campaign
@@ -129,11 +131,15 @@ def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
     free = {} if joint is None or joint.free_hc is None else joint.free_hc.critical_heights
     pset = result.joint_parameter_set()
     rows = []
-    for name in indenter_order(camp.indenters):
+    names = indenter_order(camp.indenters)
+    d = camp.drops
+    code, clean = d.indenter_codes(names), d.surface == "clean"
+    n_talc, n_clean, n_stuck = (
+        np.bincount(code[mask], minlength=len(names)) for mask in (d.surface == "talc", clean, clean & d.stuck)
+    )
+    for i, name in enumerate(names):
         ind = camp.indenters[name]
         hc_meas = camp.critical.critical_height[camp.critical.indenter == name]
-        d = camp.drops.select(camp.drops.indenter == name)
-        clean = d.surface == "clean"
         j = None if joint is None else joint.indenter(name)
         fitted = None if j is None else j.critical_height_fitted_m
         if fitted is None and pset is not None:
@@ -145,9 +151,9 @@ def indenter_rows(result: FitResult) -> list[dict[str, Any]]:
                 "kind": ind.kind,
                 "diameter_m": ind.diameter,
                 "mass_kg": ind.mass,
-                "n_talc": int((d.surface == "talc").sum()),
-                "n_clean": int(clean.sum()),
-                "n_stuck": int((clean & d.stuck).sum()),
+                "n_talc": int(n_talc[i]),
+                "n_clean": int(n_clean[i]),
+                "n_stuck": int(n_stuck[i]),
                 "critical_height_m": {
                     "measured": geometric_mean(hc_meas) if hc_meas.size else None,
                     "measured_all": [float(x) for x in hc_meas],
@@ -192,7 +198,7 @@ def data_summary(campaign: Campaign) -> dict[str, Any]:
         "n_stuck": int((clean & d.stuck).sum()),
         "n_critical": len(campaign.critical),
         "n_indenters": len(campaign.indenters),
-        "files": sorted({str(s) for s in d.source} | {str(s) for s in campaign.critical.source}),
+        "files": sorted({str(s) for s in {*d.source.tolist(), *campaign.critical.source.tolist()}}),
     }
     if len(d):
         out["drop_height_range_m"] = [float(d.drop_height.min()), float(d.drop_height.max())]

@@ -55,8 +55,9 @@ def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
         "|---|---|---:|---:|---:|---:|---:|---|---:|",
     ]
     camp = result.campaign
-    for row in rep["indenters"]:
-        d = camp.drops.drop_height[camp.drops.indenter == row["indenter"]]
+    code = camp.drops.indenter_codes([row["indenter"] for row in rep["indenters"]])
+    for i, row in enumerate(rep["indenters"]):
+        d = camp.drops.drop_height[code == i]
         hr = f"{d.min() * 1e3:.4g}–{d.max() * 1e3:.4g}" if d.size else "—"
         meas = row["critical_height_m"]["measured_all"]
         L.append(
