@@ -109,8 +109,11 @@ class Statistics:
 def statistics(prob: Problem, theta: np.ndarray, vary: np.ndarray) -> Statistics:
     """Fit statistics at ``theta``."""
     r_all = prob.evaluate(theta[None, :], jacobian=False)[0][0]
-    blocks = prob.residual_blocks()
-    gauss = (blocks == "talc") | (blocks == "clean") | (blocks == "critical")
+    # The block of each residual as a small integer: comparing 10^6 str objects five times cost more.
+    index = {b: i for i, b in enumerate(_BLOCKS)}
+    labels = prob.residual_blocks().tolist()
+    blocks = np.fromiter(map(index.__getitem__, labels), dtype=np.intp, count=len(labels))
+    gauss = (blocks == index["talc"]) | (blocks == index["clean"]) | (blocks == index["critical"])
     chi2 = float(np.sum(r_all**2))
     chi2_gauss = float(np.sum(r_all[gauss] ** 2))
     nv = int(vary.sum())
@@ -120,7 +123,7 @@ def statistics(prob: Problem, theta: np.ndarray, vary: np.ndarray) -> Statistics
         chi2=chi2,
         chi2_gaussian=chi2_gauss,
         chi2_red=chi2_gauss / dof if dof > 0 else None,
-        chi2_blocks={b: float(np.sum(r_all[blocks == b] ** 2)) for b in _BLOCKS},
+        chi2_blocks={b: float(np.sum(r_all[blocks == index[b]] ** 2)) for b in _BLOCKS},
         ndata=ndata,
         nvarys=nv,
         aic=chi2 + 2.0 * nv,

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from itertools import repeat
 
 import numpy as np
 
@@ -80,7 +81,8 @@ class Drops:
         """Each drop's position of its indenter in ``names`` (-1 if not there): one pass over the drops
         in place of a comparison of every drop's name per indenter."""
         index = {nm: i for i, nm in enumerate(names)}
-        return np.fromiter((index.get(x, -1) for x in self.indenter.tolist()), dtype=np.intp, count=len(self))
+        values = self.indenter.tolist()
+        return np.fromiter(map(index.get, values, repeat(-1, len(values))), dtype=np.intp, count=len(values))
 
     @property
     def stuck(self) -> np.ndarray:
