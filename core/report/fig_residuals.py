@@ -13,6 +13,8 @@ from reboundfit.report.format import plain_label
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+    from reboundfit.analysis.joint_result import Residuals
+
 
 def residuals(ctx: FigureContext) -> Figure | str:
     """The joint fit's normalised residuals and the master-curve regression's, side by side."""
@@ -51,30 +53,19 @@ def residuals(ctx: FigureContext) -> Figure | str:
     ax.set_ylabel(r"normalised residual (data − model)/$\sigma$")
     ax.set_title("(a) joint fit", fontsize=8)
 
-    res = [] if ctx.joint is None else ctx.joint.residuals
+    res = None if ctx.joint is None else ctx.joint.residuals
     if not res and not has_master:
         return "no residuals (no joint fit and no master curve)"
     block_marker = {"talc": "s", "clean": "o", "bounce": "^", "stuck": "v", "critical": "D"}
-    pts: dict[str, tuple[list[float], list[float], list[Any]]] = {}
-    for r in res:
-        blk, name = r.block, r.indenter
-        x = r.drop_height_m
-        if x is None and blk == "critical":
-            x = ctx.hc_meas.get(name) or ctx.hc_fit.get(name)
-        z = r.normalized
-        if x is None or z is None or not (x > 0) or not math.isfinite(z):
-            continue
-        xs, zs, cs = pts.setdefault(blk, ([], [], []))
-        xs.append(x * 1e3)
-        zs.append(z)
-        cs.append(ctx.color.get(name, "0.5"))
+    pts = {} if not res else _points(ctx, res)
     for blk, (xs, zs, cs) in pts.items():
         ax.scatter(
             xs, zs, s=9, c=cs, marker=block_marker.get(blk, "o"), edgecolors="k", linewidths=0.2, alpha=0.9, zorder=3
         )
     if not pts:
         ax.text(0.5, 0.5, "no joint fit", ha="center", transform=ax.transAxes)
-    shown = [n for n in ctx.names if n in {r.indenter for r in res} or (m is not None and n in set(m.indenter))]
+    fitted = set() if not res else set(res.indenter.tolist())
+    shown = [n for n in ctx.names if n in fitted or (m is not None and n in set(m.indenter))]
     handles = [proxy(marker="o", ls="none", color=ctx.color[n], mec="k", mew=0.3, label=plain_label(n)) for n in shown]
     if pts:
         handles += [proxy(ls="none", label=" ")]
@@ -85,3 +76,20 @@ def residuals(ctx: FigureContext) -> Figure | str:
         handles=handles, loc="center left", bbox_to_anchor=(0.855, 0.5), fontsize=6.5, frameon=False, handletextpad=0.2
     )
     return fig
+
+
+def _points(ctx: FigureContext, res: Residuals) -> dict[str, tuple[np.ndarray, np.ndarray, list[Any]]]:
+    """Per block (in order of first appearance): h [mm] (the measured, else fitted, h_c for a critical
+    height), normalised residual and colour of each residual that can be drawn."""
+    x = np.where(np.isfinite(res.drop_height_m), res.drop_height_m, np.nan)
+    for name in set(res.indenter[res.block == "critical"].tolist()):
+        hc = ctx.hc_meas.get(name) or ctx.hc_fit.get(name)
+        x[(res.block == "critical") & (res.indenter == name) & np.isnan(x)] = np.nan if hc is None else hc
+    z = res.normalized
+    with np.errstate(invalid="ignore"):
+        drawn = (x > 0) & np.isfinite(z)
+    pts: dict[str, tuple[np.ndarray, np.ndarray, list[Any]]] = {}
+    for blk in dict.fromkeys(res.block[drawn].tolist()):
+        sel = drawn & (res.block == blk)
+        pts[blk] = (x[sel] * 1e3, z[sel], [ctx.color.get(n, "0.5") for n in res.indenter[sel].tolist()])
+    return pts
