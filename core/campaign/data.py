@@ -6,7 +6,9 @@ the analyses and ``rebound simulate``.  Plain numpy arrays, no pandas.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from itertools import repeat
 
 import numpy as np
 
@@ -57,8 +59,8 @@ class Drops:
         lengths = {len(self.indenter), len(self.surface), n, len(self.rebound_height), len(self.row), len(self.source)}
         if len(lengths) != 1:
             raise ReboundError("drops: columns have different lengths")
-        bad = [s for s in self.surface if s not in SURFACES]
-        if bad:
+        if not set(self.surface) <= set(SURFACES):
+            bad = [s for s in self.surface if s not in SURFACES]
             raise ReboundError(f"drops: unknown surface '{bad[0]}' (expected clean or talc)")
 
     def __len__(self) -> int:
@@ -74,6 +76,13 @@ class Drops:
             self.row[mask],
             self.source[mask],
         )
+
+    def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
+        """Each drop's position of its indenter in ``names`` (-1 if not there): one pass over the drops
+        in place of a comparison of every drop's name per indenter."""
+        index = {nm: i for i, nm in enumerate(names)}
+        values = self.indenter.tolist()
+        return np.fromiter(map(index.get, values, repeat(-1, len(values))), dtype=np.intp, count=len(values))
 
     @property
     def stuck(self) -> np.ndarray:
