@@ -51,6 +51,7 @@ def solve(
     max_iter: int = 200,
     ftol: float = 1e-11,
     xtol: float = 1e-10,
+    stop_on_prediction: bool = False,
 ) -> SolveResult:
     """Batched Levenberg-Marquardt with box bounds (projected steps, active set at the bounds).
 
@@ -70,6 +71,11 @@ def solve(
         Iteration cap; rows not converged by then are flagged.
     ftol, xtol
         Relative reduction of the objective and relative step below which a row has converged.
+    stop_on_prediction
+        Also stop a row, without evaluating its step, when the step's predicted reduction of the objective
+        (from the Gauss-Newton model) is below ``ftol``: the objective is then known to within that, though
+        θ is one small step short of the minimum (``≲ sqrt(ftol·S)`` stderr).  For inner fits whose value
+        alone matters (the profile likelihood); it saves the confirming evaluation.
     """
     theta = np.clip(np.atleast_2d(np.asarray(theta0, dtype=float)).copy(), lower, upper)
     bsz, npar = theta.shape
@@ -117,6 +123,18 @@ def solve(
             step = -np.einsum("bpq,bq->bp", np.linalg.pinv(a), g)
         step = np.where(free, step, 0.0)
         trial = np.clip(th + step, lower, upper)
+        if stop_on_prediction:
+            d = trial - th
+            pred = -(2.0 * np.einsum("bp,bp->b", g, d) + np.einsum("bp,bpq,bq->b", d, hess, d))
+            # Only a near-Gauss-Newton step (λ ≤ 1) predicts the reduction left; a heavily damped one does not.
+            quiet = ~bad & (lam[act] <= 1.0) & np.isfinite(pred) & (pred <= ftol * (1.0 + obj[act]))
+            if quiet.any():
+                converged[act[quiet]] = done[act[quiet]] = True
+                keep = ~quiet
+                if not keep.any():
+                    break
+                act, th, g, trial = act[keep], th[keep], g[keep], trial[keep]
+                w = None if w is None else w[keep]
         r_new, cj_new = problem.evaluate_compact(trial)
         obj_new = weighted_ss(r_new, w)
         g_new, h_new = cj_new.normal_equations(r_new, w)

@@ -98,7 +98,7 @@ def profile_interval(
     def prof(x: float, start: np.ndarray) -> tuple[float, float, np.ndarray]:
         th = start + slope_path * (x - start[j])
         th[j] = x
-        res = solve(problem, th[None, :], inner, lower, upper, max_iter=max_iter)
+        res = solve(problem, th[None, :], inner, lower, upper, max_iter=max_iter, stop_on_prediction=True)
         s = float(res.objective[0])
         best[0] = min(best[0], s)
         slope = 2.0 * float(res.gradient[0, j]) if res.gradient is not None else np.nan
