@@ -54,7 +54,7 @@ import numpy as np
 from reboundfit import validate as v
 from reboundfit.analysis.error_model import ErrorModel
 from reboundfit.analysis.normal_equations import CompactJacobian, JacobianBlock
-from reboundfit.campaign.data import Campaign
+from reboundfit.campaign.data import Campaign, name_codes
 from reboundfit.constants import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 from reboundfit.equations.exponents import critical_exponent
 
@@ -389,11 +389,6 @@ def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
     return np.sort(order[rank % every == 0])
 
 
-def _codes(names: np.ndarray, index: dict[str, int]) -> np.ndarray:
-    """``index[name]`` of each name (−1 for a name not in it), as integers."""
-    return np.fromiter((index.get(nm, -1) for nm in names), dtype=int, count=len(names))
-
-
 def weighted_ss(r: np.ndarray, w: np.ndarray | None) -> np.ndarray:
     """``Σ w r²`` over each row of ``r`` ``(B, N)`` (``w`` None: 1); no floating-point warnings."""
     with np.errstate(all="ignore"):
@@ -444,7 +439,7 @@ def build_problem(
     d = campaign.drops
     keep = np.ones(len(d), dtype=bool) if drop_mask is None else np.asarray(drop_mask, dtype=bool)
     talc = keep & (d.surface == "talc") & (d.rebound_height > 0)
-    codes = _codes(d.indenter, index)
+    codes = d.indenter_codes(all_names)
     clean = keep & (d.surface == "clean") & (codes >= 0)
     bounce = clean & (d.rebound_height > 0)
     stuck = clean & (d.rebound_height == 0)
@@ -455,7 +450,7 @@ def build_problem(
     ci = np.array([i for i, nm in enumerate(crit.indenter) if nm in index], dtype=int)
 
     def ind(names_arr, rows):
-        return codes[rows] if names_arr is d.indenter else _codes(names_arr[rows], index)
+        return codes[rows] if names_arr is d.indenter else name_codes(names_arr[rows], all_names)
 
     return Problem(
         kind=kind,

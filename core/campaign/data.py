@@ -80,14 +80,19 @@ class Drops:
     def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
         """Each drop's position of its indenter in ``names`` (-1 if not there): one pass over the drops
         in place of a comparison of every drop's name per indenter."""
-        index = {nm: i for i, nm in enumerate(names)}
-        values = self.indenter.tolist()
-        return np.fromiter(map(index.get, values, repeat(-1, len(values))), dtype=np.intp, count=len(values))
+        return name_codes(self.indenter, names)
 
     @property
     def stuck(self) -> np.ndarray:
         """True where the ball stuck (h' = 0)."""
         return self.rebound_height == 0
+
+
+def name_codes(values: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    """The position in ``names`` of each of ``values`` (-1 if not there), in one pass."""
+    index = {nm: i for i, nm in enumerate(names)}
+    vals = np.asarray(values).tolist()
+    return np.fromiter(map(index.get, vals, repeat(-1, len(vals))), dtype=np.intp, count=len(vals))
 
 
 @dataclass(frozen=True)
