@@ -33,8 +33,10 @@ class SharedFit:
 
 def _problem(campaign: Campaign, names: list[str], shared: SharedFit, ms: ModelSetup) -> Problem:
     """The free-h_c problem, with the σ of the shared fit's rebounds so that χ² compare like with like."""
-    prob = build_problem(campaign, ms.elastic, ms.errors, "free", names=names, g=ms.g, hertz_constant=ms.hertz_constant)
     sp = shared.problem
+    if list(names) == list(sp.names):
+        return replace(sp, kind="free")  # every indenter located: the same observations, the same σ
+    prob = build_problem(campaign, ms.elastic, ms.errors, "free", names=names, g=ms.g, hertz_constant=ms.hertz_constant)
     nt_s, nb_s = len(sp.talc_h), len(sp.bounce_h)
     nt, nb = len(prob.talc_h), len(prob.bounce_h)
     n_drops = len(campaign.drops)
