@@ -57,8 +57,8 @@ class Uncertainty:
     bootstrap: BootstrapSummary | None = None
 
 
-#: Above this many observations the multi-start runs on every k-th observation of each indenter
-#: (about this many in all): the starts only pick the basin, and the whole campaign is solved from the best.
+#: Above this many observations the multi-start and the error model's first estimate run on every k-th
+#: observation of each indenter (about this many in all); the whole campaign is then solved from there.
 MULTISTART_OBSERVATIONS = 20_000
 
 
@@ -90,36 +90,19 @@ def minimise(
     max_iter = 200 if max_nfev is None else max(1, int(max_nfev))
     lo, hi = (LOWER, UPPER) if bounds is None else bounds
     every = -(-prob.n_obs // MULTISTART_OBSERVATIONS)
-    if every > 1 and len(starts) > 1:
-        # A big campaign: the basin is picked on a thinned copy, then the whole campaign is solved from it.
-        pre = solve(prob.thinned(every), starts, vary, lo, hi, max_iter=max_iter)
-        pre = solve(prob, pre.theta[[int(np.argmin(pre.objective))]], vary, lo, hi, max_iter=max_iter)
-    else:
-        pre = solve(prob, starts, vary, lo, hi, max_iter=max_iter)
-    ib = int(np.argmin(pre.objective))
-    theta = pre.theta[ib].copy()
-    lm_conv = bool(pre.converged[ib])
-    if err.sigma_from == "model":
-        # Iteratively reweighted: σ(h') at the model's h', two passes (weights frozen in the last one).
-        for _ in range(2):
-            prob = prob.reweighted(theta, err)
-            pre = solve(prob, theta[None, :], vary, lo, hi, max_iter=max_iter)
-            ib = 0
-            theta = pre.theta[0].copy()
-            lm_conv = bool(pre.converged[0])
-    est = None
-    if settings is not None and settings.estimating:
-        prob, theta, err, est = fit_errors(prob, theta, vary, lo, hi, settings, err, log, max_iter=max_iter)
-        pre = solve(prob, theta[None, :], vary, lo, hi, max_iter=max_iter)
-        ib = 0
-        theta = pre.theta[0].copy()
-        lm_conv = bool(pre.converged[0])
+    if every > 1:
+        # A big campaign: the basin (and the error model to start from) is found on a thinned copy, then
+        # the whole campaign is solved from there; the copy's notes are not the campaign's, so not logged.
+        thin = _at_sigma(prob.thinned(every), starts, vary, err, settings, DiagnosticLog(), lo, hi, max_iter)
+        starts, err = thin.theta[None, :], thin.err
+    at = _at_sigma(prob, starts, vary, err, settings, log, lo, hi, max_iter, warm=every > 1)
+    prob, theta, lm_conv, est = at.prob, at.theta, at.converged, at.est
     lm_out = lmfit_polish(prob, theta, vary, max_nfev, log, lo, hi)
     covar_lm = None
     if lm_out is not None:
         th_lm, ok_lm, msg_lm, covar_lm = lm_out
         s_lm = float(prob.objective(th_lm[None, :])[0])
-        s_pre = float(pre.objective[ib])
+        s_pre = at.objective
         if s_lm <= s_pre + 1e-9 * (1.0 + abs(s_pre)):
             theta, success = th_lm, ok_lm and (lm_conv or max_nfev is None)
             message = msg_lm
@@ -142,6 +125,61 @@ def minimise(
             "the joint fit did not converge: the values are the last iterate and no uncertainty is reported",
         )
     return prob, Solution(theta, bool(success), message, covar_lm, est)
+
+
+@dataclass
+class _AtSigma:
+    """The minimum at the error model's σ (before the lmfit polish)."""
+
+    prob: Problem
+    theta: np.ndarray
+    objective: float
+    converged: bool
+    err: ErrorModel
+    est: ErrorEstimate | None
+
+
+def _at_sigma(
+    prob: Problem,
+    starts: np.ndarray,
+    vary: np.ndarray,
+    err: ErrorModel,
+    settings: ErrorSettings | None,
+    log: DiagnosticLog,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    max_iter: int,
+    warm: bool = False,
+) -> _AtSigma:
+    """The best of the starts, reweighted (σ at the model's h'), then with σ estimated if asked.
+
+    ``warm``: the one start is already the minimum for ``err`` (found on a thinned copy), so it is not
+    first refitted at the observed-h' weights that the reweighting replaces at once.
+    """
+    estimating = settings is not None and settings.estimating
+    if warm and (err.sigma_from == "model" or estimating):
+        theta, lm_conv, pre, ib = starts[0].copy(), True, None, 0
+    else:
+        pre = solve(prob, starts, vary, lo, hi, max_iter=max_iter)
+        ib = int(np.argmin(pre.objective))
+        theta = pre.theta[ib].copy()
+        lm_conv = bool(pre.converged[ib])
+    if err.sigma_from == "model":
+        # Iteratively reweighted: σ(h') at the model's h', two passes (weights frozen in the last one).
+        for _ in range(2):
+            prob = prob.reweighted(theta, err)
+            pre = solve(prob, theta[None, :], vary, lo, hi, max_iter=max_iter)
+            ib = 0
+            theta = pre.theta[0].copy()
+            lm_conv = bool(pre.converged[0])
+    est = None
+    if estimating:
+        prob, theta, err, est = fit_errors(prob, theta, vary, lo, hi, settings, err, log, max_iter=max_iter)
+        pre = solve(prob, theta[None, :], vary, lo, hi, max_iter=max_iter)
+        ib = 0
+        theta = pre.theta[0].copy()
+        lm_conv = bool(pre.converged[0])
+    return _AtSigma(prob, theta, float(pre.objective[ib]), lm_conv, err, est)
 
 
 def lmfit_polish(

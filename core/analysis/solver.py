@@ -143,7 +143,9 @@ def solve(
         better = obj_new <= obj[act]
         gain = obj[act] - obj_new
         small_step = np.all(np.abs(trial - th) <= xtol * (np.abs(th) + xtol), axis=1)
-        conv = (better & (gain <= ftol * (1.0 + obj_new))) | small_step
+        # Converged when the step changes the objective by less than ftol either way: at the minimum a
+        # trial is as often a hair worse (rounding), and raising λ until the step vanishes would waste evaluations.
+        conv = (np.isfinite(obj_new) & (np.abs(gain) <= ftol * (1.0 + obj_new))) | small_step
         acc = act[better]
         theta[acc] = trial[better]
         grad[acc] = g_new[better]
