@@ -1,6 +1,6 @@
 """``rebound fit --no-plots`` on big campaigns, against a hand-written pandas + least_squares script.
 
-    .venv/bin/python benchmarks/big_campaign.py [--sizes 250,2500,25000,250000,1000000] [--repeats 1]
+    .venv/bin/python benchmarks/big_campaign.py [--sizes 250,2500,25000,250000,1000000] [--repeats 3]
 
 The campaign of each size is the sample's rows (``sample_data/synthetic_paper_campaign/drops.csv``)
 repeated with jitter (seed 0): each copy's drop heights are scaled by 1 + 0.002·N(0,1) and its
@@ -9,10 +9,11 @@ stuck), written with 5 significant digits; ``critical_heights.csv`` is the sampl
 made once into a temporary folder.
 
 Each command runs as a whole process (``os.wait4`` gives its own peak RSS): the tool,
-``rebound fit DROPS CRIT --out DIR --no-plots``, and ``benchmarks/big_campaign_script.py``.  The
-table gives wall time and peak memory of both, their ratios, the growth exponent of the tool's time
-and memory between successive sizes (d ln t / d ln N), and the size of report.json and
-residuals.csv.  Targets (issue 10): at 250,000 drops the tool within 3x the script's time and 2x its
+``rebound fit DROPS CRIT --out DIR --no-plots``, and ``benchmarks/big_campaign_script.py``, alternating,
+``--repeats`` times each.  The table gives the median wall time and peak memory of both, the median of
+the per-repeat time ratios (tool / the script run just after it) and the memory ratio, the growth
+exponent of the tool's time and memory between successive sizes (d ln t / d ln N), and the size of
+report.json and residuals.csv.  Targets (issue 10): at 250,000 drops the tool within 3x the script's time and 2x its
 memory, report.json <= 20 MB; 1,000,000 drops well under a minute.  The load average is printed:
 other processes inflate every time.
 """
@@ -23,6 +24,7 @@ import argparse
 import math
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -74,7 +76,7 @@ def run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", default="250,2500,25000,250000,1000000")
-    ap.add_argument("--repeats", type=int, default=1, help="runs per command and size (the best is kept)")
+    ap.add_argument("--repeats", type=int, default=3, help="runs per command and size, interleaved (medians kept)")
     ap.add_argument("--no-script", action="store_true", help="skip the script baseline")
     args = ap.parse_args()
     sizes = [int(float(s)) for s in args.sizes.split(",")]
@@ -92,16 +94,19 @@ def main() -> None:
         for n in sizes:
             drops, crit = make_campaign(n, folder)
             out = folder / f"out_{n}"
-            tool = []
+            tool, script = [], []
+            # Interleaved, so that a change of load hits both sides; medians, not the best of each.
             for _ in range(args.repeats):
                 shutil.rmtree(out, ignore_errors=True)
                 tool.append(run([*REBOUND, "fit", str(drops), str(crit), "--out", str(out), "--no-plots"], env))
-            t_tool, m_tool = min(t for t, _ in tool), min(m for _, m in tool)
+                if not args.no_script:
+                    script.append(run([sys.executable, str(SCRIPT), str(drops), str(crit)]))
+            t_tool, m_tool = statistics.median(t for t, _ in tool), statistics.median(m for _, m in tool)
             if args.no_script:
-                t_s = m_s = math.nan
+                t_s = m_s = ratio = math.nan
             else:
-                script = [run([sys.executable, str(SCRIPT), str(drops), str(crit)]) for _ in range(args.repeats)]
-                t_s, m_s = min(t for t, _ in script), min(m for _, m in script)
+                t_s, m_s = statistics.median(t for t, _ in script), statistics.median(m for _, m in script)
+                ratio = statistics.median(a[0] / b[0] for a, b in zip(tool, script, strict=True))
             size = {
                 f: (out / f).stat().st_size / 1e6 if (out / f).exists() else math.nan
                 for f in ("report.json", "residuals.csv")
@@ -113,7 +118,7 @@ def main() -> None:
             prev = (n, t_tool, m_tool)
             print(
                 f"{n:>9} | {t_tool:>7.2f} {m_tool:>6.0f} | {t_s:>8.2f} {m_s:>6.0f} |"
-                f" {t_tool / t_s:>7.2f} {m_tool / m_s:>7.2f} |"
+                f" {ratio:>7.2f} {m_tool / m_s:>7.2f} |"
                 f" {et:>5.2f} {em:>5.2f} | {size['report.json']:>7.2f} {size['residuals.csv']:>8.2f}",
                 flush=True,
             )
