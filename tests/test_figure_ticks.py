@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogLocator, MaxNLocator
+from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
-from reboundfit.report.figure_context import log_ticks, ticks_in_view
+from reboundfit.report.figure_context import log_ticks, minor_tick_marks, ticks_in_view
 
 
 def _drawn(axis, which: str) -> list[float]:
@@ -43,3 +43,43 @@ def test_in_view_locators_keep_every_drawn_tick(log: bool) -> None:
     ax.set_xlim(1.0, 1000.0)
     assert min(ax.xaxis.get_majorticklocs()) >= 1.0 and max(ax.xaxis.get_majorticklocs()) <= 1000.0
     assert np.isclose(max(ax.xaxis.get_majorticklocs()), 1000.0)
+
+
+def _log_figure(with_marks: bool) -> Figure:
+    fig = Figure(figsize=(3.0, 2.0), dpi=100)
+    ax = fig.subplots()
+    ax.plot([3.0, 170.0], [0.2, 7.0])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    log_ticks(ax.xaxis)
+    log_ticks(ax.yaxis, subs=(1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
+    ax.set_xlim(3.0, 170.0)
+    ticks_in_view(fig)
+    if with_marks:
+        minor_tick_marks(fig)
+    return fig
+
+
+def test_minor_tick_marks_draw_the_same_pixels_without_minor_ticks() -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    pixels = {}
+    for with_marks in (False, True):
+        fig = _log_figure(with_marks)
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        pixels[with_marks] = np.asarray(canvas.buffer_rgba()).copy()
+        n_minor = sum(len(a.minorTicks) for a in (fig.axes[0].xaxis, fig.axes[0].yaxis))
+        # matplotlib builds one minor Tick per axis up front; without the marks, one per mark
+        assert (n_minor == 2) if with_marks else (n_minor > 10)
+    assert np.array_equal(pixels[False], pixels[True])
+
+
+def test_minor_tick_marks_leave_labelled_minor_ticks_alone() -> None:
+    fig = Figure()
+    ax = fig.subplots()
+    ax.plot([3.0, 170.0], [0.2, 7.0])
+    ax.set_xscale("log")  # matplotlib's log formatter labels some minor ticks
+    minor_tick_marks(fig)
+    assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
+    assert len(ax.get_children()) == len(Figure().subplots().get_children()) + 1  # the plotted line only

@@ -185,6 +185,87 @@ def ticks_in_view(fig: Figure) -> None:
                     which.locator = in_view(which.locator)
 
 
+def minor_tick_marks(fig: Figure) -> None:
+    """Draw the unlabelled minor ticks of every axis of ``fig`` as one line of tick marks per axis.
+
+    matplotlib builds a Tick for each minor tick (two lines, two labels, a grid line: ~80 Python
+    objects) although on these figures a minor tick only shows its mark; the report's log axes
+    have ~80 of them.  One :class:`~matplotlib.lines.Line2D` of markers with the Tick's own marker,
+    size, width and colour, at the locations matplotlib would draw (inside the view, without those
+    on a major tick), draws the same marks.  Axes whose minor ticks carry a label, a grid line or a
+    second mark keep matplotlib's Ticks.  Call after :func:`ticks_in_view`.
+    """
+    from matplotlib.ticker import NullFormatter, NullLocator
+
+    marks = _minor_marks_class()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if isinstance(axis.get_minor_locator(), NullLocator) or not isinstance(
+                axis.get_minor_formatter(), NullFormatter
+            ):
+                continue
+            proto = axis.minorTicks[0]
+            if proto.gridline.get_visible() or proto.tick2line.get_visible() or proto.label2.get_visible():
+                continue
+            if not proto.tick1line.get_visible():
+                continue
+            ax.add_artist(marks(axis, proto.tick1line))
+            axis.set_minor_locator(NullLocator())
+
+
+@functools.cache
+def _minor_marks_class() -> type:
+    """The artist of :func:`minor_tick_marks` (made on first use: matplotlib loads lazily)."""
+    from matplotlib.artist import Artist
+    from matplotlib.lines import Line2D
+
+    class MinorMarks(Artist):
+        """The minor tick marks of one axis, drawn as the markers of one line."""
+
+        def __init__(self, axis: Any, proto: Any) -> None:
+            super().__init__()
+            self.locator = axis.get_minor_locator()
+            self.target = axis
+            self.is_x = axis.axis_name == "x"
+            self.line = Line2D([], [])
+            self.line.update_from(proto)
+            self.line.set_transform(
+                axis.axes.get_xaxis_transform("tick1") if self.is_x else axis.axes.get_yaxis_transform("tick1")
+            )
+            # Drawn just before the axis itself, as matplotlib draws an axis' minor ticks after its
+            # major ones: nothing of one axis overlaps the other's marks.
+            self.set_zorder(axis.get_zorder())
+            self.set_clip_on(False)
+
+        def locations(self) -> np.ndarray:
+            """The minor tick locations matplotlib would draw: in view, none on a major tick."""
+            axis = self.target
+            locs = np.asarray(self.locator(), dtype=float)
+            if locs.size == 0:
+                return locs
+            tr = axis.get_transform()
+            lo, hi = sorted(tr.transform(np.asarray(axis.get_view_interval(), dtype=float)))
+            t = tr.transform(locs)
+            major = tr.transform(np.asarray(axis.get_major_locator()(), dtype=float))
+            if axis.remove_overlapping_locs and major.size:
+                on_major = np.isclose(t[:, None], major[None, :], atol=(hi - lo) * 1e-5, rtol=0).any(axis=1)
+                locs, t = locs[~on_major], t[~on_major]
+            tol = (hi - lo) * 1e-10  # matplotlib's test of a tick inside the view
+            return locs[(t >= lo - tol) & (t <= hi + tol)]
+
+        def draw(self, renderer: Any) -> None:
+            if not self.get_visible() or not self.target.get_visible():
+                return
+            locs = self.locations()
+            zeros = np.zeros_like(locs)
+            self.line.set_data((locs, zeros) if self.is_x else (zeros, locs))
+            self.line.set_figure(self.get_figure(root=False))
+            self.line.draw(renderer)
+            self.stale = False
+
+    return MinorMarks
+
+
 @functools.cache
 def _in_view_class() -> type:
     """The locator wrapper of :func:`ticks_in_view` (a class made on first use: matplotlib loads lazily)."""
