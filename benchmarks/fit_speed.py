@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/fit_speed.py [--repeats 5] [--bootstrap 1000]
 
-Prints two tables:
+Prints three tables:
 
 1. **stages**, in one process (the library path ``run_fit(...)``; figures are drawn serially,
    as ``matplotlib.figure.Figure`` objects): the imports (``reboundfit.cli.app``, lmfit with scipy,
@@ -12,7 +12,11 @@ Prints two tables:
    import of the dependencies (``python -c "import lmfit, matplotlib.pyplot, pandas"``), and
    ``rebound fit sample_data/synthetic_paper_campaign/*.csv`` with its default outputs (report.md,
    report.json, residuals.csv, six PNG figures), with ``--figures png,svg,pdf``, without figures, and
-   with ``--bootstrap N``.
+   with ``--bootstrap N``;
+3. **figures**, in one process without pyplot (as ``rebound fit`` draws them): the import of
+   matplotlib's figure and Agg canvas that the figures add to a ``--no-plots`` run, then per PNG
+   figure the build (:func:`~reboundfit.report.figures.draw_all` of that one figure) and the save
+   (Agg draw and PNG encode), best of the same runs as table 1.
 
 Targets (issues 3, 10): the default command within 1.5x the bare import; ``--bootstrap 1000``
 adding < 2 s.
@@ -52,6 +56,28 @@ print(json.dumps({"import reboundfit + typer": t1 - t0, "import lmfit (+ scipy)"
                   "import matplotlib.pyplot": t3 - t2, **r.timings}))
 """
 
+FIGURES = r"""
+import sys, time, json
+from pathlib import Path
+from reboundfit.jobs.fit import run_fit
+r = run_fit(sys.argv[1:-1], None)
+t = time.perf_counter()
+import matplotlib.figure, matplotlib.backends.backend_agg
+out = {"import matplotlib figure + Agg": time.perf_counter() - t}
+from reboundfit.report.figure_files import PNG_COMPRESS_LEVEL
+from reboundfit.report.figures import BUILDERS, FIT_RC, draw_all
+from reboundfit.report.plotting import save_figure, style
+folder = Path(sys.argv[-1]); folder.mkdir(parents=True, exist_ok=True)
+for name in BUILDERS:
+    t = time.perf_counter()
+    fig = draw_all(r, [name])[0][name]
+    t1 = time.perf_counter()
+    with style(FIT_RC):
+        save_figure(fig, folder / name, ["png"], tight=False, png_compress_level=PNG_COMPRESS_LEVEL)
+    out[name] = [t1 - t, time.perf_counter() - t1]
+print(json.dumps(out))
+"""
+
 
 def wall(cmd: list[str], env: dict[str, str] | None = None) -> float:
     t = time.perf_counter()
@@ -88,6 +114,26 @@ def main() -> None:
             total += best
             print(f"  {key:<28} {best:8.3f}")
         print(f"  {'sum':<28} {total:8.3f}")
+        print()
+
+        figs = [
+            json.loads(
+                subprocess.run(
+                    [PY, "-c", FIGURES, *SAMPLE, str(tmp / "figures")], capture_output=True, text=True, check=True
+                ).stdout
+            )
+            for _ in range(max(3, args.repeats // 2))
+        ]
+        imp = min(f.pop("import matplotlib figure + Agg") for f in figs)
+        print("figures (one process, no pyplot; best of", len(figs), "runs)")
+        print(f"  {'figure':<28} {'build':>8} {'save':>8} {'sum':>8}")
+        print(f"  {'import matplotlib figure+Agg':<28} {'':>8} {'':>8} {imp:8.3f}")
+        total = imp
+        for key in figs[0]:
+            build, save = (min(f[key][i] for f in figs) for i in (0, 1))
+            total += build + save
+            print(f"  {key:<28} {build:8.3f} {save:8.3f} {build + save:8.3f}")
+        print(f"  {'sum':<28} {'':>8} {'':>8} {total:8.3f}")
         print()
 
         rebound = [PY, "-m", "reboundfit", "fit", *SAMPLE, "--out", out, "--force"]
