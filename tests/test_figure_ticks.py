@@ -7,7 +7,8 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
-from reboundfit.report.figure_context import log_ticks, minor_tick_marks, ticks_in_view
+from reboundfit.report.figure_context import log_ticks, tick_lines, ticks_in_view
+from reboundfit.report.plotting import style
 
 
 def _drawn(axis, which: str) -> list[float]:
@@ -45,7 +46,7 @@ def test_in_view_locators_keep_every_drawn_tick(log: bool) -> None:
     assert np.isclose(max(ax.xaxis.get_majorticklocs()), 1000.0)
 
 
-def _log_figure(with_marks: bool) -> Figure:
+def _log_figure(with_lines: bool) -> Figure:
     fig = Figure(figsize=(3.0, 2.0), dpi=100)
     ax = fig.subplots()
     ax.plot([3.0, 170.0], [0.2, 7.0])
@@ -55,31 +56,46 @@ def _log_figure(with_marks: bool) -> Figure:
     log_ticks(ax.yaxis, subs=(1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
     ax.set_xlim(3.0, 170.0)
     ticks_in_view(fig)
-    if with_marks:
-        minor_tick_marks(fig)
+    if with_lines:
+        tick_lines(fig)
     return fig
 
 
-def test_minor_tick_marks_draw_the_same_pixels_without_minor_ticks() -> None:
+@pytest.mark.parametrize("log", [True, False])
+def test_tick_lines_draw_the_same_pixels_with_fewer_ticks(log: bool) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     pixels = {}
-    for with_marks in (False, True):
-        fig = _log_figure(with_marks)
-        canvas = FigureCanvasAgg(fig)
-        canvas.draw()
-        pixels[with_marks] = np.asarray(canvas.buffer_rgba()).copy()
-        n_minor = sum(len(a.minorTicks) for a in (fig.axes[0].xaxis, fig.axes[0].yaxis))
-        # matplotlib builds one minor Tick per axis up front; without the marks, one per mark
-        assert (n_minor == 2) if with_marks else (n_minor > 10)
+    with style():  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
+        for with_lines in (False, True):
+            if log:
+                fig = _log_figure(with_lines)
+            else:
+                fig = Figure(figsize=(3.0, 2.0), dpi=100)
+                ax = fig.subplots()
+                ax.plot([-1.0, 170.0], [0.2, 7.0])
+                ax.xaxis.set_major_locator(MaxNLocator(4))
+                ticks_in_view(fig)
+                if with_lines:
+                    tick_lines(fig)
+            canvas = FigureCanvasAgg(fig)
+            canvas.draw()
+            pixels[with_lines] = np.asarray(canvas.buffer_rgba()).copy()
+            axes = (fig.axes[0].xaxis, fig.axes[0].yaxis)
+            n_minor = sum(len(a.minorTicks) for a in axes)
+            if log:
+                # matplotlib builds one minor Tick per axis up front; without the lines, one per mark
+                assert (n_minor == 2) if with_lines else (n_minor > 10)
+            marks = [t.tick1line.get_visible() or t.gridline.get_visible() for a in axes for t in a.majorTicks]
+            assert not any(marks) if with_lines else all(marks)
     assert np.array_equal(pixels[False], pixels[True])
 
 
-def test_minor_tick_marks_leave_labelled_minor_ticks_alone() -> None:
+def test_tick_lines_leave_labelled_minor_ticks_alone() -> None:
     fig = Figure()
     ax = fig.subplots()
     ax.plot([3.0, 170.0], [0.2, 7.0])
     ax.set_xscale("log")  # matplotlib's log formatter labels some minor ticks
-    minor_tick_marks(fig)
+    tick_lines(fig)
     assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
-    assert len(ax.get_children()) == len(Figure().subplots().get_children()) + 1  # the plotted line only
+    assert ax.xaxis.minorTicks[0].tick1line.get_visible()

@@ -185,85 +185,112 @@ def ticks_in_view(fig: Figure) -> None:
                     which.locator = in_view(which.locator)
 
 
-def minor_tick_marks(fig: Figure) -> None:
-    """Draw the unlabelled minor ticks of every axis of ``fig`` as one line of tick marks per axis.
+def tick_lines(fig: Figure) -> None:
+    """Draw the tick marks and grid lines of every axis of ``fig`` as one line per axis and kind.
 
-    matplotlib builds a Tick for each minor tick (two lines, two labels, a grid line: ~80 Python
-    objects) although on these figures a minor tick only shows its mark; the report's log axes
-    have ~80 of them.  One :class:`~matplotlib.lines.Line2D` of markers with the Tick's own marker,
-    size, width and colour, at the locations matplotlib would draw (inside the view, without those
-    on a major tick), draws the same marks.  Axes whose minor ticks carry a label, a grid line or a
-    second mark keep matplotlib's Ticks.  Call after :func:`ticks_in_view`.
+    matplotlib draws each tick as a Tick: a mark, a grid line, a label and their hidden twins on the
+    other side, each a separate artist with its own transforms and graphics context.  Here the
+    marks of an axis' major ticks are drawn as the markers of one :class:`~matplotlib.lines.Line2D`
+    (the Tick's own marker, size, width and colour), its grid lines as one line of separate
+    segments (the Tick's grid line style), at the locations matplotlib would draw; the Ticks keep
+    only their labels, which place the axis label as before.  An unlabelled minor tick shows only
+    its mark, so minor Ticks are not built at all (~80 Python objects each; ~80 of them on the
+    report's log axes) and their marks are drawn the same way.  Axes whose ticks also have a mark
+    or label on the other side keep matplotlib's Ticks.  Call after :func:`ticks_in_view`.
     """
     from matplotlib.ticker import NullFormatter, NullLocator
 
-    marks = _minor_marks_class()
+    lines = _tick_lines_class()
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
-            if isinstance(axis.get_minor_locator(), NullLocator) or not isinstance(
-                axis.get_minor_formatter(), NullFormatter
+            major = axis.majorTicks[0]
+            if not isinstance(axis.get_major_locator(), NullLocator) and not (
+                major.tick2line.get_visible() or major.label2.get_visible()
             ):
-                continue
-            proto = axis.minorTicks[0]
-            if proto.gridline.get_visible() or proto.tick2line.get_visible() or proto.label2.get_visible():
-                continue
-            if not proto.tick1line.get_visible():
-                continue
-            ax.add_artist(marks(axis, proto.tick1line))
-            axis.set_minor_locator(NullLocator())
+                ax.add_artist(lines(axis, major, None))
+                axis.set_tick_params(which="major", tick1On=False, gridOn=False)
+            minor = axis.minorTicks[0]
+            if (
+                not isinstance(axis.get_minor_locator(), NullLocator)
+                and isinstance(axis.get_minor_formatter(), NullFormatter)
+                and not (minor.tick2line.get_visible() or minor.label2.get_visible())
+            ):
+                ax.add_artist(lines(axis, minor, axis.get_minor_locator()))
+                axis.set_minor_locator(NullLocator())
 
 
 @functools.cache
-def _minor_marks_class() -> type:
-    """The artist of :func:`minor_tick_marks` (made on first use: matplotlib loads lazily)."""
+def _tick_lines_class() -> type:
+    """The artist of :func:`tick_lines` (made on first use: matplotlib loads lazily)."""
     from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
 
-    class MinorMarks(Artist):
-        """The minor tick marks of one axis, drawn as the markers of one line."""
+    class TickLines(Artist):
+        """The tick marks and grid lines of one axis (major ticks, or minor with ``locator``)."""
 
-        def __init__(self, axis: Any, proto: Any) -> None:
+        def __init__(self, axis: Any, proto: Any, locator: Any) -> None:
             super().__init__()
-            self.locator = axis.get_minor_locator()
             self.target = axis
+            self.locator = locator  # None: the axis' major locator, read at draw time
             self.is_x = axis.axis_name == "x"
-            self.line = Line2D([], [])
-            self.line.update_from(proto)
-            self.line.set_transform(
-                axis.axes.get_xaxis_transform("tick1") if self.is_x else axis.axes.get_yaxis_transform("tick1")
-            )
-            # Drawn just before the axis itself, as matplotlib draws an axis' minor ticks after its
-            # major ones: nothing of one axis overlaps the other's marks.
+            ax = axis.axes
+            self.marks = None
+            if proto.tick1line.get_visible():
+                self.marks = Line2D([], [])
+                self.marks.update_from(proto.tick1line)
+                self.marks.set_transform(
+                    ax.get_xaxis_transform("tick1") if self.is_x else ax.get_yaxis_transform("tick1")
+                )
+            self.grid = None
+            if proto.gridline.get_visible():
+                self.grid = Line2D([], [])
+                self.grid.update_from(proto.gridline)
+                self.grid.set_transform(ax.get_xaxis_transform("grid") if self.is_x else ax.get_yaxis_transform("grid"))
+                self.grid.set_clip_path(ax.patch)
+            # Drawn just before the axes' own axis artists (same zorder, added earlier): the marks lie
+            # outside the axes clear of the labels, and the x grid lines go down before the y ones.
             self.set_zorder(axis.get_zorder())
             self.set_clip_on(False)
 
         def locations(self) -> np.ndarray:
-            """The minor tick locations matplotlib would draw: in view, none on a major tick."""
+            """The tick locations matplotlib would draw: in view, no minor one on a major tick."""
             axis = self.target
-            locs = np.asarray(self.locator(), dtype=float)
+            locs = np.asarray((self.locator or axis.get_major_locator())(), dtype=float)
             if locs.size == 0:
                 return locs
             tr = axis.get_transform()
             lo, hi = sorted(tr.transform(np.asarray(axis.get_view_interval(), dtype=float)))
             t = tr.transform(locs)
-            major = tr.transform(np.asarray(axis.get_major_locator()(), dtype=float))
-            if axis.remove_overlapping_locs and major.size:
-                on_major = np.isclose(t[:, None], major[None, :], atol=(hi - lo) * 1e-5, rtol=0).any(axis=1)
-                locs, t = locs[~on_major], t[~on_major]
+            if self.locator is not None and axis.remove_overlapping_locs:
+                major = tr.transform(np.asarray(axis.get_major_locator()(), dtype=float))
+                if major.size:
+                    on_major = np.isclose(t[:, None], major[None, :], atol=(hi - lo) * 1e-5, rtol=0).any(axis=1)
+                    locs, t = locs[~on_major], t[~on_major]
             tol = (hi - lo) * 1e-10  # matplotlib's test of a tick inside the view
             return locs[(t >= lo - tol) & (t <= hi + tol)]
 
         def draw(self, renderer: Any) -> None:
-            if not self.get_visible() or not self.target.get_visible():
+            axis = self.target
+            if not self.get_visible() or not axis.get_visible() or not axis.axes.axison:
                 return
             locs = self.locations()
-            zeros = np.zeros_like(locs)
-            self.line.set_data((locs, zeros) if self.is_x else (zeros, locs))
-            self.line.set_figure(self.get_figure(root=False))
-            self.line.draw(renderer)
+            fig = self.get_figure(root=False)
+            if self.grid is not None:
+                # One line of segments [loc, loc] x [0, 1], split by NaN: the grid lines of the Ticks
+                seg = np.repeat(locs, 3)
+                seg[2::3] = np.nan
+                across = np.tile([0.0, 1.0, np.nan], locs.size)
+                self.grid.set_data((seg, across) if self.is_x else (across, seg))
+                self.grid.set_figure(fig)
+                self.grid.draw(renderer)
+            if self.marks is not None:
+                zeros = np.zeros_like(locs)
+                self.marks.set_data((locs, zeros) if self.is_x else (zeros, locs))
+                self.marks.set_figure(fig)
+                self.marks.draw(renderer)
             self.stale = False
 
-    return MinorMarks
+    return TickLines
 
 
 @functools.cache

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from reboundfit.report import fig_critical, fig_models, fig_rebound, fig_residuals
 from reboundfit.report.captions import FIGURE_CAPTIONS
-from reboundfit.report.figure_context import FigureContext, minor_tick_marks, ticks_in_view
+from reboundfit.report.figure_context import FigureContext, tick_lines, ticks_in_view
 from reboundfit.report.plotting import style
 
 if TYPE_CHECKING:
@@ -80,6 +80,6 @@ def draw_all(result: FitResult, only: Sequence[str] | None = None) -> tuple[dict
                 notes.append(f"{name} not drawn: {fig}")
             else:
                 ticks_in_view(fig)
-                minor_tick_marks(fig)
+                tick_lines(fig)
                 figs[name] = fig
     return figs, notes
