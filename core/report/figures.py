@@ -69,6 +69,13 @@ def draw_all(result: FitResult, only: Sequence[str] | None = None) -> tuple[dict
     -------
     dict, list of str
         ``{name: Figure}`` in report order, and notes on the figures not drawn and why.
+
+    Notes
+    -----
+    The tick marks and grid lines are drawn by one artist per axis
+    (:func:`~reboundfit.report.figure_context.tick_lines`), not by the axes' Ticks: ``ax.grid`` or
+    ``ax.tick_params`` on a returned figure do not change them; remove or restyle those artists
+    (``ax.artists``) instead.
     """
     ctx = FigureContext(result)
     figs: dict[str, Figure] = {}
