@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogLocator, MaxNLocator
+from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
-from reboundfit.report.figure_context import log_ticks, ticks_in_view
+from reboundfit.report.figure_context import log_ticks, tick_lines, ticks_in_view
+from reboundfit.report.plotting import style
 
 
 def _drawn(axis, which: str) -> list[float]:
@@ -43,3 +44,58 @@ def test_in_view_locators_keep_every_drawn_tick(log: bool) -> None:
     ax.set_xlim(1.0, 1000.0)
     assert min(ax.xaxis.get_majorticklocs()) >= 1.0 and max(ax.xaxis.get_majorticklocs()) <= 1000.0
     assert np.isclose(max(ax.xaxis.get_majorticklocs()), 1000.0)
+
+
+def _log_figure(with_lines: bool) -> Figure:
+    fig = Figure(figsize=(3.0, 2.0), dpi=100)
+    ax = fig.subplots()
+    ax.plot([3.0, 170.0], [0.2, 7.0])
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    log_ticks(ax.xaxis)
+    log_ticks(ax.yaxis, subs=(1.0, 1.5, 2.0, 3.0, 5.0, 7.0))
+    ax.set_xlim(3.0, 170.0)
+    ticks_in_view(fig)
+    if with_lines:
+        tick_lines(fig)
+    return fig
+
+
+@pytest.mark.parametrize("log", [True, False])
+def test_tick_lines_draw_the_same_pixels_with_fewer_ticks(log: bool) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    pixels = {}
+    with style():  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
+        for with_lines in (False, True):
+            if log:
+                fig = _log_figure(with_lines)
+            else:
+                fig = Figure(figsize=(3.0, 2.0), dpi=100)
+                ax = fig.subplots()
+                ax.plot([-1.0, 170.0], [0.2, 7.0])
+                ax.xaxis.set_major_locator(MaxNLocator(4))
+                ticks_in_view(fig)
+                if with_lines:
+                    tick_lines(fig)
+            canvas = FigureCanvasAgg(fig)
+            canvas.draw()
+            pixels[with_lines] = np.asarray(canvas.buffer_rgba()).copy()
+            axes = (fig.axes[0].xaxis, fig.axes[0].yaxis)
+            n_minor = sum(len(a.minorTicks) for a in axes)
+            if log:
+                # matplotlib builds one minor Tick per axis up front; without the lines, one per mark
+                assert (n_minor == 2) if with_lines else (n_minor > 10)
+            marks = [t.tick1line.get_visible() or t.gridline.get_visible() for a in axes for t in a.majorTicks]
+            assert not any(marks) if with_lines else all(marks)
+    assert np.array_equal(pixels[False], pixels[True])
+
+
+def test_tick_lines_leave_labelled_minor_ticks_alone() -> None:
+    fig = Figure()
+    ax = fig.subplots()
+    ax.plot([3.0, 170.0], [0.2, 7.0])
+    ax.set_xscale("log")  # matplotlib's log formatter labels some minor ticks
+    tick_lines(fig)
+    assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
+    assert ax.xaxis.minorTicks[0].tick1line.get_visible()
