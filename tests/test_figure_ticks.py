@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
@@ -9,6 +11,8 @@ from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
 from reboundfit.report.figure_context import log_ticks, tick_lines, ticks_in_view
 from reboundfit.report.plotting import style
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _drawn(axis, which: str) -> list[float]:
@@ -99,3 +103,15 @@ def test_tick_lines_leave_labelled_minor_ticks_alone() -> None:
     tick_lines(fig)
     assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
     assert ax.xaxis.minorTicks[0].tick1line.get_visible()
+
+
+def test_notebook_figures_keep_matplotlib_ticks_so_ax_grid_restyles_them() -> None:
+    # tick_lines is applied to the files only: a figure from FitResult.figures() answers ax.grid as usual.
+    from reboundfit.jobs.fit import run_fit
+
+    sample = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
+    figs = run_fit(sample, None, plots=False).figures()
+    ax = figs["fig5_critical_height"].axes[0]
+    assert not ax.artists and ax.xaxis.majorTicks[0].gridline.get_visible()
+    ax.grid(False)
+    assert not ax.xaxis.majorTicks[0].gridline.get_visible()

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from reboundfit.errors import InputError
+from reboundfit.report.figure_context import tick_lines
 from reboundfit.report.figures import FIT_RC, draw_all
 from reboundfit.report.plotting import save_figure, style
 
@@ -63,6 +64,9 @@ def write_figures(
     figs, notes = draw_all(result, only)
     with style(FIT_RC):
         for name, fig in figs.items():
+            # Only for the files: the tick marks and grid become one artist per axis (the same pixels,
+            # fewer Tick objects); figures handed to a notebook keep matplotlib's own, which ax.grid restyles.
+            tick_lines(fig)
             # No tight bounding box: the layouts are hand-set, and it costs one more draw per file.
             saved[name] = save_figure(fig, folder / name, formats, tight=False, png_compress_level=PNG_COMPRESS_LEVEL)
     return saved, notes

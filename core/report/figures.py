@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 
 from reboundfit.report import fig_critical, fig_models, fig_rebound, fig_residuals
 from reboundfit.report.captions import FIGURE_CAPTIONS
-from reboundfit.report.figure_context import FigureContext, tick_lines, ticks_in_view
+from reboundfit.report.figure_context import FigureContext, ticks_in_view
 from reboundfit.report.plotting import style
 
 if TYPE_CHECKING:
@@ -69,13 +69,6 @@ def draw_all(result: FitResult, only: Sequence[str] | None = None) -> tuple[dict
     -------
     dict, list of str
         ``{name: Figure}`` in report order, and notes on the figures not drawn and why.
-
-    Notes
-    -----
-    The tick marks and grid lines are drawn by one artist per axis
-    (:func:`~reboundfit.report.figure_context.tick_lines`), not by the axes' Ticks: ``ax.grid`` or
-    ``ax.tick_params`` on a returned figure do not change them; remove or restyle those artists
-    (``ax.artists``) instead.
     """
     ctx = FigureContext(result)
     figs: dict[str, Figure] = {}
@@ -87,6 +80,5 @@ def draw_all(result: FitResult, only: Sequence[str] | None = None) -> tuple[dict
                 notes.append(f"{name} not drawn: {fig}")
             else:
                 ticks_in_view(fig)
-                tick_lines(fig)
                 figs[name] = fig
     return figs, notes
