@@ -1,6 +1,7 @@
 """The joint fit's likelihood (reboundfit.analysis.likelihood): Eq 17 coefficients, residuals, Jacobians, the solver."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -172,10 +173,25 @@ def test_error_model_defaults_and_validation():
         ErrorModel(sigma_from="guess")
 
 
+@pytest.mark.parametrize("grouped", [True, False])
 @pytest.mark.parametrize("kind", ["shared", "free"])
-def test_compact_normal_equations_equal_the_dense_ones(kind):
-    # solve() never forms the (B, N, P) Jacobian: its Jᵀ W r and Jᵀ W J must be the dense ones.
+def test_compact_normal_equations_equal_the_dense_ones(kind, grouped):
+    # solve() never forms the (B, N, P) Jacobian: its Jᵀ W r and Jᵀ W J must be the dense ones, whether
+    # each indenter's rows are consecutive (sums over slices, as build_problem arranges) or not (bincount).
     prob = mixed_problem(kind)
+    assert prob._bounce_segments is not None and prob._stuck_segments is not None
+    if not grouped:
+        o, q = np.array([0, 4, 1, 2, 3]), np.array([1, 0, 2])  # an indenter's rows in two runs
+        prob = replace(
+            prob,
+            bounce_h=prob.bounce_h[o],
+            bounce_y=prob.bounce_y[o],
+            bounce_sig=prob.bounce_sig[o],
+            bounce_ind=prob.bounce_ind[o],
+            stuck_h=prob.stuck_h[q],
+            stuck_ind=prob.stuck_ind[q],
+        )
+        assert prob._bounce_segments is None and prob._stuck_segments is None
     rng = np.random.default_rng(2)
     th = np.array([prob_theta(prob, rng) for _ in range(3)])
     r, cj = prob.evaluate_compact(th)

@@ -181,9 +181,10 @@ def _residual_rows(prob: Problem, names: list[str], r: np.ndarray) -> list[dict[
         {"block": "talc", "indenter": names[i], "drop_height_m": float(h), "residual": float(x)}
         for i, h, x in zip(prob.talc_ind, prob.talc_h, r[:nt], strict=True)
     ]
+    order = np.argsort(prob.obs_src[nt : nt + nb], kind="stable")  # campaign order (the problem groups by indenter)
     rows += [
         {"block": "clean", "indenter": names[i], "drop_height_m": float(h), "residual": float(x)}
-        for i, h, x in zip(prob.bounce_ind, prob.bounce_h, r[nt : nt + nb], strict=True)
+        for i, h, x in zip(prob.bounce_ind[order], prob.bounce_h[order], r[nt : nt + nb][order], strict=True)
     ]
     return rows
 

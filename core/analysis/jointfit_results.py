@@ -159,6 +159,8 @@ def _residual_rows(
         i = prob.obs_src[nt + nb + ns : nt + nb + ns + nc]
         value = crit.critical_height[i] - np.exp(lhc[prob.crit_ind])
         parts.append(("critical", i, None, value, nt + 2 * nb + ns + np.arange(nc)))
+    # The problem groups each block's rows by indenter; the table lists them in campaign order.
+    parts = [_campaign_order(*part) for part in parts]
     tables = [crit if block == "critical" else d for block, *_ in parts]
     labels = np.array([block for block, *_ in parts], dtype=object)
     res = Residuals(
@@ -171,6 +173,11 @@ def _residual_rows(
         _concat([r_all[p[4]] for p in parts], float),
     )
     return res, res.block != "stuck"
+
+
+def _campaign_order(block: str, rows: np.ndarray, h: np.ndarray | None, value: np.ndarray, ridx: np.ndarray):
+    o = np.argsort(rows, kind="stable")
+    return block, rows[o], None if h is None else h[o], value[o], ridx[o]
 
 
 def _concat(arrays: list[np.ndarray], dtype) -> np.ndarray:

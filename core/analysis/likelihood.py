@@ -244,26 +244,26 @@ class Problem:
                 if derivatives:
                     # d(residual) = a0 h e^u du/σ − h (1 − e^u) dα0/σ, du = c dln h_c − 0.3 x dn.
                     t = a0h * eu / sig_b
-                    blocks.append(
-                        JacobianBlock(slice(nt, nt + nb), self.bounce_ind, t * c, -0.3 * x * t, -h * one_m / sig_b)
-                    )
+                    ab = (t * c, -0.3 * x * t, -h * one_m / sig_b)
+                    blocks.append(JacobianBlock(slice(nt, nt + nb), self.bounce_ind, *ab, self._bounce_segments))
                 # bounce censoring: h > h_c; ln(h/h_c) = −x exactly
                 _, f = self.censoring(-x, -1.0, derivatives, out=r[:, nt + nb : nt + 2 * nb])
                 if derivatives:
-                    blocks.append(JacobianBlock(slice(nt + nb, nt + 2 * nb), self.bounce_ind, f))
+                    rows = slice(nt + nb, nt + 2 * nb)
+                    blocks.append(JacobianBlock(rows, self.bounce_ind, f, segments=self._bounce_segments))
             if ns:
                 o = nt + 2 * nb
                 x = lhc[:, self.stuck_ind] - self._log_stuck_h[None, :]
                 _, f = self.censoring(x, 1.0, derivatives, out=r[:, o : o + ns])
                 if derivatives:
-                    blocks.append(JacobianBlock(slice(o, o + ns), self.stuck_ind, f))
+                    blocks.append(JacobianBlock(slice(o, o + ns), self.stuck_ind, f, segments=self._stuck_segments))
             if nc:
                 o = nt + 2 * nb + ns
                 np.divide(self.crit_lnhc - lhc[:, self.crit_ind], self.crit_sig, out=r[:, o:])
                 if derivatives:
                     a = np.full((len(a0), nc), -1.0 / self.crit_sig)
                     blocks.append(JacobianBlock(slice(o, o + nc), self.crit_ind, a))
-        return r, CompactJacobian(dlhc, blocks, r.shape[1]) if derivatives else None
+        return r, CompactJacobian(dlhc, blocks, r.shape[1], self._name_order) if derivatives else None
 
     @cached_property
     def _log_bounce_h(self) -> np.ndarray:
@@ -272,6 +272,19 @@ class Problem:
     @cached_property
     def _log_stuck_h(self) -> np.ndarray:
         return np.log(self.stuck_h)
+
+    @cached_property
+    def _name_order(self) -> np.ndarray:
+        # Sums over indenters in the order of their names: the same numbers whatever the numbering.
+        return np.argsort(np.array(self.names, dtype=object), kind="stable")
+
+    @cached_property
+    def _bounce_segments(self) -> tuple[np.ndarray, np.ndarray] | None:
+        return _segments(self.bounce_ind)
+
+    @cached_property
+    def _stuck_segments(self) -> tuple[np.ndarray, np.ndarray] | None:
+        return _segments(self.stuck_ind)
 
     def censoring(
         self, x: np.ndarray, sign: float, derivatives: bool = False, out: np.ndarray | None = None
@@ -389,6 +402,28 @@ def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
     return np.sort(order[rank % every == 0])
 
 
+def _by_indenter(rows: np.ndarray, codes: np.ndarray) -> np.ndarray:
+    """``rows`` grouped by indenter, the groups in the order the indenters first appear, each in campaign
+    order: it depends on the order of the drops only (not on how indenters are numbered), and rows that
+    are already grouped stay as they are."""
+    c = codes[rows]
+    if c.size == 0:
+        return rows
+    uniq, first = np.unique(c, return_index=True)
+    rank = np.zeros(int(uniq.max()) + 1, dtype=int)
+    rank[uniq] = np.argsort(np.argsort(first))
+    return rows[np.argsort(rank[c], kind="stable")]
+
+
+def _segments(ind: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """(indenter of each run, first row of each run) when each indenter's rows are one run, else None."""
+    if len(ind) == 0:
+        return None
+    starts = np.flatnonzero(np.r_[True, ind[1:] != ind[:-1]])
+    runs = ind[starts]
+    return (runs, starts) if len(np.unique(runs)) == len(runs) else None
+
+
 def weighted_ss(r: np.ndarray, w: np.ndarray | None) -> np.ndarray:
     """``Σ w r²`` over each row of ``r`` ``(B, N)`` (``w`` None: 1); no floating-point warnings."""
     with np.errstate(all="ignore"):
@@ -444,8 +479,10 @@ def build_problem(
     bounce = clean & (d.rebound_height > 0)
     stuck = clean & (d.rebound_height == 0)
     ti = np.flatnonzero(talc)
-    bi = np.flatnonzero(bounce)
-    si = np.flatnonzero(stuck)
+    # Each indenter's bounces (and stuck drops) in consecutive rows, in campaign order within it: the
+    # solver then sums them per indenter over contiguous slices (see normal_equations.JacobianBlock).
+    bi = _by_indenter(np.flatnonzero(bounce), codes)
+    si = _by_indenter(np.flatnonzero(stuck), codes)
     crit = campaign.critical
     ci = np.array([i for i, nm in enumerate(crit.indenter) if nm in index], dtype=int)
 

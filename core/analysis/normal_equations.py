@@ -28,6 +28,8 @@ class JacobianBlock:
     a: np.ndarray | None = None
     b: np.ndarray | None = None
     c: np.ndarray | None = None
+    #: (indenters, first row of each) when each indenter's rows are consecutive: sums over slices.
+    segments: tuple[np.ndarray, np.ndarray] | None = None
 
 
 @dataclass
@@ -42,6 +44,8 @@ class CompactJacobian:
     d: np.ndarray
     blocks: list[JacobianBlock]
     n_rows: int
+    #: The order in which the per-indenter sums are added up (None: as numbered).
+    order: np.ndarray | None = None
 
     def dense(self) -> np.ndarray:
         """The Jacobian ``(B, N, P)``."""
@@ -77,7 +81,7 @@ class CompactJacobian:
                     wa = blk.a if ww is None else ww * blk.a
                     for key, other in (("ar", rr), ("aa", blk.a), ("ab", blk.b), ("ac", blk.c)):
                         if other is not None:
-                            sums[key] += _per_indenter(wa * other, blk.ind, m)
+                            sums[key] += _per_indenter(wa * other, blk.ind, m, blk.segments)
                 for col, x in ((1, blk.b), (0, blk.c)):
                     if x is not None:
                         wx = x if ww is None else ww * x
@@ -87,6 +91,9 @@ class CompactJacobian:
                             cross = _row_dot(wx, blk.c)
                             hess[:, 0, 1] += cross
                             hess[:, 1, 0] += cross
+            if self.order is not None:
+                d = d[:, self.order]
+                sums = {key: v[:, self.order] for key, v in sums.items()}
             g += np.einsum("bk,bkp->bp", sums["ar"], d)
             hess += np.einsum("bk,bkp,bkq->bpq", sums["aa"], d, d)
             for col, key in ((1, "ab"), (0, "ac")):
@@ -101,8 +108,17 @@ def _row_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.einsum("bn,bn->b", x, y)
 
 
-def _per_indenter(x: np.ndarray, ind: np.ndarray, m: int) -> np.ndarray:
-    """Sums of ``x`` ``(B, n)`` over the rows of each indenter ``ind`` ``(n,)``: ``(B, m)``."""
+def _per_indenter(
+    x: np.ndarray, ind: np.ndarray, m: int, segments: tuple[np.ndarray, np.ndarray] | None = None
+) -> np.ndarray:
+    """Sums of ``x`` ``(B, n)`` over the rows of each indenter ``ind`` ``(n,)``: ``(B, m)``.
+
+    With ``segments`` (each indenter's rows consecutive) a sum over slices, quicker than ``bincount``.
+    """
+    if segments is not None:
+        out = np.zeros((x.shape[0], m))
+        out[:, segments[0]] = np.add.reduceat(x, segments[1], axis=1)
+        return out
     if x.shape[0] == 1:
         return np.bincount(ind, weights=x[0], minlength=m)[None, :]
     flat = (ind[None, :] + m * np.arange(x.shape[0])[:, None]).ravel()
