@@ -1,7 +1,6 @@
 """The joint fit's likelihood (reboundfit.analysis.likelihood): Eq 17 coefficients, residuals, Jacobians, the solver."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -182,15 +181,7 @@ def test_compact_normal_equations_equal_the_dense_ones(kind, grouped):
     assert prob._bounce_segments is not None and prob._stuck_segments is not None
     if not grouped:
         o, q = np.array([0, 4, 1, 2, 3]), np.array([1, 0, 2])  # an indenter's rows in two runs
-        prob = replace(
-            prob,
-            bounce_h=prob.bounce_h[o],
-            bounce_y=prob.bounce_y[o],
-            bounce_sig=prob.bounce_sig[o],
-            bounce_ind=prob.bounce_ind[o],
-            stuck_h=prob.stuck_h[q],
-            stuck_ind=prob.stuck_ind[q],
-        )
+        prob = prob.subset(np.arange(len(prob.talc_h)), o, q)
         assert prob._bounce_segments is None and prob._stuck_segments is None
     rng = np.random.default_rng(2)
     th = np.array([prob_theta(prob, rng) for _ in range(3)])

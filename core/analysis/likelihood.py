@@ -343,9 +343,18 @@ class Problem:
         The same likelihood, a fraction of the work: where a campaign is large, the multi-start that picks
         the basin runs on it (:func:`~reboundfit.analysis.jointfit_solve.minimise`).
         """
+        return self.subset(
+            *(_every_per_indenter(ind, every) for ind in (self.talc_ind, self.bounce_ind, self.stuck_ind))
+        )
+
+    def subset(self, talc: np.ndarray, bounce: np.ndarray, stuck: np.ndarray) -> Problem:
+        """The problem of these talc, bounce and stuck rows (index arrays) and every measured h_c.
+
+        Its observations' campaign rows (``obs_block``, ``obs_src``) are not kept: it is for fitting only.
+        """
         from dataclasses import replace
 
-        t, b, s = (_every_per_indenter(ind, every) for ind in (self.talc_ind, self.bounce_ind, self.stuck_ind))
+        t, b, s = talc, bounce, stuck
         return replace(
             self,
             talc_h=self.talc_h[t],
