@@ -473,7 +473,6 @@ def build_problem(
     if kind not in ("shared", "free"):
         raise ValueError(f"unknown problem kind {kind!r}")
     all_names = list(campaign.indenters) if names is None else list(names)
-    index = {nm: i for i, nm in enumerate(all_names)}
     rad = np.array([campaign.indenters[nm].radius for nm in all_names], dtype=float)
     mas = np.array([campaign.indenters[nm].mass for nm in all_names], dtype=float)
     if all_names:
@@ -493,10 +492,8 @@ def build_problem(
     bi = _by_indenter(np.flatnonzero(bounce), codes)
     si = _by_indenter(np.flatnonzero(stuck), codes)
     crit = campaign.critical
-    ci = np.array([i for i, nm in enumerate(crit.indenter) if nm in index], dtype=int)
-
-    def ind(names_arr, rows):
-        return codes[rows] if names_arr is d.indenter else name_codes(names_arr[rows], all_names)
+    crit_codes = name_codes(crit.indenter, all_names)
+    ci = np.flatnonzero(crit_codes >= 0)
 
     return Problem(
         kind=kind,
@@ -506,15 +503,15 @@ def build_problem(
         talc_h=d.drop_height[ti],
         talc_y=d.rebound_height[ti],
         talc_sig=errors.rebound_sigma(d.rebound_height[ti], talc=True),
-        talc_ind=ind(d.indenter, ti),
+        talc_ind=codes[ti],
         bounce_h=d.drop_height[bi],
         bounce_y=d.rebound_height[bi],
         bounce_sig=errors.rebound_sigma(d.rebound_height[bi]),
-        bounce_ind=ind(d.indenter, bi),
+        bounce_ind=codes[bi],
         stuck_h=d.drop_height[si],
-        stuck_ind=ind(d.indenter, si),
+        stuck_ind=codes[si],
         crit_lnhc=np.log(crit.critical_height[ci]) if len(ci) else np.zeros(0),
-        crit_ind=ind(crit.indenter, ci) if len(ci) else np.zeros(0, dtype=int),
+        crit_ind=crit_codes[ci],
         crit_sig=errors.critical_rel,
         censor_scale=errors.censor_scale,
         obs_block=np.array(

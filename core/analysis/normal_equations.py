@@ -66,7 +66,8 @@ class CompactJacobian:
         """Gradient ``Jᵀ W r`` ``(B, P)`` and Gauss-Newton matrix ``Jᵀ W J`` ``(B, P, P)``.
 
         ``w`` are per-residual weights ``(B, N)`` (None: 1).  Sums over the rows of each indenter are
-        taken first (``bincount``), then multiplied by ``D``.
+        taken first (over slices where its rows are consecutive, else ``bincount``), then multiplied by ``D``,
+        the indenters added in ``order``.
         """
         d = self.d
         bsz, m, npar = d.shape

@@ -73,7 +73,7 @@ def profile_interval(
     j
         Index of the profiled parameter in θ.
     vary, lower, upper
-        As for :func:`reboundfit.analysis.likelihood.solve`.
+        As for :func:`reboundfit.analysis.solver.solve`.
     step
         The covariance stderr of θ_j (or a guess).
     level_delta
@@ -92,8 +92,8 @@ def profile_interval(
     inner[j] = False
     best = [float(s_min)]
 
-    slope_path = np.zeros(len(theta_hat)) if path is None else np.where(inner, np.asarray(path, dtype=float), 0.0)
-    slope_path = np.where(np.isfinite(slope_path), slope_path, 0.0)
+    slope_path = np.zeros(len(theta_hat)) if path is None else np.asarray(path, dtype=float)
+    slope_path = np.where(inner & np.isfinite(slope_path), slope_path, 0.0)
 
     def prof(x: float, start: np.ndarray) -> tuple[float, float, np.ndarray]:
         th = start + slope_path * (x - start[j])
