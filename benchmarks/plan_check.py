@@ -2,7 +2,7 @@
 
 Three rubbers (a stiff lively one, the paper's, a soft sticky one), three indenters each, 60 drops, 10 mm to
 1 m; for each criterion the planned and the naive design are simulated ``--campaigns`` times at the guess
-with the stated noise and fitted by the joint fit (``reboundfit.plan.check``).
+with the stated noise and fitted by the joint fit (``reboundfit.plan.design``).
 
     python benchmarks/plan_check.py [--campaigns 200] [--seed 2]
 """
@@ -17,7 +17,7 @@ from reboundfit.campaign.data import ErrorModel
 from reboundfit.catalog import CATALOG
 from reboundfit.params import PAPER, ParameterSet
 from reboundfit.plan import PlanRequest, parse_criterion, plan_campaign
-from reboundfit.plan.check import check_plan
+from reboundfit.plan.design import check_plan
 
 CASES = (
     ("E 3 MPa, α0 0.8, n 0.3, kw 50; 3 %+0.5 mm", ParameterSet(3e6, 0.5, 0.8, 0.3, 1440.0, 50.0),

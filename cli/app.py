@@ -40,7 +40,7 @@ def completion_cmd(
     """Print the shell-completion script for SHELL (add it to the shell's startup file)."""
     from typer._completion_shared import get_completion_script
 
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
 
     name = shell.strip().lower()
     if name not in SHELLS:
@@ -101,10 +101,10 @@ COMMANDS: dict[str, str] = {
     "catalog": "predict",
     "fit": "fit",
     "simulate": "simulate",
-    "bench": "bench",
+    "bench": "simulate",
     "plan": "plan",
-    "next": "next",
-    "watch": "next",
+    "next": "plan",
+    "watch": "plan",
     "sample-data": "app",
     "completion": "app",
 }

@@ -289,7 +289,7 @@ def user_errors(func: F) -> F:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from reboundfit.errors import ReboundError
+        from reboundfit.diagnostics import ReboundError
 
         try:
             return func(*args, **kwargs)
@@ -305,7 +305,7 @@ def print_json(obj: Any) -> None:
     """Print ``obj`` as JSON on stdout (no NaN: non-finite floats become null)."""
     import json
 
-    from reboundfit.jsonsafe import json_safe
+    from reboundfit.outputs import json_safe
 
     typer.echo(json.dumps(json_safe(obj), indent=2, ensure_ascii=False))
 
@@ -320,7 +320,7 @@ def print_warnings(warnings: Iterable[Any], codes: Iterable[str] | None = None) 
 
 def refuse_overwrite(path: Path, force: bool) -> None:
     """Refuse to replace an existing file unless ``force``, and anything that is not a regular file."""
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
 
     if os.path.lexists(path):
         if path.is_dir() or (path.exists() and not path.is_file()):
@@ -331,7 +331,7 @@ def refuse_overwrite(path: Path, force: bool) -> None:
 
 def check_plot_format(path: Path) -> None:
     """Refuse a ``--plot`` file whose extension matplotlib cannot write (imports matplotlib's canvas base)."""
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
 
     suffix = path.suffix.lower().lstrip(".")
     from matplotlib.backend_bases import FigureCanvasBase
@@ -351,7 +351,7 @@ def write_atomic(path: Path, writer: Callable[[Path], Any], *, force: bool = Fal
     """
     import secrets
 
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
     from reboundfit.outputs import owner_pid, pid_alive
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -395,7 +395,7 @@ def set_global_verbosity(quiet: bool, verbose: bool) -> None:
 
 def verbosity(quiet: bool = False, verbose: bool = False) -> int:
     """-1 (quiet), 0 or 1 (verbose) from a command's flags and the global ones; both is a usage error."""
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
 
     q = quiet or _GLOBAL_VERBOSITY["quiet"]
     v = verbose or _GLOBAL_VERBOSITY["verbose"]

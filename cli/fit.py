@@ -42,7 +42,7 @@ def fit_folders(
 
     Exit code 2 if any sample failed (the others are fitted and written, the summary says why).
     """
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
     from reboundfit.run.batch import run_batch
 
     files = [str(f) for f in folders if not f.is_dir()]

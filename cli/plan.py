@@ -1,21 +1,34 @@
-"""``rebound plan``: design a campaign (which drops on talc, which on clean, from where) before the first drop."""
+"""``rebound next`` (the drop to make now, and when to stop) and ``rebound watch`` (refit as rows arrive).
+
+``rebound plan``: design a campaign (which drops on talc, which on clean, from where) before the first drop.
+"""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import typer
 
-from reboundfit.cli.common import QUIET_OPTION, VERBOSE_OPTION, print_json, user_errors, verbosity
+from reboundfit.cli.common import QUIET_OPTION, VERBOSE_OPTION, print_json, print_warnings, user_errors, verbosity
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``plan`` to ``app``."""
+    """Add ``plan``, ``next`` and ``watch`` to ``app``."""
     app.command(
         "plan",
         epilog="\b\nExamples:\n  rebound plan --indenters ball1,ball3,ball6 --drops 60\n"
         "  rebound plan --indenters ball3,big:12:6.5 --target n=0.02 --check 20 -o plan",
     )(plan_cmd)
+    app.command(
+        "next",
+        epilog="\b\nExample:\n  rebound next drops.csv --indenters ball3,ball4,ball6 --young-modulus 1.2e6 "
+        "--target n=0.005",
+    )(next_cmd)
+    app.command(
+        "watch",
+        epilog="\b\nExample:\n  rebound watch drops.csv --indenters ball3,ball4,ball6 --target n=0.005 --png watch.png",
+    )(watch_cmd)
 
 
 @user_errors
@@ -92,7 +105,7 @@ def plan_cmd(
         check_output_dir(out, force, inputs=inputs)
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
-        from reboundfit.plan.check import check_plan
+        from reboundfit.plan.design import check_plan
 
         check_plan(plan, check, seed)
     from reboundfit.plan.sheet import plan_dict, write_sheet
@@ -110,3 +123,158 @@ def plan_cmd(
     typer.echo(format_plan(plan))
     if out is not None:
         typer.echo(f"\nplan written to {out}/ (plan.csv, plan.md, plan.png, plan.json)")
+
+
+def _request(indenters, target, guess, params_file, young_modulus, poisson, k, lo, hi, step, s_rel, s_abs, local):
+    from reboundfit.plan import information as L
+    from reboundfit.plan.design import parse_guesses, parse_indenters, parse_targets
+    from reboundfit.plan.sequential import NextRequest
+
+    inds = parse_indenters(indenters)
+    targets = parse_targets(list(target or []))
+    base = L.PAPER if params_file is None else L.load_parameters(params_file)
+    changes: dict[str, float] = dict(parse_guesses(list(guess or [])))
+    for name, value in (("young_modulus", young_modulus), ("poisson", poisson), ("k", k)):
+        if value is not None:
+            changes[name] = value
+    prior = base.with_(**changes, name="prior guess")
+    ref = {"alpha0": prior.alpha0, "n": prior.n, "kw": prior.kw}
+    absolute = {nm: v * ref[nm] if rel else v for nm, (v, rel) in targets.items()}
+    for name, val in (("--min-height-mm", lo), ("--max-height-mm", hi), ("--height-step-mm", step)):
+        if not val > 0:
+            raise L.ReboundError(f"{name} must be > 0, got {val:g}")
+    errors = L.ErrorModel(rebound_abs=s_abs * 1e-3, rebound_rel=s_rel)
+    return NextRequest(tuple(inds), prior, absolute, lo * 1e-3, hi * 1e-3, step * 1e-3, errors, not local)
+
+
+_IND = typer.Option(..., "--indenters", help="Indenters on hand: Table I names and/or NAME:D_MM:M_G, comma-separated.")
+_TARGET = typer.Option(None, "--target", help="Stop when NAME=STDERR is reached (n=0.005, kw=5%); repeatable.")
+_GUESS = typer.Option(None, "--guess", help="Prior NAME=VALUE for alpha0, n or kw (SI), used until the data decide.")
+_PARAMS = typer.Option(None, "--params", help="Prior from a parameter JSON or a fit's report.json.")
+_E = typer.Option(None, "--young-modulus", help="Young's modulus E of the rubber [Pa].")
+_NU = typer.Option(None, "--poisson", help="Poisson's ratio ν of the rubber.")
+_K = typer.Option(None, "--k", help="Crack-kinetics prefactor k [m^-n s^n].")
+_LO = typer.Option(10.0, "--min-height-mm", help="Lowest drop height of the rig [mm].")
+_HI = typer.Option(1000.0, "--max-height-mm", help="Highest drop height of the rig [mm].")
+_STEP = typer.Option(1.0, "--height-step-mm", help="Resolution of the rig's height scale [mm].")
+_SREL = typer.Option(0.03, "--sigma-rel", help="Starting relative σ of a rebound [1] (then estimated).")
+_SABS = typer.Option(1.0, "--sigma-abs-mm", help="Starting absolute σ of a rebound [mm] (then estimated).")
+_LOCAL = typer.Option(False, "--local", help="Design at the estimate only (default: hedged over n, ⟨k·w⟩ ±30 %).")
+
+
+@user_errors
+def next_cmd(
+    drops: Path = typer.Argument(..., help="Drops CSV (as for rebound fit)."),
+    crit: Path | None = typer.Argument(None, help="Critical-heights CSV (optional)."),
+    indenters: str = _IND,
+    target: list[str] | None = _TARGET,
+    guess: list[str] | None = _GUESS,
+    params_file: Path | None = _PARAMS,
+    young_modulus: float | None = _E,
+    poisson: float | None = _NU,
+    k: float | None = _K,
+    min_height_mm: float = _LO,
+    max_height_mm: float = _HI,
+    height_step_mm: float = _STEP,
+    sigma_rel: float = _SREL,
+    sigma_abs_mm: float = _SABS,
+    local: bool = _LOCAL,
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object (heights in mm, stderr in SI)."),
+) -> None:
+    """Fit the drops so far; print the most informative next drop and whether the target is met."""
+    from reboundfit.plan import information as L
+    from reboundfit.plan.sequential import format_round, next_drop
+
+    req = _request(
+        indenters,
+        target,
+        guess,
+        params_file,
+        young_modulus,
+        poisson,
+        k,
+        min_height_mm,
+        max_height_mm,
+        height_step_mm,
+        sigma_rel,
+        sigma_abs_mm,
+        local,
+    )
+    campaign = L.read_campaign([drops] + ([crit] if crit is not None else []))
+    r = next_drop(campaign, req)
+    if json_out:
+        print_json(r.to_dict() | {"target": req.targets})
+        return
+    print_warnings(f"{w['code']}: {w['message']}" for w in r.warnings)
+    typer.echo(format_round(r, req.targets))
+
+
+@user_errors
+def watch_cmd(
+    drops: Path = typer.Argument(..., help="Drops CSV, followed as rows are appended."),
+    crit: Path | None = typer.Argument(None, help="Critical-heights CSV (optional)."),
+    indenters: str = _IND,
+    target: list[str] | None = _TARGET,
+    guess: list[str] | None = _GUESS,
+    params_file: Path | None = _PARAMS,
+    young_modulus: float | None = _E,
+    poisson: float | None = _NU,
+    k: float | None = _K,
+    min_height_mm: float = _LO,
+    max_height_mm: float = _HI,
+    height_step_mm: float = _STEP,
+    sigma_rel: float = _SREL,
+    sigma_abs_mm: float = _SABS,
+    local: bool = _LOCAL,
+    png: Path = typer.Option(Path("watch.png"), "--png", help="Fig 4 and the stderr history, redrawn each round."),
+    interval: float = typer.Option(1.0, "--interval", help="Seconds between looks at the file."),
+    once: bool = typer.Option(False, "--once", help="One round, then exit (scripts and tests)."),
+) -> None:
+    """Follow DROPS as rows are appended: refit, redraw, print the next drop; stop at the target."""
+    from reboundfit.cli.common import check_plot_format, write_atomic
+    from reboundfit.plan import information as L
+    from reboundfit.plan.sequential import draw_watch, format_round, next_drop
+
+    check_plot_format(png)
+    req = _request(
+        indenters,
+        target,
+        guess,
+        params_file,
+        young_modulus,
+        poisson,
+        k,
+        min_height_mm,
+        max_height_mm,
+        height_step_mm,
+        sigma_rel,
+        sigma_abs_mm,
+        local,
+    )
+    paths = [drops] + ([crit] if crit is not None else [])
+    rounds, seen, theta, shown = [], None, None, set()
+    try:
+        while True:
+            stamp = tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in paths)
+            if stamp != seen:
+                seen = stamp
+                try:
+                    campaign = L.read_campaign(paths)
+                except L.InputError as exc:
+                    if once:
+                        raise
+                    typer.echo(f"waiting: {exc}", err=True)  # a row being typed; look again
+                    time.sleep(interval)
+                    continue
+                r = next_drop(campaign, req, theta)
+                theta, rounds = r.theta, [*rounds, r]
+                print_warnings(f"{w['code']}: {w['message']}" for w in r.warnings if w["code"] not in shown)
+                shown |= {w["code"] for w in r.warnings}
+                write_atomic(png, lambda tmp, c=campaign, rs=rounds: draw_watch(c, rs, tmp), force=True)
+                typer.echo(format_round(r, req.targets) + f"\n  (figure: {png})\n")
+                if r.done or once:
+                    return
+            time.sleep(interval)
+    except KeyboardInterrupt:
+        typer.echo("stopped; the drops file was not touched", err=True)
+        raise typer.Exit(130) from None

@@ -32,7 +32,7 @@ def register(app: typer.Typer) -> None:
 def resolve_indenter(ball: int | None, projectile: int | None, diameter_mm: float | None, mass_g: float | None):
     """The indenter named by the mutually exclusive options."""
     from reboundfit import catalog
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
 
     chosen = sum(x is not None for x in (ball, projectile)) + (diameter_mm is not None or mass_g is not None)
     if chosen != 1:
@@ -107,7 +107,7 @@ def predict_cmd(
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Critical height h_c (Eq 17) and rebound curve h'(h) (Eq 22) of one indenter."""
-    from reboundfit.errors import ReboundError
+    from reboundfit.diagnostics import ReboundError
     from reboundfit.fitting.prediction import predict
     from reboundfit.units import HERTZ_CONSTANTS
 

@@ -14,7 +14,7 @@ a rigid ball on a rubber surface (the "seed paper"). Heavy dependencies
 need them, so ``import reboundfit`` stays light.
 """
 
-from reboundfit.errors import DomainError, InputError, ReboundError
+from reboundfit.diagnostics import DomainError, InputError, ReboundError
 
 #: Names of the notebook API, imported from reboundfit.api on first use (numpy and the fit code load then).
 _API = ("fit", "predict", "simulate", "FitResult", "FitReport")

@@ -15,8 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from reboundfit.campaign.read import CsvText, as_sources, is_frame, read_campaign
 from reboundfit.catalog import resolve_indenter
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import Diagnostic, InputError
 from reboundfit.fitting.prediction import Prediction
 from reboundfit.fitting.prediction import predict as _predict
 from reboundfit.fitting.result import FitResult

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from reboundfit.errors import DomainError, ReboundError
+from reboundfit.diagnostics import DomainError, ReboundError
 
 
 def _positive(name: str, value: object) -> float:

@@ -3,7 +3,7 @@
 One helper, :func:`read_input_text`, reads the campaign CSVs, the parameter JSON and the scene TOML.
 A FIFO would block ``open`` forever and ``/dev/zero`` would fill the memory, so the path is checked
 with ``os.stat`` first, opened with ``O_NONBLOCK`` (a FIFO swapped in between cannot hang it) and read
-at most ``limit + 1`` bytes.  Every refusal is an :class:`~reboundfit.errors.InputError` naming the path.
+at most ``limit + 1`` bytes.  Every refusal is an :class:`~reboundfit.diagnostics.InputError` naming the path.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import stat
 import sys
 from pathlib import Path
 
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 
 #: Size limits [bytes] by kind of input: far above any real campaign, far below the memory.
 CSV_LIMIT: int = 256 * 1024 * 1024

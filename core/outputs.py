@@ -1,4 +1,7 @@
-"""Safe output folders: build in a temporary folder, then move into place without ever replacing by surprise.
+"""Safe output folders, and the JSON-safe values written into them.
+
+Output folders are built in a temporary folder, then moved into place without ever replacing by surprise.
+Values bound for JSON become Python scalars, and NaN or infinity become ``null`` (:func:`json_safe`).
 
 The rules (README, "Your data is safe"):
 
@@ -29,6 +32,7 @@ import ctypes.util
 import datetime as _dt
 import errno
 import json
+import math
 import os
 import secrets
 import shutil
@@ -38,8 +42,11 @@ import sys
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
-from reboundfit.errors import ReboundError
+import numpy as np
+
+from reboundfit.diagnostics import Diagnostic, ReboundError
 
 #: File name of the manifest in every output folder.
 MANIFEST_NAME = ".rebound-manifest.json"
@@ -610,3 +617,33 @@ def atomic_output_dir(
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def finite_or_none(x: Any) -> float | None:
+    """``float(x)`` if it is a finite number, else ``None`` (also for booleans and non-numbers)."""
+    if x is None or isinstance(x, bool | np.bool_):
+        return None
+    try:
+        y = float(x)
+    except (TypeError, ValueError):
+        return None
+    return y if math.isfinite(y) else None
+
+
+def json_safe(obj: Any) -> Any:
+    """Recursively turn numpy scalars and arrays into Python values and non-finite floats into ``None``."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return [json_safe(v) for v in obj.tolist()]
+    if isinstance(obj, bool | np.bool_):
+        return bool(obj)
+    if isinstance(obj, int | np.integer):
+        return int(obj)
+    if isinstance(obj, float | np.floating):
+        return finite_or_none(obj)
+    if isinstance(obj, Diagnostic):
+        return obj.to_dict()
+    return obj

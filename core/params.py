@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from reboundfit import validate as v
+from reboundfit.diagnostics import DomainError, InputError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import beta_from_n, psi_from_n
-from reboundfit.errors import DomainError, InputError
 from reboundfit.units import PARAMETERS
 
 #: Fields of a parameter set, in the order reports print them.

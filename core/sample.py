@@ -20,7 +20,7 @@ from importlib.resources import files
 from importlib.resources.abc import Traversable
 from pathlib import Path, PurePosixPath
 
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import ReboundError
 
 #: Import name of the data package (the repository's ``sample_data/`` folder).
 PACKAGE = "reboundfit.sample_data"

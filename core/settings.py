@@ -44,7 +44,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.inputs import SCENE_LIMIT, read_input_bytes
 from reboundfit.params import PAPER
 

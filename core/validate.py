@@ -8,7 +8,7 @@ trips them, a slip of a factor 1000 (or 10 for cm/mm) on a typical value does.
 Domain checks that name the offending parameter.
 
 Each check converts its argument to a float array, refuses NaN and infinities,
-and raises :class:`~reboundfit.errors.DomainError` naming the parameter.
+and raises :class:`~reboundfit.diagnostics.DomainError` naming the parameter.
 """
 
 from __future__ import annotations
@@ -19,8 +19,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import Diagnostic, DomainError
 
 FloatArray = NDArray[np.float64]
 

@@ -17,7 +17,7 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
 
-from reboundfit.provenance import version as _version  # noqa: E402
+from reboundfit.provenance import version as _version
 
 project = "reboundfit"
 author = "the reboundfit developers"

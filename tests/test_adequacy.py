@@ -16,8 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from reboundfit.diagnostics import CODES
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import CODES, DomainError
 from reboundfit.fitting import checks as ad
 
 HC = {"ball1": 0.42, "ball2": 0.161, "ball3": 0.0863, "ball4": 0.0336}

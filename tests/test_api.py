@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 import reboundfit
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.run.fit import run_fit
 
 ROOT = Path(__file__).resolve().parents[1]

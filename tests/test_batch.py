@@ -15,7 +15,7 @@ from types import SimpleNamespace
 import pytest
 
 from reboundfit.campaign.write import write_critical_csv, write_drops_csv
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.outputs import MANIFEST_NAME, read_manifest
 from reboundfit.params import PAPER
 from reboundfit.report.batch_summary import SUMMARY_COLUMNS

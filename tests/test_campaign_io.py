@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from reboundfit.campaign.read import read_campaign
 from reboundfit.catalog import CATALOG
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 
 DROPS = "indenter,diameter_mm,mass_g,surface,drop_height_mm,rebound_height_mm\n"
 CRIT = "indenter,diameter_mm,mass_g,critical_height_mm\n"

@@ -14,7 +14,7 @@ import pytest
 
 from reboundfit.campaign import read
 from reboundfit.campaign.read import read_campaign
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 
 HEADER = "indenter,diameter_mm,mass_g,surface,drop_height_mm,rebound_height_mm"
 

@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from reboundfit.campaign.read import read_campaign
 from reboundfit.campaign.write import write_critical_csv, write_drops_csv
 from reboundfit.cli.app import main
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.outputs import (
     MANIFEST_NAME,
     OutputRefused,

@@ -309,7 +309,7 @@ def test_hard_case_extreme_crack_exponents(n):
 
 
 def test_hard_case_bad_heights_are_refused():
-    from reboundfit.errors import DomainError
+    from reboundfit.diagnostics import DomainError
 
     for h in (0.0, -1.0, math.inf, math.nan):
         with pytest.raises(DomainError, match="drop_height"):
@@ -317,7 +317,7 @@ def test_hard_case_bad_heights_are_refused():
 
 
 def test_critical_height_needs_adhesion():
-    from reboundfit.errors import DomainError
+    from reboundfit.diagnostics import DomainError
 
     with pytest.raises(DomainError, match="adhesion"):
         dynamics.critical_height(model(alpha0=PAPER.alpha0))

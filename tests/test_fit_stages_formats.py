@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.report.figures import figure_formats
 from reboundfit.run.fit import run_fit
 

@@ -20,7 +20,7 @@ from hypothesis import strategies as st
 
 from reboundfit.campaign.read import read_campaign
 from reboundfit.cli.app import main
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.params import load_parameters
 from reboundfit.simulation.scene import load_scene
 

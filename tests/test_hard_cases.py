@@ -12,8 +12,8 @@ import math
 import numpy as np
 import pytest
 
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations import heights
-from reboundfit.errors import DomainError
 from reboundfit.params import PAPER
 
 K = PAPER.elastic_constant

@@ -179,7 +179,7 @@ def test_config_round_trip_through_toml(tmp_path):
     ],
 )
 def test_config_errors_name_file_and_key(tmp_path, text, where):
-    from reboundfit.errors import InputError
+    from reboundfit.diagnostics import InputError
     from reboundfit.settings import read_settings
 
     path = tmp_path / "bad.toml"

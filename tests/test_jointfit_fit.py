@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
+from reboundfit.diagnostics import ReboundError
 from reboundfit.equations.model import indenter_critical_height
-from reboundfit.errors import ReboundError
 from reboundfit.fitting.intervals import CHI2_95, profile_interval
 from reboundfit.fitting.joint import ErrorModel, fit_joint
 from reboundfit.fitting.likelihood import build_problem

@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops, ErrorModel
 from reboundfit.catalog import CATALOG, Indenter
+from reboundfit.diagnostics import ReboundError
 from reboundfit.equations.model import indenter_critical_height
-from reboundfit.errors import ReboundError
 from reboundfit.fitting import joint
 from reboundfit.fitting.joint import fit_joint
 from reboundfit.params import PAPER

@@ -10,8 +10,8 @@ from scipy.stats import norm
 
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
 from reboundfit.catalog import CATALOG
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations.heights import log_critical_height, rebound_height
-from reboundfit.errors import DomainError
 from reboundfit.fitting.likelihood import ErrorModel, build_problem, indenter_coefficients
 from reboundfit.fitting.solver import covariance, solve
 from reboundfit.params import PAPER

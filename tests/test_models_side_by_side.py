@@ -64,7 +64,7 @@ def test_constant_alpha0_campaign_is_not_rejected_in_favour_of_viscoelastic():
 
 
 def test_bulk_loss_refuses_one_height():
-    from reboundfit.errors import DomainError
+    from reboundfit.diagnostics import DomainError
 
     with pytest.raises(DomainError, match="drop_height"):
         fit_bulk_loss([0.1, 0.1, 0.1], [0.06, 0.06, 0.06], 1e-3, 1e-4, young_modulus=E, poisson=NU)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import ReboundError
 from reboundfit.sample import CAMPAIGN, DATA_SUFFIXES, bundled_files, copy_sample_data
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,8 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from reboundfit.diagnostics import InputError
 from reboundfit.equations import contact
-from reboundfit.errors import InputError
 from reboundfit.params import PAPER, load_parameters, parameters_from_dict, save_parameters
 
 

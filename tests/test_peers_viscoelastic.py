@@ -15,9 +15,9 @@ from scipy.integrate import quad, solve_ivp
 from scipy.optimize import brentq, minimize_scalar
 
 from reboundfit.catalog import CATALOG
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations import contact, peers
 from reboundfit.equations import viscoelastic as ve
-from reboundfit.errors import DomainError
 from reboundfit.params import PAPER
 from reboundfit.units import HERTZ_HALF_TIME_FACTOR, STANDARD_GRAVITY
 

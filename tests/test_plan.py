@@ -20,12 +20,11 @@ from hypothesis import strategies as st
 
 from reboundfit.campaign.read import read_campaign
 from reboundfit.catalog import CATALOG, Indenter
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import ReboundError
 from reboundfit.fitting.likelihood import ErrorModel, build_problem
 from reboundfit.params import ParameterSet
 from reboundfit.plan import PlanRequest, drop_information, parse_criterion, parse_targets, plan_campaign
-from reboundfit.plan.check import check_plan, simulate_plan
-from reboundfit.plan.design import Design, optimise
+from reboundfit.plan.design import Design, check_plan, optimise, simulate_plan
 from reboundfit.plan.sheet import COLUMNS, plan_dict, write_sheet
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from reboundfit.cli.app import main
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import ReboundError
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_data" / "synthetic_paper_campaign"

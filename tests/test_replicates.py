@@ -15,7 +15,7 @@ import pytest
 import real_like as R
 
 from reboundfit.campaign.read import as_sources, read_campaign
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.fitting.joint import fit_joint
 
 

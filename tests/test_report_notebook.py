@@ -106,7 +106,7 @@ def test_notebook_refuses_what_it_cannot_rebuild(tmp_path, args, words):
 def test_the_library_refuses_a_notebook_of_a_dataframe(executed, tmp_path):
     from dataclasses import replace
 
-    from reboundfit.errors import InputError
+    from reboundfit.diagnostics import InputError
 
     result = executed[0]
     with pytest.raises(InputError, match="drops DataFrame is not one"):

@@ -9,8 +9,8 @@ from real_like import PAPER_RUBBER, _steel_campaign, alpha0_rising, paper_rubber
 
 from reboundfit.campaign.read import as_sources, read_campaign
 from reboundfit.catalog import Indenter
+from reboundfit.diagnostics import InputError, ReboundError
 from reboundfit.equations.contact import elastic_constant
-from reboundfit.errors import InputError, ReboundError
 from reboundfit.fitting.joint import LOWER, UPPER, fit_joint, fit_student_t, gaussian_scale_ratio
 from reboundfit.fitting.likelihood import ErrorModel, build_problem
 from reboundfit.fitting.prediction import predict

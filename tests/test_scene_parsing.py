@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from reboundfit.cli.app import main
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.simulation.effects import EFFECT_NAMES
 from reboundfit.simulation.scene import load_scene
 

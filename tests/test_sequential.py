@@ -121,7 +121,7 @@ LAST = "ball1,clean,607,7.1\n"
 
 
 def test_watch_follows_appended_rows_and_stops_at_the_target(tmp_path, monkeypatch):
-    import reboundfit.cli.next as cli_next
+    import reboundfit.cli.plan as cli_next
 
     f = tmp_path / "drops.csv"
     f.write_text(CSV + "".join(SESSION))

@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 import reboundfit
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.run import batch
 from reboundfit.settings import KEYS, PARAMETERS, FitSettings, SettingsError, read_settings
 

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from reboundfit.catalog import CATALOG
+from reboundfit.diagnostics import InputError
 from reboundfit.equations import viscoelastic as ve
-from reboundfit.errors import InputError
 from reboundfit.run.simulate import write_simulation
 from reboundfit.simulation import closed_form as eb
 from reboundfit.simulation import contact, dynamics, effects, runner

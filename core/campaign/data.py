@@ -16,7 +16,7 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.catalog import Indenter
-from reboundfit.errors import DomainError, ReboundError
+from reboundfit.diagnostics import DomainError, ReboundError
 
 #: Column stems of each kind of file, and the kind of unit each takes.
 DROP_COLUMNS: dict[str, str] = {

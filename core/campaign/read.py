@@ -48,7 +48,7 @@ span lines, and a name with a control character or a line separator is refused w
 Numbers are read strictly: ASCII digits, an optional sign, one decimal point (or comma in a ``;``
 file) and an exponent; no ``_``, no other digits, no ``inf``/``nan``; in a ``;`` file ``1.000`` is
 refused as an ambiguous thousands separator.
-Everything else that is wrong is refused with an :class:`~reboundfit.errors.InputError` that names
+Everything else that is wrong is refused with an :class:`~reboundfit.diagnostics.InputError` that names
 the file, the 1-based data row (the k-th line after the header) and the column.
 
 Exact duplicate rows are kept (they are repeated measurements) and reported as warnings.
@@ -82,8 +82,7 @@ from reboundfit.campaign.data import (
     Unread,
 )
 from reboundfit.catalog import CATALOG, Indenter, lookup
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import Diagnostic, InputError
 from reboundfit.inputs import CSV_LIMIT, CSV_MEMORY_FACTOR, STDIN_NAME, STDIN_PATH, read_input_text
 from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 from reboundfit.validate import density_diagnostic, height_column_diagnostic

@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import DomainError
 
 
 def elastic_constant(young_modulus: ArrayLike, poisson: ArrayLike) -> float | v.FloatArray:

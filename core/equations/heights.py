@@ -34,8 +34,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations.impact import log_gamma
-from reboundfit.errors import DomainError
 from reboundfit.units import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 
 

@@ -69,7 +69,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import DomainError
 
 #: Numerator coefficient a1 of the [1/4] Padé approximant of e(x) (Müller & Pöschel 2011;
 #: provenance in the module docstring) [1].

@@ -8,7 +8,7 @@ p-value of a boundary test, and Student-t weights and outliers.  Each takes the 
 freedom, the p-value and what a message needs; its ``diagnostic`` method gives the
 :class:`~reboundfit.diagnostics.Diagnostic` to show when the test fires.  A test the data cannot
 support returns :class:`Untested` (falsy, like ``None``, with the reason) instead; bad inputs (NaN,
-mismatched lengths, heights ≤ 0) raise :class:`~reboundfit.errors.DomainError` naming the parameter.
+mismatched lengths, heights ≤ 0) raise :class:`~reboundfit.diagnostics.DomainError` naming the parameter.
 
 The error model is the project's: σ(h')² = σ_abs² + (σ_rel·h')² for a rebound height h' [m].
 """
@@ -22,8 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from reboundfit import validate as v
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import Diagnostic, DomainError
 from reboundfit.fitting.procedure import ProcedureResult
 from reboundfit.fitting.result import JointFit
 

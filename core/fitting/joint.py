@@ -110,10 +110,9 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, rows_by_name
-from reboundfit.diagnostics import DiagnosticLog
+from reboundfit.diagnostics import DiagnosticLog, ReboundError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import beta_from_n, critical_exponent, psi_from_n
-from reboundfit.errors import ReboundError
 from reboundfit.fitting import replicates
 from reboundfit.fitting.checks import DEFAULT_NU, OUTLIER_LEVEL
 from reboundfit.fitting.intervals import CHI2_95, bootstrap, percentile_interval, profile_interval, strata_of
@@ -141,7 +140,7 @@ from reboundfit.fitting.result import (
     Residuals,
 )
 from reboundfit.fitting.solver import covariance, covariance_diagonal, solve
-from reboundfit.jsonsafe import finite_or_none
+from reboundfit.outputs import finite_or_none
 from reboundfit.params import PAPER
 from reboundfit.units import HERTZ_CONSTANT_PAPER, PARAMETERS, STANDARD_GRAVITY, Z95
 

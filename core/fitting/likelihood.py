@@ -64,8 +64,8 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, ErrorModel, name_codes
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations.heights import critical_exponent
-from reboundfit.errors import DomainError
 from reboundfit.units import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 
 #: Bounds of an estimated σ_abs [m] and σ_rel [1] (a σ at its lower bound is negligible, not missing).

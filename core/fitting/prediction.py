@@ -181,7 +181,7 @@ class ParameterCovariance:
     @classmethod
     def from_report(cls, data: dict[str, Any], source: str = "<report>") -> ParameterCovariance | None:
         """The ``"covariance"`` of a fit's ``report.json`` dict, or None when it has none."""
-        from reboundfit.errors import InputError
+        from reboundfit.diagnostics import InputError
 
         entry = data.get("covariance") if isinstance(data, dict) else None
         if entry is None:
@@ -247,7 +247,7 @@ def rebound_band(
     seed: int = 0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """2.5 and 97.5 % of h'(h) [m] over parameter draws from the covariance (seeded, so reproducible)."""
-    from reboundfit.errors import DomainError
+    from reboundfit.diagnostics import DomainError
 
     rng = np.random.default_rng(seed)
     x0 = _theta(params, cov.names)
@@ -271,7 +271,7 @@ def heights_from_mm(heights_mm: Any) -> list[float] | None:
     """
     from numbers import Real
 
-    from reboundfit.errors import DomainError
+    from reboundfit.diagnostics import DomainError
 
     if heights_mm is None:
         return None
@@ -380,8 +380,8 @@ def _predict_power(
     alpha0_rate: tuple[float, float],
 ) -> Prediction:
     """:func:`predict` with α0(v) = α0 (v/v_ref)^m (see its ``alpha0_rate``)."""
+    from reboundfit.diagnostics import InputError
     from reboundfit.equations.heights import alpha0_power_law, critical_height_power_alpha0, rebound_height
-    from reboundfit.errors import InputError
 
     if covariance is not None:
         raise InputError("a covariance band is not available with a rate-dependent alpha0 (no row for m)")

@@ -48,10 +48,9 @@ import numpy as np
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, rows_by_name
 from reboundfit.catalog import Indenter
-from reboundfit.diagnostics import Diagnostic
+from reboundfit.diagnostics import Diagnostic, DomainError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import log_critical_height, log_kw_from_critical_height, n_from_beta, n_from_psi
-from reboundfit.errors import DomainError
 from reboundfit.params import PAPER
 from reboundfit.units import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY
 

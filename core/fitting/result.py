@@ -14,10 +14,9 @@ from typing import TYPE_CHECKING, Any, overload
 import numpy as np
 
 from reboundfit.campaign.data import Campaign
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import Diagnostic, ReboundError
 from reboundfit.fitting.procedure import ProcedureResult
-from reboundfit.jsonsafe import json_safe
+from reboundfit.outputs import json_safe
 from reboundfit.params import ParameterSet
 from reboundfit.settings import FitSettings
 

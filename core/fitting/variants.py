@@ -73,10 +73,10 @@ from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations import viscoelastic
 from reboundfit.equations.contact import elastic_constant as elastic_constant_of
 from reboundfit.equations.peers import reduced_modulus as reduced_modulus_of
-from reboundfit.errors import DomainError
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
 from reboundfit.simulation import dynamics
 from reboundfit.units import STANDARD_GRAVITY

@@ -3,7 +3,7 @@
 :mod:`~reboundfit.plan.information` gives the expected Fisher information of a drop
 under the joint fit's likelihood, :mod:`~reboundfit.plan.design` chooses surfaces and
 heights, :mod:`~reboundfit.plan.sheet` writes the measurement sheet (plan.csv,
-plan.md, a figure) and :mod:`~reboundfit.plan.check` verifies the promised errors
+plan.md, a figure) and :mod:`~reboundfit.plan.design` verifies the promised errors
 on simulated campaigns.  Every call into the rest of reboundfit goes through ``_links``.
 """
 

@@ -35,11 +35,11 @@ import numpy as np
 
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
 from reboundfit.catalog import CATALOG, Indenter, lookup
+from reboundfit.diagnostics import DomainError, InputError, ReboundError
 from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
-from reboundfit.errors import DomainError, InputError, ReboundError
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
-from reboundfit.jsonsafe import json_safe
+from reboundfit.outputs import json_safe
 from reboundfit.params import PAPER, ParameterSet, load_parameters
 from reboundfit.report.format import md_text
 from reboundfit.units import HERTZ_CONSTANT_PAPER, STANDARD_GRAVITY

@@ -21,7 +21,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.fitting.result import FitResult
 from reboundfit.provenance import version
 from reboundfit.report.html import REPORT_HTML, render_html

@@ -12,7 +12,7 @@ import re
 from typing import Any
 
 from reboundfit.catalog import CATALOG
-from reboundfit.jsonsafe import finite_or_none
+from reboundfit.outputs import finite_or_none
 
 #: Characters with a meaning inside a Markdown line (emphasis, code, links, tables, strike-through).
 #: Parentheses need no escape once brackets are escaped (no link can start); "<" and ">" are HTML-escaped.

@@ -43,7 +43,7 @@ from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.prediction import thornton_ning
 from reboundfit.fitting.procedure import geometric_mean
 from reboundfit.fitting.result import FitResult
-from reboundfit.jsonsafe import finite_or_none, json_safe
+from reboundfit.outputs import finite_or_none, json_safe
 from reboundfit.provenance import version
 from reboundfit.report.format import indenter_order, short_float
 from reboundfit.units import PARAMETERS

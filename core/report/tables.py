@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from reboundfit.fitting.result import FitResult
-from reboundfit.jsonsafe import finite_or_none
+from reboundfit.outputs import finite_or_none
 from reboundfit.report.format import short_float
 from reboundfit.report.json_report import JOINT_NAMES, indenter_rows
 from reboundfit.units import PARAMETERS

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from reboundfit.errors import InputError, ReboundError
+from reboundfit.diagnostics import InputError, ReboundError
 from reboundfit.outputs import atomic_output_dir, check_output_dir
 from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
 from reboundfit.report.figures import figure_formats

@@ -27,8 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from reboundfit.campaign.data import Campaign
 from reboundfit.campaign.read import read_campaign
-from reboundfit.diagnostics import Diagnostic
-from reboundfit.errors import ReboundError
+from reboundfit.diagnostics import Diagnostic, ReboundError
 from reboundfit.fitting.checks import alpha0_conflict
 from reboundfit.fitting.joint import fit_joint, user_options
 from reboundfit.fitting.likelihood import ErrorSettings

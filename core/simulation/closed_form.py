@@ -39,11 +39,11 @@ import numpy as np
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, CriticalHeights, Drops, ErrorModel
 from reboundfit.catalog import CATALOG, Indenter
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations import viscoelastic as ve
 from reboundfit.equations.heights import log_critical_height, rebound_height
 from reboundfit.equations.impact import drag_work
 from reboundfit.equations.model import indenter_critical_height
-from reboundfit.errors import DomainError
 from reboundfit.params import PAPER, ParameterSet
 from reboundfit.simulation.effects import fall_speed, rise_height, terminal_speed_squared
 from reboundfit.simulation.result import DropTable, assemble_table

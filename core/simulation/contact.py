@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import DomainError
 from reboundfit.simulation import effects as fx
 from reboundfit.units import HERTZ_HALF_TIME_FACTOR
 

@@ -60,8 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from reboundfit.diagnostics import DomainError
 from reboundfit.equations.heights import log_critical_height
-from reboundfit.errors import DomainError
 from reboundfit.simulation import effects as fx
 from reboundfit.simulation.contact import ContactResult, TimeSeries, crossing_event, simulate_contact, simulate_contacts
 from reboundfit.units import HERTZ_CONSTANT_EXACT

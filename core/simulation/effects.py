@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reboundfit import validate as v
-from reboundfit.errors import DomainError
+from reboundfit.diagnostics import DomainError
 
 
 @dataclass(frozen=True)

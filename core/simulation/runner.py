@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from reboundfit.errors import DomainError, InputError
+from reboundfit.diagnostics import DomainError, InputError
 from reboundfit.simulation import dynamics
 from reboundfit.simulation.closed_form import eq17_critical_height, run_energy_balance
 from reboundfit.simulation.effects import rayleigh_speed, terminal_speed_squared

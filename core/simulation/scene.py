@@ -23,7 +23,7 @@ Tables and keys (see ``sample_data/scenes/*.toml`` for documented examples)::
     [noise]             rebound_abs_mm, rebound_rel, threshold_rel, resolution_mm, seed
     [critical_heights]  indenters, rel, resolution_mm, tolerance
 
-Errors are :class:`~reboundfit.errors.InputError` on one line that name the file
+Errors are :class:`~reboundfit.diagnostics.InputError` on one line that name the file
 and the table and key at fault.
 
 Typed access to a parsed scene TOML, with one-line messages naming the file, table and key.
@@ -51,9 +51,9 @@ import numpy as np
 
 from reboundfit import catalog
 from reboundfit.catalog import Indenter
+from reboundfit.diagnostics import InputError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.peers import reduced_modulus
-from reboundfit.errors import InputError
 from reboundfit.inputs import SCENE_LIMIT, read_input_bytes
 from reboundfit.simulation.effects import EFFECT_NAMES, EFFECTS, EXCLUSIVE_EFFECTS
 from reboundfit.units import HERTZ_CONSTANTS, STANDARD_GRAVITY

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from reboundfit.errors import InputError
+from reboundfit.diagnostics import InputError
 from reboundfit.fitting.result import FitResult
 from reboundfit.report.figures import paper, residuals
 from reboundfit.report.figures.context import FigureContext, save_figure, style, tick_lines, ticks_in_view

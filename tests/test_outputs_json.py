@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 
-from reboundfit.jsonsafe import finite_or_none, json_safe
+from reboundfit.outputs import finite_or_none, json_safe
 
 
 def test_json_safe_cleans_nested_numpy_and_non_finite_values():
