@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from reboundfit.campaign.read import CsvText, as_sources, is_frame, read_campaign
+from reboundfit.campaign.read import FrameSource, as_sources, is_frame, read_campaign
 from reboundfit.catalog import resolve_indenter
 from reboundfit.diagnostics import Diagnostic, InputError
 from reboundfit.fitting.prediction import Prediction
@@ -91,7 +91,7 @@ def fit(
     sources = as_sources(_as_list(drops), "drops") + as_sources(_as_list(critical), "critical")
     notes: list[Diagnostic | str] = []
     campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density)
-    names = [s.name if isinstance(s, CsvText) else str(s) for s in sources]
+    names = [s.name if isinstance(s, FrameSource) else str(s) for s in sources]
     return run_fit(campaign, None, settings=resolved, progress=progress, warnings=notes, files=names)
 
 

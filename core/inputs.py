@@ -27,7 +27,8 @@ SCENE_LIMIT: int = 4 * 1024 * 1024
 CSV_MEMORY_FACTOR: int = 20
 BASE_MEMORY: int = 256 * 1024 * 1024
 
-#: The path that means standard input, and the name messages give it.
+#: The path that means standard input (only as the str ``"-"``: ``Path("-")`` and ``"./-"`` are files),
+#: and the name messages give it.
 STDIN_PATH: str = "-"
 STDIN_NAME: str = "<stdin>"
 
@@ -128,7 +129,7 @@ def read_input_bytes(path: str | Path, *, what: str, limit: int, memory_factor: 
         Missing, a folder, FIFO, device or socket, a symbolic-link loop, unreadable, over ``limit``, or
         too big for the memory.
     """
-    if str(path) == STDIN_PATH:
+    if isinstance(path, str) and path == STDIN_PATH:  # only the str "-": Path("-") is the file ./-
         return _read_stdin(what=what, limit=limit)
     shown = str(path)
     try:
@@ -202,10 +203,21 @@ def read_input_text(path: str | Path, *, what: str, limit: int, memory_factor: i
         As :func:`read_input_bytes`, or if the bytes are not UTF-8 (the offset is named).
     """
     raw = read_input_bytes(path, what=what, limit=limit, memory_factor=memory_factor)
+    return decode_utf8(raw, STDIN_NAME if isinstance(path, str) and path == STDIN_PATH else str(path))
+
+
+def decode_utf8(raw: bytes, shown: str) -> str:
+    """``raw`` decoded as UTF-8, a leading byte-order mark dropped.
+
+    Raises
+    ------
+    InputError
+        Naming ``shown`` and the offset of the first byte that is not UTF-8.
+    """
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise InputError(
             f"is not UTF-8 text (undecodable byte at offset {exc.start}); binary data, or save it as UTF-8",
-            file=STDIN_NAME if str(path) == STDIN_PATH else str(path),
+            file=shown,
         ) from None

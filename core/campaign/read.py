@@ -1,25 +1,4 @@
-"""Campaign tables given as pandas DataFrames, read through the same parser as the CSV files.
-
-A DataFrame has the columns of a CSV file (``indenter, diameter_mm, mass_g, surface,
-drop_height_mm, rebound_height_mm``, or ``critical_height_mm`` for critical heights; any unit
-suffix of :mod:`reboundfit.campaign.read`).  :func:`as_source` writes it as CSV text (floats
-to full precision: they round-trip) so that it meets exactly the checks and messages of a file:
-an error names the DataFrame, the 1-based row (``df.iloc[row - 1]``) and the column.
-
-The CSV reader's in-memory collection: columns found, indenters seen, drops and critical rows read.
-
-Shared by the row reader (:mod:`reboundfit.campaign.read`), its column-wise fast path
-(:mod:`~reboundfit.campaign.read`) and the assembly into a campaign (:mod:`~reboundfit.campaign.read`).
-
-The last step of reading: duplicate and unit warnings, and the arrays of a :class:`Campaign` (SI).
-
-The column-wise fast path of the drops reader: a clean file parsed by numpy's C text reader.
-
-Any doubt (a quote, a bad or empty cell, a wrong field count, a bad name or surface, a size that conflicts
-across rows) makes :func:`fast_drops` record nothing and return False, and the row reader of
-:mod:`reboundfit.campaign.read` reads the file again, naming the file, row and column as it always did.
-
-Read lab campaigns from CSV files into a :class:`~reboundfit.campaign.data.Campaign` (SI).
+"""Read lab campaigns from CSV files into a :class:`~reboundfit.campaign.data.Campaign` (SI).
 
 Two kinds of file, told apart by their columns (any order of files, any order of columns):
 
@@ -52,7 +31,20 @@ Everything else that is wrong is refused with an :class:`~reboundfit.diagnostics
 the file, the 1-based data row (the k-th line after the header) and the column.
 
 Exact duplicate rows are kept (they are repeated measurements) and reported as warnings.
-The csv module is used (no pandas), so reading costs no heavy import.
+
+How a file is read: :mod:`reboundfit.inputs` reads its bytes (regular files only, the size cap, UTF-8,
+a byte-order mark dropped); the header is split here (the delimiter sniffed from the known column
+names); a drops file of the six plain columns is read by ``pandas.read_csv`` (:func:`fast_drops`) and
+checked column by column (:func:`record_drops`).  Any doubt (a quote, a bad or empty cell, a wrong
+field count, a bad name or surface, a size that conflicts across rows, the optional columns) makes the
+column path record nothing, and the row-by-row reader (the csv module, :func:`_read_rows`) reads the
+rows again, naming the file, row and column of the first bad cell.
+
+A DataFrame (:class:`FrameSource`) goes to the same validators without CSV text: its columns to
+:func:`record_drops` (a numeric dtype as floats, ``NaN``/``pd.NA`` as an empty cell, text as str), or,
+at any doubt, its cells to the row reader as the text a CSV file would hold (:func:`_cell`); an error
+names the DataFrame, the 1-based row (``df.iloc[row - 1]``) and the column.  pandas is imported only
+when a file or DataFrame is read.
 """
 
 from __future__ import annotations
@@ -83,7 +75,7 @@ from reboundfit.campaign.data import (
 )
 from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import Diagnostic, InputError
-from reboundfit.inputs import CSV_LIMIT, CSV_MEMORY_FACTOR, STDIN_NAME, STDIN_PATH, read_input_text
+from reboundfit.inputs import CSV_LIMIT, CSV_MEMORY_FACTOR, STDIN_NAME, STDIN_PATH, decode_utf8, read_input_bytes
 from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 from reboundfit.validate import density_diagnostic, height_column_diagnostic
 
@@ -157,11 +149,11 @@ class Collected:
 
 
 @dataclass(frozen=True)
-class CsvText:
-    """CSV text already in memory (a DataFrame, see :mod:`reboundfit.campaign.read`), named for messages."""
+class FrameSource:
+    """A pandas DataFrame given in place of a CSV file, and the name messages give it."""
 
     name: str
-    text: str
+    frame: pd.DataFrame
 
 
 def objects(items: Iterable[str]) -> np.ndarray:
@@ -283,8 +275,24 @@ def _sorted(blocks: list[DropBlock]) -> _Sorted:
     c = _concatenated(blocks)
     group = c.indenter_code * len(c.surfaces) + c.surface_code
     source_row = c.path_code * (int(c.row.max(initial=0)) + 1) + c.row
-    # lexsort is stable, as sorted() is: equal keys keep reading order.
+    # lexsort is stable, as sorted() is: equal keys keep reading order, so the last key is needed only
+    # when the reading order is not already the order of (source, row) (several files).
+    if np.all(source_row[1:] > source_row[:-1]):
+        return _Sorted(c, group, _order(group, c.drop_height, c.rebound_height))
     return _Sorted(c, group, np.lexsort((source_row, c.rebound_height, c.drop_height, group)))
+
+
+def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
+    """``np.lexsort((hp, h, group))``, faster: the ranks of the three keys and the position, made one
+    int64 key (distinct, so an unstable sort gives the stable order), when it fits in 63 bits."""
+    n = len(h)
+    uh, ih = np.unique(h, return_inverse=True)
+    up, ip = np.unique(hp, return_inverse=True)
+    ng = int(group.max(initial=0)) + 1
+    if ng * len(uh) * len(up) * max(n, 1) >= 2**63:
+        return np.lexsort((hp, h, group))
+    key = ((group.astype(np.int64) * len(uh) + ih) * len(up) + ip) * n + np.arange(n, dtype=np.int64)
+    return np.argsort(key)
 
 
 def warn_units(col: Collected, indenters: dict[str, Indenter], ball_density: float | None = None) -> None:
@@ -368,50 +376,126 @@ NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _NOT_IN_NUMBERS = re.compile(r"[^0-9+\-.eE\n]")
 
 
-def fast_drops(
-    body: list[str], delimiter: str, ncols: int, columns: dict[str, Column], path: str, col: Collected
-) -> bool:
-    """Read a drops file column by column (vectorised); False, having recorded nothing, at the first doubt.
+def fast_drops(body: str, delimiter: str, ncols: int, columns: dict[str, Column], path: str, col: Collected) -> bool:
+    """Read the data lines of a drops file with pandas, column by column; False, having recorded nothing, at any doubt.
 
-    The row-by-row reader then reads the file again and raises the located error (file, row,
-    column) exactly as it always has: this path only ever accepts a file that one accepts, and
-    records the same values (the same float operations, in the same order).  The caller sends
-    files with a quote in their data lines to the row reader.
-
-    ``numpy.loadtxt`` splits the lines at the delimiter (no quote handling) and converts the
-    height columns with ``PyOS_string_to_double`` after skipping whitespace on both sides, as
-    Python's ``float`` does after ``str.strip``; what it accepts beyond :data:`NUMBER` is
-    ``inf`` and ``nan`` (refused here as not finite) and nothing else (no ``_``, no non-ASCII
-    digit).  A ``;`` file's heights, with their decimal commas, go through :func:`_fast_numbers`.
+    The row-by-row reader then reads the file again and raises the located error (file, row, column)
+    exactly as it always has: this path only ever accepts a file that one accepts, and records the
+    same values (the same float operations, in the same order).  The caller sends files with a quote
+    in their data lines to the row reader.  The lines are read as they are; if that fails (a comment
+    line, a row of blank fields, a blank line), again without the lines the row reader skips.  See
+    :func:`_frame` for how pandas reads, and :func:`record_drops` for the checks.
     """
-    n = len(body)
-    while n and not body[n - 1].strip():  # trailing blank lines (the file's last line break)
-        n -= 1
-    lines, rows = body[:n], None
-    table = _load(lines, delimiter, ncols, columns)
-    if table is None or len(table) != len(lines) or _starts_with_hash(table, columns):
-        # Comment lines, blank lines or rows of blank fields: skip them as the row reader does.
-        keep = [i for i, line in enumerate(lines, start=1) if not _skipped(line, delimiter)]
-        lines = [lines[i - 1] for i in keep]
-        rows = np.array(keep, dtype=int)
-        table = _load(lines, delimiter, ncols, columns)
-        if table is None or len(table) != len(lines):
-            return False
-    if len(lines) == 0:
-        return False
-    del lines
-    if rows is None:
-        rows = np.arange(1, len(table) + 1)
     decimal_comma = delimiter == ";"
+    for skip in (False, True):
+        read = _frame(body, delimiter, ncols, columns, skip)
+        if read is not None and record_drops(read[0], read[1], columns, path, col, decimal_comma):
+            return True
+    return False
 
-    names = _categories(table[f"f{columns['indenter'].index}"], _canonical_name)
-    surfaces = _categories(table[f"f{columns['surface'].index}"], _surface)
+
+def _frame(
+    body: str, delimiter: str, ncols: int, columns: dict[str, Column], skip: bool
+) -> tuple[dict[int, Any], np.ndarray] | None:
+    """The data lines as columns by index (heights as float arrays, the rest as object arrays of str) and
+    their 1-based rows, read by ``pandas.read_csv``; None when pandas refuses the lines (a field count).
+
+    ``keep_default_na=False, na_filter=False``: an empty cell is ``""`` and ``NaN`` is the text ``NaN``,
+    as for the row reader.  Heights are read as floats by pandas' C parser, which accepts exactly
+    the numbers of :data:`NUMBER` plus ``inf``/``1e999`` (refused later as not finite) and the words
+    ``True``/``False`` (read as 1 and 0: if a height is 0 or 1, the text is searched for them, and if
+    found the heights are read as text).  If a height does not parse (a ``;`` file's decimal comma, a
+    Unicode space, an empty cell) they are read as text and checked by :func:`_fast_numbers`.  With
+    ``skip``, blank lines, ``#`` comment lines and rows of blank fields are left out as the row reader
+    leaves them out, keeping the file's row numbers.
+    """
+    end = len(body)
+    while end and body[end - 1].isspace():  # trailing blank lines (the file's last line break)
+        end -= 1
+    rows = np.arange(1, body.count("\n", 0, end) + 2) if end else np.zeros(0, dtype=int)
+    if not skip and (body.startswith("#") or "\n#" in body):
+        return None  # a comment line (maybe a commented-out row that reads as data): read with skip
+    if skip:
+        lines = body[:end].split("\n")
+        rows = np.array([i for i, line in enumerate(lines, start=1) if not _skipped(line, delimiter)], dtype=int)
+        body = "\n".join(lines[i - 1] for i in rows)
+        end = len(body)
+    if len(rows) == 0:
+        return None
+    heights = [columns["drop_height"].index, columns["rebound_height"].index]
+    table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";")
+    if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
+        if any(w in body for w in ("rue", "RUE", "alse", "ALSE")):
+            table = None  # True/False, maybe: read the heights as text
+    if table is None:
+        table = _pandas_read(body, delimiter, ncols, heights, as_float=False)
+    if table is None or len(table[0]) != len(rows):
+        return None  # pandas skipped a blank line, or refused a field count
+    if body.count(delimiter, 0, end) != (ncols - 1) * len(rows):
+        return None  # a short row (pandas fills it with empty cells); the row reader names it
+    return table, rows
+
+
+def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool) -> dict[int, Any] | None:
+    """The columns of ``text`` read by pandas, or None if it refuses them.
+
+    The ``heights`` columns are float64 arrays (``as_float``) or object arrays of str, as the others
+    are (text as written: a ``category`` dtype would turn the text ``01`` into the number 1).
+    """
+    import io
+
+    import pandas as pd
+
+    dtype: dict[int, Any] = {i: object for i in range(ncols)}
+    dtype.update({i: (np.float64 if as_float else object) for i in heights})
+    try:
+        df = pd.read_csv(
+            io.BytesIO(text.encode("utf-8")),
+            sep=delimiter,
+            header=None,
+            index_col=False,
+            dtype=dtype,
+            keep_default_na=False,
+            na_filter=False,
+            quoting=3,  # csv.QUOTE_NONE: the caller sent quoted files to the row reader
+            engine="c",
+            encoding="utf-8",
+        )
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        return None
+    if df.shape[1] != ncols:
+        return None
+    return {i: df[i].to_numpy() for i in range(ncols)}
+
+
+def _codes(cells: Any) -> tuple[np.ndarray, list[Any]]:
+    """(code, uniques) of a column by ``pandas.factorize`` (code -1 for a missing cell)."""
+    import pandas as pd
+
+    code, uniques = pd.factorize(np.asarray(cells, dtype=object), use_na_sentinel=True)
+    return code, list(uniques)
+
+
+def _skipped(line: str, delimiter: str) -> bool:
+    """The row reader's skipped lines: blank, ``#`` comments, and rows of blank fields (no quotes here)."""
+    return not line.strip() or line[0] == "#" or not line.replace(delimiter, "").strip()
+
+
+def record_drops(
+    table: dict[int, Any], rows: np.ndarray, columns: dict[str, Column], path: str, col: Collected, decimal_comma: bool
+) -> bool:
+    """Check and record the drops of a file or DataFrame as columns; False, having recorded nothing, at any doubt.
+
+    ``table[columns[stem].index]`` is a column: a float array (values in the column's unit, NaN for
+    an empty cell) or an object array of str (cells as written).  ``rows`` are the 1-based rows.
+    """
+    names = _categories(table[columns["indenter"].index], _canonical_name)
+    surfaces = _categories(table[columns["surface"].index], _surface)
     if names is None or surfaces is None:
         return False
     labels, code = names
-
     hcol, hpcol = columns["drop_height"], columns["rebound_height"]
-    xh, xhp = _heights(table, hcol, decimal_comma), _heights(table, hpcol, decimal_comma)
+    xh, xhp = _heights(table[hcol.index], decimal_comma), _heights(table[hpcol.index], decimal_comma)
     if xh is None or xhp is None:
         return False
     h, hp = xh * hcol.factor, xhp * hpcol.factor
@@ -425,7 +509,7 @@ def fast_drops(
         if stem not in columns:
             continue
         cc = columns[stem]
-        parsed = _sizes(table[f"f{cc.index}"], decimal_comma)
+        parsed = _sizes(table[cc.index], decimal_comma)
         if parsed is None:
             return False
         x, has = parsed
@@ -462,45 +546,23 @@ def fast_drops(
     return True
 
 
-def _load(lines: list[str], delimiter: str, ncols: int, columns: dict[str, Column]) -> np.ndarray | None:
-    """The lines as a record array (fields ``f0``, ``f1``, ...; the heights as floats but in a ``;``
-    file, the rest as str), or None if numpy refuses them (a field count, an empty or bad height)."""
-    as_float = set() if delimiter == ";" else {columns["drop_height"].index, columns["rebound_height"].index}
-    dtype = np.dtype([(f"f{i}", np.float64 if i in as_float else object) for i in range(ncols)])
-    if not lines:
-        return np.zeros(0, dtype=dtype)
-    try:
-        return np.loadtxt(lines, dtype=dtype, delimiter=delimiter, comments=None, quotechar=None, ndmin=1)
-    except ValueError:
-        return None
-
-
-def _starts_with_hash(table: np.ndarray, columns: dict[str, Column]) -> bool:
-    """True if a line read as data begins with ``#``: a comment line, for the row reader's rules."""
-    return any(raw.startswith("#") for raw in set(table[f"f{columns['indenter'].index}"]))
-
-
-def _skipped(line: str, delimiter: str) -> bool:
-    """The row reader's skipped lines: blank, ``#`` comments, and rows of blank fields (no quotes here)."""
-    return not line.strip() or line[0] == "#" or not line.replace(delimiter, "").strip()
-
-
 def _categories(cells: np.ndarray, canonical) -> tuple[list[str], np.ndarray] | None:
     """(labels, code) of a column of str: ``labels[code[k]]`` is row k's canonical value; None if one is refused."""
-    raw_values = list(set(cells))
+    raw_code, raw_values = _codes(cells)
+    if len(raw_code) and raw_code.min() < 0:
+        return None  # a missing cell
     labels: list[str] = []
     index: dict[str, int] = {}
-    lut: dict[str, int] = {}
-    for raw in raw_values:
-        value = canonical(raw)
+    lut = np.empty(len(raw_values), dtype=np.intp)
+    for k, raw in enumerate(raw_values):
+        value = canonical(raw) if isinstance(raw, str) else None
         if value is None:
             return None
         if value not in index:
             index[value] = len(labels)
             labels.append(value)
-        lut[raw] = index[value]
-    code = np.fromiter(map(lut.__getitem__, cells), dtype=np.intp, count=len(cells))
-    return labels, code
+        lut[k] = index[value]
+    return labels, lut[raw_code]
 
 
 def _canonical_name(raw: str) -> str | None:
@@ -516,28 +578,34 @@ def _surface(raw: str) -> str | None:
     return s if s in SURFACES else None
 
 
-def _heights(table: np.ndarray, c: Column, decimal_comma: bool) -> np.ndarray | None:
+def _heights(x: np.ndarray, decimal_comma: bool) -> np.ndarray | None:
     """A required number column (values in the file's unit), or None at any doubt."""
-    x = table[f"f{c.index}"]
     if x.dtype == object:
         parsed = _fast_numbers(x.tolist(), decimal_comma, optional=False)
         return None if parsed is None else parsed[0]
-    x = np.ascontiguousarray(x)
+    x = np.ascontiguousarray(x, dtype=float)
     return x if np.all(np.isfinite(x)) else None
 
 
 def _sizes(cells: np.ndarray, decimal_comma: bool) -> tuple[np.ndarray, np.ndarray] | None:
     """An optional number column as (values, given), or None at any doubt.
 
-    A size or mass repeats down its indenter's rows, so each distinct cell is parsed once.
+    A float column (a DataFrame's) has NaN where a cell is empty.  A size or mass repeats down its
+    indenter's rows, so each distinct text cell is parsed once.
     """
-    raw_values = list(set(cells))
-    parsed = _fast_numbers(raw_values, decimal_comma, optional=True)
+    if getattr(cells, "dtype", None) == np.float64:
+        x = np.asarray(cells, dtype=float)
+        has = ~np.isnan(x)
+        if not np.all(np.isfinite(x[has])):
+            return None
+        return np.where(has, x, 1.0), has
+    code, raw_values = _codes(cells)
+    if len(code) and code.min() < 0:
+        return None
+    parsed = _fast_numbers(list(raw_values), decimal_comma, optional=True)
     if parsed is None:
         return None
-    lut = {raw: k for k, raw in enumerate(raw_values)}
-    k = np.fromiter(map(lut.__getitem__, cells), dtype=np.intp, count=len(cells))
-    return parsed[0][k], parsed[1][k]
+    return parsed[0][code], parsed[1][code]
 
 
 def _fast_numbers(cells: Sequence[str], decimal_comma: bool, *, optional: bool) -> tuple[np.ndarray, np.ndarray] | None:
@@ -580,7 +648,6 @@ _UNIT_TABLES = {**_SUFFIXES, "density": DENSITY_SUFFIXES}
 _HOLLOW = {"yes": True, "y": True, "true": True, "1": True, "no": False, "n": False, "false": False, "0": False}
 _EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
 _THOUSANDS = re.compile(r"[+-]?[0-9]{1,3}(?:\.[0-9]{3})+", re.ASCII)
-_LINE_BREAK = re.compile(r"\r\n|\r|\n")
 # Control characters other than tab, line feed and carriage return (code points below 32).
 _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f]")
 # Fields are bounded by the file's size limit, not by csv's default 131,072 characters.
@@ -588,18 +655,20 @@ csv.field_size_limit(max(csv.field_size_limit(), CSV_LIMIT))
 
 
 def read_campaign(
-    paths: str | Path | Sequence[str | Path | CsvText],
+    paths: str | Path | FrameSource | Sequence[str | Path | FrameSource],
     *,
     warnings: list[Diagnostic] | None = None,
     ball_density: float | None = None,
 ) -> Campaign:
-    """Read one or more campaign CSV files into a :class:`~reboundfit.campaign.data.Campaign`.
+    """Read one or more campaign CSV files (or DataFrames) into a :class:`~reboundfit.campaign.data.Campaign`.
 
     Parameters
     ----------
     paths
         CSV files (drops and/or critical heights), in any order; at least one must hold drops.
-        A :class:`CsvText` is parsed like a file of that name.
+        A :class:`FrameSource` (a DataFrame and its name) is checked column by column as a file of
+        that name would be, never written out as CSV text.  Only the str ``"-"`` means standard
+        input; ``Path("-")`` and ``"./-"`` are files.
     warnings
         If given, the warnings are appended to it as :class:`~reboundfit.diagnostics.Diagnostic`
         objects (``duplicate_rows``; ``input_note`` for ignored columns and catalog mismatches;
@@ -621,17 +690,17 @@ def read_campaign(
     """
     if ball_density is not None:
         ball_density = _ball_density(ball_density)
-    if isinstance(paths, str | Path):
+    if isinstance(paths, str | Path | FrameSource):
         paths = [paths]
     if not paths:
         raise InputError("no campaign file given")
     col = Collected()
     seen: set[Path | str] = set()
     for p in paths:
-        if isinstance(p, CsvText):
-            _parse_text(p.text, p.name, col)
+        if isinstance(p, FrameSource):
+            _read_frame(p, col)
             continue
-        if str(p) == STDIN_PATH:  # standard input: read once, named <stdin> in messages
+        if isinstance(p, str) and p == STDIN_PATH:  # standard input: read once, named <stdin> in messages
             if STDIN_PATH in seen:
                 raise InputError("standard input ('-') given twice; it can be read only once")
             seen.add(STDIN_PATH)
@@ -640,13 +709,13 @@ def read_campaign(
         try:
             key = Path(p).resolve()
         except (OSError, RuntimeError):  # a symbolic-link loop: reading names it
-            read_input_text(p, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
+            read_input_bytes(_as_file(p), what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
             raise
         if key in seen:
             col.warn("input_note", f"{p}: file given twice; read once")
             continue
         seen.add(key)
-        _read_file(str(p), col)
+        _read_file(str(p), col, source=_as_file(p))
     if not col.drops:
         col.warn("input_note", "no drops file among the inputs: only critical heights were read")
     indenters = _resolve_indenters(col)
@@ -655,6 +724,11 @@ def read_campaign(
     if warnings is not None:
         warnings.extend(col.warnings)
     return campaign
+
+
+def _as_file(p: str | Path) -> Path:
+    """A path that is never standard input (:mod:`reboundfit.inputs` reads stdin for the str ``"-"`` only)."""
+    return Path(p)
 
 
 def _ball_density(value: float) -> float:
@@ -667,42 +741,61 @@ def _ball_density(value: float) -> float:
     return x
 
 
-def _read_file(path: str, col: Collected, source: str | None = None) -> None:
+def _read_file(path: str, col: Collected, source: str | Path | None = None) -> None:
     """Read one file into ``col``; ``path`` names it in messages, ``source`` (default ``path``) is read."""
     text = _read_text(path if source is None else source, shown=path)
     _parse_text(text, path, col)
 
 
 def _parse_text(text: str, path: str, col: Collected) -> None:
-    lines = text.split("\n") if "\r" not in text else _LINE_BREAK.split(text)
-    # Skip leading blank and comment lines up to the header.
-    start = 0
-    while start < len(lines) and (not lines[start].strip() or lines[start].startswith("#")):
-        start += 1
-    if start == len(lines):
-        raise InputError("file is empty (no header line)", file=path)
-    header_line = lines[start]
+    """Read the CSV text of one file (its header, then its rows) into ``col``."""
+    if "\r" in text:
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
+    start, end = 0, 0  # the header line: after leading blank and comment lines
+    while True:
+        end = text.find("\n", start)
+        header_line = text[start:] if end < 0 else text[start:end]
+        if header_line.strip() and not header_line.startswith("#"):
+            break
+        if end < 0:
+            raise InputError("file is empty (no header line)", file=path)
+        start = end + 1
+    body = "" if end < 0 else text[end + 1 :]
     delimiter = _delimiter(header_line)
-    decimal_comma = delimiter == ";"
     header = [h.strip() for h in _cells(header_line, delimiter, path, None)]
     kind, columns, ignored = _columns(header, path)
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     ncols = len(header)
-    body = lines[start + 1 :]
-    # A quoted field anywhere below the header is for the row reader (the fast path splits at delimiters).
-    quoted = text.count('"') != sum(line.count('"') for line in lines[: start + 1])
+    # A quoted field anywhere below the header is for the row reader (a quoted field may not span lines).
     plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)  # the fast path reads the six columns only
-    fast = kind == "drops" and plain and "\x00" not in text and not quoted
+    fast = kind == "drops" and plain and "\x00" not in body and '"' not in body
     if fast and fast_drops(body, delimiter, ncols, columns, path, col):
         return
+
+    def cells_of_rows() -> Iterable[tuple[int, list[str]]]:
+        for row_no, line in enumerate(body.split("\n"), start=1):
+            if line.strip() and not line.startswith("#"):
+                yield row_no, _cells(line, delimiter, path, row_no)
+
+    _read_rows(cells_of_rows(), kind, ncols, columns, path, col, delimiter)
+
+
+def _read_rows(
+    cells_of_rows: Iterable[tuple[int, list[str]]],
+    kind: str,
+    ncols: int,
+    columns: dict[str, Column],
+    path: str,
+    col: Collected,
+    delimiter: str,
+) -> None:
+    """The row-by-row reader: check each row's cells (str, as written) in turn, naming the first bad one."""
+    decimal_comma = delimiter == ";"
     data_rows = 0
     pending: list[tuple[str, str, float, float, int]] = []
     unread: list[tuple[str, str, float, str, int, str]] = []
-    for row_no, line in enumerate(body, start=1):
-        if not line.strip() or line.startswith("#"):
-            continue
-        cells = _cells(line, delimiter, path, row_no)
+    for row_no, cells in cells_of_rows:
         if all(not c.strip() for c in cells):
             continue
         if len(cells) != ncols:
@@ -755,11 +848,18 @@ def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
     return next(csv.reader([line], delimiter=delimiter, skipinitialspace=True, strict=False))
 
 
-def _read_text(source: str, shown: str) -> str:
-    text = read_input_text(source, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
+def _read_text(source: str | Path, shown: str) -> str:
+    """The text of a campaign file, read by :mod:`reboundfit.inputs` (regular file, size cap, UTF-8, BOM),
+    refused if empty or binary (a NUL byte, control characters: counted on the bytes)."""
+    raw = read_input_bytes(source, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
+    text = decode_utf8(raw, shown)
     path = shown
     if not text.strip():
         raise InputError("file is empty", file=path)
+    codes = np.frombuffer(raw, dtype=np.uint8)
+    low = codes < 32  # no byte of a multi-byte UTF-8 character is below 0x80
+    if np.count_nonzero(low) == sum(int(np.count_nonzero(codes == c)) for c in (9, 10, 13)):
+        return text
     if "\x00" in text:
         raise InputError("is not a text CSV file (binary data: NUL bytes)", file=path)
     first = _CONTROL.search(text)
@@ -776,8 +876,16 @@ def _read_text(source: str, shown: str) -> str:
 
 
 def _delimiter(header_line: str) -> str:
+    """The delimiter that splits the header into the most known column names (then: the most fields).
+
+    A column name holding ``;`` (``note;;;;;;``) does not make a comma file a ``;`` file.
+    """
+
+    def known(d: str) -> int:
+        return sum(_split(c.strip().strip('"').strip().lower())[0] is not None for c in header_line.split(d))
+
     counts = {d: header_line.count(d) for d in (",", ";", "\t")}
-    best = max(counts, key=lambda d: counts[d])
+    best = max(counts, key=lambda d: (known(d), counts[d]) if counts[d] else (-1, 0))
     return best if counts[best] else ","
 
 
@@ -1073,46 +1181,73 @@ def is_frame(x: Any) -> bool:
     return pd is not None and isinstance(x, pd.DataFrame)
 
 
+#: Column stems whose values are numbers (a DataFrame's numeric column is taken as floats).
+_NUMERIC_STEMS = frozenset({"diameter", "mass", "drop_height", "rebound_height", "critical_height"})
+
+
 def _cell(x: Any) -> str:
+    """One DataFrame cell as the text a CSV file would hold: missing (None, NaN, ``pd.NA``, ``NaT``) is empty,
+    a float is written to full precision (it round-trips), a bool as ``True``/``False`` (no number)."""
     if x is None:
         return ""
-    if isinstance(x, float):
-        return "" if math.isnan(x) else repr(x)
-    try:
-        import numpy as np
+    if isinstance(x, float | np.floating):
+        return "" if math.isnan(x) else repr(float(x))
+    if isinstance(x, str):
+        return x
+    import pandas as pd
 
-        if isinstance(x, np.floating):
-            return "" if np.isnan(x) else repr(float(x))
-    except ImportError:  # pragma: no cover - numpy is a dependency
-        pass
+    if x is pd.NA or x is pd.NaT:
+        return ""
     return str(x)
 
 
-def frame_to_csv(df: pd.DataFrame, name: str) -> CsvText:
-    """A DataFrame as CSV text named ``name`` (its index is ignored; NaN becomes an empty cell)."""
-    import csv
-    import io
+def _frame_column(s: pd.Series, numeric: bool) -> np.ndarray:
+    """A DataFrame column as the reader's column: floats (NaN for missing) for a number column of a
+    numeric dtype (not bool, not complex), else an object array of str (:func:`_cell`)."""
+    from pandas.api import types as pdt
 
+    dt = s.dtype
+    if numeric and pdt.is_numeric_dtype(dt) and not pdt.is_bool_dtype(dt) and not pdt.is_complex_dtype(dt):
+        return s.to_numpy(dtype=float, na_value=np.nan)
+    if pdt.is_string_dtype(dt) and dt != np.dtype(object):  # str, string[python], string[pyarrow]: missing is NA
+        return s.to_numpy(dtype=object, na_value="")
+    return objects(map(_cell, s.tolist()))
+
+
+def _read_frame(src: FrameSource, col: Collected) -> None:
+    """Read one DataFrame into ``col``: the header as a file's, then the columns checked as a file's are
+    (:func:`record_drops`), or, at any doubt, its rows' cells by the row reader; never via CSV text.
+
+    Row numbers are 1-based positions (``df.iloc[row - 1]``), whatever the index.
+    """
+    df, path = src.frame, src.name
     if df.columns.has_duplicates:
         dup = df.columns[df.columns.duplicated()][0]
-        raise InputError("column given twice", file=name, column=str(dup))
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow([str(c) for c in df.columns])
-    for row in df.itertuples(index=False, name=None):
-        w.writerow([_cell(x) for x in row])
-    return CsvText(name, buf.getvalue())
+        raise InputError("column given twice", file=path, column=str(dup))
+    header = [str(c).strip() for c in df.columns]
+    if not header:
+        raise InputError("file is empty (no header line)", file=path)
+    kind, columns, ignored = _columns(header, path)
+    if ignored:
+        col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
+    plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)
+    if kind == "drops" and plain and len(df):
+        table = {c.index: _frame_column(df.iloc[:, c.index], c.stem in _NUMERIC_STEMS) for c in columns.values()}
+        if record_drops(table, np.arange(1, len(df) + 1), columns, path, col, decimal_comma=False):
+            return
+    rows = ((i, [_cell(x) for x in rec]) for i, rec in enumerate(df.itertuples(index=False, name=None), start=1))
+    _read_rows(rows, kind, len(header), columns, path, col, ",")
 
 
-def as_sources(items: Sequence[Any], label: str) -> list[str | Path | CsvText]:
-    """Paths as they are, DataFrames as :class:`CsvText` named ``"<label> DataFrame"`` (numbered if several)."""
-    out: list[str | Path | CsvText] = []
+def as_sources(items: Sequence[Any], label: str) -> list[str | Path | FrameSource]:
+    """Paths as they are, DataFrames as :class:`FrameSource` named ``"<label> DataFrame"`` (numbered if several)."""
+    out: list[str | Path | FrameSource] = []
     n_frames = sum(is_frame(x) for x in items)
     k = 0
     for x in items:
         if is_frame(x):
             k += 1
-            out.append(frame_to_csv(x, f"{label} DataFrame" + (f" #{k}" if n_frames > 1 else "")))
+            out.append(FrameSource(f"{label} DataFrame" + (f" #{k}" if n_frames > 1 else ""), x))
         elif isinstance(x, str | Path):
             out.append(x)
         else:
