@@ -151,10 +151,10 @@ def register(app: typer.Typer) -> None:
 
 @user_errors
 def fit_cmd(
-    files: list[Path] = typer.Argument(
+    files: list[str] = typer.Argument(  # str, not Path: Path("./-") is "-", which would read stdin
         ...,
         metavar="CSV...",
-        help="Campaign CSV files: drops, and optionally critical heights ('-': stdin); or sample "
+        help="Campaign CSV files: drops, and optionally critical heights ('-': stdin; './-' is a file); or sample "
         "folders (a batch: one report per folder, and summary.csv).",
     ),
     out: Path | None = typer.Option(
@@ -266,10 +266,11 @@ def fit_cmd(
     }
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))
-    if any(f.is_dir() for f in files):
+    if any(Path(f).is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
+        folders = [Path(f) for f in files]
+        fit_folders(folders, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
         return
     if out is None and not json_out:
         out = DEFAULT_OUT
