@@ -9,7 +9,7 @@ pandas tables.  ``import reboundfit`` does not import this module until one of t
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -138,13 +138,18 @@ def predict(
     Returns
     -------
     Prediction
-        ``.critical_height`` [m] and ``.table`` (a DataFrame of h, h' and stuck).
+        ``.critical_height`` [m] and ``.table`` (a DataFrame of h, h' and stuck); ``.warnings``: a
+        ``unit_suspect`` :class:`~reboundfit.diagnostics.Diagnostic` for a custom mass or diameter in a
+        wrong unit (``mass_g=0.0036`` for 3.6 g, a diameter in m given as ``diameter_mm``), also shown in
+        its repr.
     """
     indenter = resolve_indenter(ball, projectile, diameter_mm, mass_g)
-    from reboundfit.fitting.prediction import heights_from_mm
+    from reboundfit.fitting.prediction import heights_from_mm, predict_warnings
 
     heights = heights_from_mm(heights_mm)
-    return _predict(indenter, _parameters(params), heights, alpha0_rate=_alpha0_rate(params))
+    pred = _predict(indenter, _parameters(params), heights, alpha0_rate=_alpha0_rate(params))
+    notes = predict_warnings(indenter, heights, where="predict()", names=("diameter_mm", "mass_g"))
+    return replace(pred, warnings=tuple(notes)) if notes else pred
 
 
 def _alpha0_rate(params: Any) -> tuple[float, float] | None:

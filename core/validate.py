@@ -92,6 +92,9 @@ def _show(bad: FloatArray) -> str:
 MIN_PLAUSIBLE_DROP: float = 5e-3
 #: Any drop height over this [m]: probably mm written under cm or m.
 MAX_PLAUSIBLE_DROP: float = 20.0
+#: Every critical height over this [m] in one column: probably mm (or cm) written under m.  Table I's
+#: largest measured h_c is 0.42 m (ball 1, 2 mm); a smaller ball sticks from higher, but not every one.
+MAX_PLAUSIBLE_CRITICAL: float = 1.0
 #: Density of the bearing steel of Table I's balls [kg m^-3].
 STEEL_DENSITY: float = 7850.0
 #: A mass more than this factor from a steel sphere of the same diameter is flagged.
@@ -141,6 +144,16 @@ def height_column_diagnostic(
             "unit_suspect",
             f"{path}, column '{header}': {what}s up to {top:.4g} m (smallest {low:.4g} m) are over "
             f"{MAX_PLAUSIBLE_DROP:g} m; were they written in {guess}?",
+        )
+    if what == "critical height" and low > MAX_PLAUSIBLE_CRITICAL:
+        f = _factor(unit)
+        fits = [u for u in _LENGTH_UNITS if _factor(u) < f and 5e-4 <= low * _factor(u) / f]
+        fits = [u for u in fits if top * _factor(u) / f <= MAX_PLAUSIBLE_CRITICAL] or ["a smaller unit"]
+        return Diagnostic(
+            "unit_suspect",
+            f"{path}, column '{header}': every {what} is over {MAX_PLAUSIBLE_CRITICAL:g} m (smallest "
+            f"{low / f:.4g} {unit}), above any of Table I's (at most 0.42 m); were they written in "
+            f"{' or '.join(fits)}?",
         )
     return None
 
@@ -315,19 +328,22 @@ def predict_units_diagnostics(
     critical_height: float | None = None,
     *,
     where: str = "predict",
+    names: tuple[str, str] = ("--diameter-mm", "--mass-g"),
 ) -> list[Diagnostic]:
     """Unit warnings for the values ``predict`` is given: a custom indenter's D [m] and M [kg], an h_c [m].
 
     A mass about 1000x off a steel sphere of its diameter (``--mass-g`` given in kg or mg), a diameter
     outside 0.1 mm-1 m, and a critical height outside the plausible drop heights
-    (:data:`MIN_PLAUSIBLE_DROP`-:data:`MAX_PLAUSIBLE_DROP`) each give ``unit_suspect``.
+    (:data:`MIN_PLAUSIBLE_DROP`-:data:`MAX_PLAUSIBLE_DROP`) each give ``unit_suspect``.  ``names``: the
+    diameter [mm] and mass [g] arguments as the caller knows them (the CLI's flags, the API's keywords).
     """
     out: list[Diagnostic] = []
+    dname, mname = names
     if diameter is not None and not (1e-4 <= diameter <= 1.0):
         out.append(
             Diagnostic(
                 "unit_suspect",
-                f"{where}: diameter {diameter * 1e3:.4g} mm is outside 0.1 mm-1 m; was --diameter-mm given in "
+                f"{where}: diameter {diameter * 1e3:.4g} mm is outside 0.1 mm-1 m; was {dname} given in "
                 f"{'m or cm' if diameter < 1e-4 else 'um'}? it takes millimetres",
             )
         )
@@ -339,7 +355,7 @@ def predict_units_diagnostics(
                 Diagnostic(
                     "unit_suspect",
                     f"{where}: mass {mass * 1e3:.4g} g is {how} a steel sphere of diameter {diameter * 1e3:.4g} mm; "
-                    f"was --mass-g given in {unit}? it takes grams (or --diameter-mm in another unit)",
+                    f"was {mname} given in {unit}? it takes grams (or {dname} in another unit)",
                 )
             )
     if critical_height is not None:

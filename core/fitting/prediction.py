@@ -101,14 +101,19 @@ class Prediction:
     covariance: ParameterCovariance | None = None
     #: (m [1], v_ref [m s^-1]) of a rate-dependent α0(v) = α0 (v/v_ref)^m, or None (α0 constant).
     alpha0_rate: tuple[float, float] | None = None
+    #: Warnings about the inputs (``unit_suspect`` for a mass or diameter in a wrong unit), as data.
+    warnings: tuple[Any, ...] = ()
 
     def __repr__(self) -> str:
-        return "\n".join(prediction_lines(self))
+        return "\n".join(self._lines())
+
+    def _lines(self) -> list[str]:
+        return [*prediction_lines(self), *(f"warning [{d.code}]: {d.message}" for d in self.warnings)]
 
     def _repr_html_(self) -> str:
         import html
 
-        return "<pre>" + html.escape("\n".join(prediction_lines(self))) + "</pre>"
+        return "<pre>" + html.escape("\n".join(self._lines())) + "</pre>"
 
     @property
     def stuck(self) -> v.FloatArray:
@@ -286,14 +291,21 @@ def heights_from_mm(heights_mm: Any) -> list[float] | None:
     return out
 
 
-def predict_warnings(indenter: Indenter, drop_heights: ArrayLike | None) -> list[Any]:
+def predict_warnings(
+    indenter: Indenter,
+    drop_heights: ArrayLike | None,
+    *,
+    where: str = "predict",
+    names: tuple[str, str] = ("--diameter-mm", "--mass-g"),
+) -> list[Any]:
     """``unit_suspect`` for a custom indenter whose mass or diameter is implausible, and for drop heights.
 
-    A Table I indenter is not checked (its values are the paper's).
+    A Table I indenter is not checked (its values are the paper's).  ``where`` and ``names`` (the
+    diameter [mm] and mass [g] arguments) name the caller in the messages.
     """
     out = []
     if indenter.kind == "custom":
-        out += v.predict_units_diagnostics(indenter.diameter, indenter.mass)
+        out += v.predict_units_diagnostics(indenter.diameter, indenter.mass, where=where, names=names)
     if drop_heights is not None:
         h = np.atleast_1d(np.asarray(drop_heights, dtype=float))
         if h.size:
