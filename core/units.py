@@ -49,7 +49,7 @@ PARAMETERS: dict[str, ParameterInfo] = {
     )
 }
 
-LENGTH_SUFFIXES: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+LENGTH_SUFFIXES: dict[str, float] = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "in": 0.0254}
 MASS_SUFFIXES: dict[str, float] = {"kg": 1.0, "g": 1e-3, "mg": 1e-6}
 
 

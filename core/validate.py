@@ -172,7 +172,7 @@ def _better_unit(unit: str, top_m: float, step: int) -> str:
 
 
 def _factor(unit: str) -> float:
-    return {"um": 1e-6, "mm": 1e-3, "cm": 1e-2, "m": 1.0}.get(unit, 1.0)
+    return {"um": 1e-6, "mm": 1e-3, "cm": 1e-2, "m": 1.0, "in": 0.0254}.get(unit, 1.0)
 
 
 #: With a declared density, a mass more than this factor from the sphere (or shell) it implies is flagged:

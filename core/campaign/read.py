@@ -53,7 +53,7 @@ import csv
 import math
 import re
 import unicodedata
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -762,14 +762,14 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
         start = end + 1
     body = "" if end < 0 else text[end + 1 :]
     delimiter = _delimiter(header_line)
-    header = [h.strip() for h in _cells(header_line, delimiter, path, None)]
+    header, wide = _wide([h.strip() for h in _cells(header_line, delimiter, path, None)], path)
     kind, columns, ignored = _columns(header, path)
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     ncols = len(header)
     # A quoted field anywhere below the header is for the row reader (a quoted field may not span lines).
     plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)  # the fast path reads the six columns only
-    fast = kind == "drops" and plain and "\x00" not in body and '"' not in body
+    fast = kind == "drops" and plain and wide is None and "\x00" not in body and '"' not in body
     if fast and fast_drops(body, delimiter, ncols, columns, path, col):
         return
 
@@ -778,7 +778,7 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
             if line.strip() and not line.startswith("#"):
                 yield row_no, _cells(line, delimiter, path, row_no)
 
-    _read_rows(cells_of_rows(), kind, ncols, columns, path, col, delimiter)
+    _read_some_rows(cells_of_rows(), wide, kind, ncols, columns, path, col, delimiter)
 
 
 def _read_rows(
@@ -889,6 +889,123 @@ def _delimiter(header_line: str) -> str:
     return best if counts[best] else ","
 
 
+#: Header names that say what a column is but not in the reader's words: (names, advice).
+_RENAMES: tuple[tuple[frozenset[str], str], ...] = (
+    (frozenset({"cor", "e", "coefficient_of_restitution", "restitution_coefficient", "cr"}), "name it restitution"),
+    (
+        frozenset({"v_in", "v", "velocity", "speed", "impact_velocity", "impact_speed", "v_impact", "vin"}),
+        "name it impact_speed_m_s (and a rebound speed rebound_speed_m_s)",
+    ),
+)
+#: Stems that need a unit suffix, and the suffix to suggest.
+_NEEDS_UNIT = {"drop_height": "mm", "rebound_height": "mm", "critical_height": "mm", "diameter": "mm", "mass": "g"}
+#: A wide layout the reader does not melt: one column per repeat named Drop1, drop_2, Rebound3, h1, ...
+_WIDE_OTHER = re.compile(r"(?:drop|rebound|bounce|repeat|trial|h)_?\d+", re.IGNORECASE)
+#: The wide layout the reader melts: rebound_height_<k>_<unit>, one column per repeat of a drop height.
+_WIDE_REBOUND = re.compile(r"rebound_height_(\d+)_([a-z]+)")
+
+
+def _header_hints(header: list[str]) -> str:
+    """The columns found, and how to name the ones that look meant (for a missing-column message)."""
+    hints = []
+    for raw in header:
+        name = raw.strip().lower()
+        if name in _NEEDS_UNIT:
+            hints.append(f"'{raw}': add a unit suffix such as _{_NEEDS_UNIT[name]} ({name}_{_NEEDS_UNIT[name]})")
+        for names, advice in _RENAMES:
+            if name in names or (len(name) > 3 and any(name.startswith(n) for n in names if len(n) > 3)):
+                hints.append(f"'{raw}': {advice}")
+    repeats = [raw for raw in header if _WIDE_OTHER.fullmatch(raw.strip())]
+    if len(repeats) >= 2:
+        hints.append(
+            f"{', '.join(repeats[:4])}{' ...' if len(repeats) > 4 else ''} look like one column per repeat: give "
+            "one row per drop (indenter, surface, drop_height_mm, rebound_height_mm), or name the repeats "
+            "rebound_height_1_mm, rebound_height_2_mm, ..."
+        )
+    found = ", ".join(repr(h) for h in header[:12]) + (" ..." if len(header) > 12 else "")
+    return f"; found {found}" + ("; " + "; ".join(hints) if hints else "")
+
+
+@dataclass(frozen=True)
+class Wide:
+    """A wide drops layout: ``rebound_height_<k>_<unit>`` columns, one per repeat, melted to one row a repeat.
+
+    ``keep``: the indices of the other columns; ``repeats``: the indices of the repeat columns, by k.
+    """
+
+    keep: list[int]
+    repeats: list[int]
+    ncols: int
+    #: The header of each repeat column, and of the long layout's rebound column.
+    headers: list[str]
+    long_header: str
+    #: The repeat column of the row being read (for messages).
+    current: list[str] = field(default_factory=lambda: [""])
+
+    def relocated(self, exc: InputError) -> InputError:
+        """``exc`` naming the repeat column it is about in place of the long layout's rebound column."""
+        if exc.column != self.long_header:
+            return exc
+        where = [str(x) for x in (exc.file,) if x is not None] + ([f"row {exc.row}"] if exc.row is not None else [])
+        prefix = ", ".join([*where, f"column '{exc.column}'"]) + ": "
+        message = str(exc)[len(prefix) :] if str(exc).startswith(prefix) else str(exc)
+        return InputError(message, file=exc.file, row=exc.row, column=self.current[0])
+
+    def rows(self, cells_of_rows: Iterable[tuple[int, list[str]]], path: str) -> Iterator[tuple[int, list[str]]]:
+        """Each row's repeats as rows of the long layout (the file's row number kept); an empty repeat cell
+        is no repeat (a row with none at all is one drop whose rebound was not read)."""
+        for row, cells in cells_of_rows:
+            if len(cells) != self.ncols:
+                if all(not c.strip() for c in cells):
+                    continue
+                raise InputError(f"has {len(cells)} fields but the header has {self.ncols}", file=path, row=row)
+            base = [cells[i] for i in self.keep]
+            given = [(cells[i], h) for i, h in zip(self.repeats, self.headers, strict=True) if cells[i].strip()]
+            for cell, header in given or [("", self.headers[0])]:
+                self.current[0] = header
+                yield row, [*base, cell]
+
+
+def _wide(header: list[str], path: str) -> tuple[list[str], Wide | None]:
+    """The long header of a wide ``rebound_height_<k>_<unit>`` layout and its :class:`Wide`, or (header, None)."""
+    found = [(i, _WIDE_REBOUND.fullmatch(h.strip().lower())) for i, h in enumerate(header)]
+    reps = sorted(((int(m.group(1)), i, m.group(2)) for i, m in found if m is not None))
+    if not reps or any(_split(h.strip().lower())[0] == "rebound_height" for h in header):
+        return header, None
+    units = {u for _, _, u in reps}
+    if len(units) > 1:
+        raise InputError(
+            f"the repeat columns have different units ({', '.join(sorted(units))}): use one",
+            file=path,
+            column=header[reps[0][1]],
+        )
+    at = {i for _, i, _ in reps}
+    keep = [i for i in range(len(header)) if i not in at]
+    long_header = f"rebound_height_{units.pop()}"
+    wide = Wide(keep, [i for _, i, _ in reps], len(header), [header[i] for _, i, _ in reps], long_header)
+    return [header[i] for i in keep] + [long_header], wide
+
+
+def _read_some_rows(
+    rows: Iterable[tuple[int, list[str]]],
+    wide: Wide | None,
+    kind: str,
+    ncols: int,
+    columns: dict[str, Column],
+    path: str,
+    col: Collected,
+    delimiter: str,
+) -> None:
+    """:func:`_read_rows` of a long layout, or of a wide one melted (its messages naming the repeat column)."""
+    if wide is None:
+        _read_rows(rows, kind, ncols, columns, path, col, delimiter)
+        return
+    try:
+        _read_rows(wide.rows(rows, path), kind, ncols, columns, path, col, delimiter)
+    except InputError as exc:
+        raise wide.relocated(exc) from None
+
+
 def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list[str]]:
     parsed: dict[str, Column] = {}
     unknown: list[str] = []
@@ -920,13 +1037,16 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
     else:
         raise InputError(
             "cannot tell the kind of file from its header: a drops file needs indenter, surface, "
-            "drop_height_mm, rebound_height_mm; a critical-heights file needs indenter, critical_height_mm",
+            "drop_height_mm, rebound_height_mm; a critical-heights file needs indenter, critical_height_mm"
+            + _header_hints(header),
             file=path,
         )
     for stem, unit_kind in wanted.items():
         if stem not in parsed and stem not in OPTIONAL_COLUMNS and stem not in DROP_OPTIONAL_COLUMNS:
             shown = stem if unit_kind in ("name", "text") else f"{stem}_{_EXAMPLE_UNIT[unit_kind]}"
-            raise InputError(f"missing required column in the header ({kind} file)", file=path, column=shown)
+            raise InputError(
+                f"missing required column in the header ({kind} file){_header_hints(header)}", file=path, column=shown
+            )
     extra = [c.header for s, c in parsed.items() if s not in wanted]
     if "critical_height" in parsed and extra:
         raise InputError(
@@ -1224,19 +1344,19 @@ def _read_frame(src: FrameSource, col: Collected) -> None:
     if df.columns.has_duplicates:
         dup = df.columns[df.columns.duplicated()][0]
         raise InputError("column given twice", file=path, column=str(dup))
-    header = [str(c).strip() for c in df.columns]
-    if not header:
+    if len(df.columns) == 0:
         raise InputError("file is empty (no header line)", file=path)
+    header, wide = _wide([str(c).strip() for c in df.columns], path)
     kind, columns, ignored = _columns(header, path)
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)
-    if kind == "drops" and plain and len(df):
+    if kind == "drops" and plain and wide is None and len(df):
         table = {c.index: _frame_column(df.iloc[:, c.index], c.stem in _NUMERIC_STEMS) for c in columns.values()}
         if record_drops(table, np.arange(1, len(df) + 1), columns, path, col, decimal_comma=False):
             return
     rows = ((i, [_cell(x) for x in rec]) for i, rec in enumerate(df.itertuples(index=False, name=None), start=1))
-    _read_rows(rows, kind, len(header), columns, path, col, ",")
+    _read_some_rows(rows, wide, kind, len(header), columns, path, col, ",")
 
 
 def as_sources(items: Sequence[Any], label: str) -> list[str | Path | FrameSource]:
