@@ -142,9 +142,9 @@ BAD = [
     ("unknown kind", "a,b,c\n1,2,3\n", None, None, "kind of file"),
     (
         "unknown unit",
-        "indenter,surface,drop_height_in,rebound_height_mm\nball3,clean,4,1\n",
+        "indenter,surface,drop_height_ft,rebound_height_mm\nball3,clean,4,1\n",
         None,
-        "drop_height_in",
+        "drop_height_ft",
         "unit",
     ),
     (
