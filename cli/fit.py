@@ -232,6 +232,12 @@ def fit_cmd(
     ball_density: float | None = typer.Option(
         None, "--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."
     ),
+    surface: str | None = typer.Option(
+        None,
+        "--surface",
+        help="talc or clean: the surface of every drop, for drops files without a surface column "
+        "(a file that has one is refused).",
+    ),
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
@@ -266,6 +272,9 @@ def fit_cmd(
     }
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))
+    if surface is not None and (notebook or any(Path(f).is_dir() for f in files)):
+        why = "--notebook (the notebook re-reads the CSVs as they are)" if notebook else "sample folders"
+        raise fail(f"--surface applies to the CSV files of one fit, not with {why}", code=EXIT_BAD_INPUT)
     if any(Path(f).is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
@@ -294,6 +303,7 @@ def fit_cmd(
                 formats=figures,
                 stage=stages,
                 settings=settings,
+                surface=surface,
             )
             if notebook:  # run_fit writes no notebook: the write step does (an output, not a fit setting)
                 result.write(out, force=force, plots=not no_plots, formats=figures, stage=stages, notebook=True)

@@ -46,6 +46,7 @@ def fit(
     settings: FitSettings | None = None,
     config: str | Path | Mapping[str, Any] | None = None,
     progress: Callable[[int], None] | None = None,
+    surface: str | None = None,
     **options: Any,
 ) -> FitReport:
     """Fit a rebound campaign both ways (the paper's procedure and the joint fit), in memory.
@@ -64,6 +65,9 @@ def fit(
         A fit file (TOML) or its parsed dict, layered over ``settings``.
     progress
         Called with 1 per bootstrap resample done.
+    surface
+        ``"talc"`` or ``"clean"``: the surface of every drop, for drops tables without a ``surface``
+        column (a table that has one is refused, naming it). A reading option, not a fit setting.
     **options
         Settings as SI keywords, layered last: ``young_modulus`` [Pa], ``poisson``, ``k`` [m^-n s^n]
         (w = ⟨k·w⟩/k), ``procedure_n`` (n of the paper's procedure, 0.55, or ``"auto"``), ``bootstrap``
@@ -90,7 +94,7 @@ def fit(
         raise InputError(f"fit(): progress must be callable or None, got {type(progress).__name__}")
     sources = as_sources(_as_list(drops), "drops") + as_sources(_as_list(critical), "critical")
     notes: list[Diagnostic | str] = []
-    campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density)
+    campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density, surface=surface)
     names = [s.name if isinstance(s, FrameSource) else str(s) for s in sources]
     return run_fit(campaign, None, settings=resolved, progress=progress, warnings=notes, files=names)
 

@@ -376,7 +376,15 @@ NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?"
 _NOT_IN_NUMBERS = re.compile(r"[^0-9+\-.eE\n]")
 
 
-def fast_drops(body: str, delimiter: str, ncols: int, columns: dict[str, Column], path: str, col: Collected) -> bool:
+def fast_drops(
+    body: str,
+    delimiter: str,
+    ncols: int,
+    columns: dict[str, Column],
+    path: str,
+    col: Collected,
+    surface: str | None = None,
+) -> bool:
     """Read the data lines of a drops file with pandas, column by column; False, having recorded nothing, at any doubt.
 
     The row-by-row reader then reads the file again and raises the located error (file, row, column)
@@ -384,11 +392,14 @@ def fast_drops(body: str, delimiter: str, ncols: int, columns: dict[str, Column]
     same values (the same float operations, in the same order).  The caller sends files with a quote
     in their data lines to the row reader.  The lines are read as they are; if that fails (a comment
     line, a row of blank fields, a blank line), again without the lines the row reader skips.  See
-    :func:`_frame` for how pandas reads, and :func:`record_drops` for the checks.
+    :func:`_frame` for how pandas reads, and :func:`record_drops` for the checks.  ``surface``: every
+    drop's, for a file without the column (``columns["surface"]`` is then column ``ncols``).
     """
     decimal_comma = delimiter == ";"
     for skip in (False, True):
         read = _frame(body, delimiter, ncols, columns, skip)
+        if read is not None and surface is not None:  # the surface of read_campaign(surface=...): column ncols
+            read[0][ncols] = np.full(len(read[1]), surface, dtype=object)
         if read is not None and record_drops(read[0], read[1], columns, path, col, decimal_comma):
             return True
     return False
@@ -659,6 +670,7 @@ def read_campaign(
     *,
     warnings: list[Diagnostic] | None = None,
     ball_density: float | None = None,
+    surface: str | None = None,
 ) -> Campaign:
     """Read one or more campaign CSV files (or DataFrames) into a :class:`~reboundfit.campaign.data.Campaign`.
 
@@ -676,6 +688,10 @@ def read_campaign(
     ball_density
         Mean density of every ball [kg m^-3] without a ``density_*`` column value, for the mass check
         only (``None``: a ball of unknown material is checked against solid steel).
+    surface
+        ``"talc"`` or ``"clean"`` (any case): the surface of every drop of every drops file, which
+        then must not have a ``surface`` column (a file that has one is refused, naming it: the
+        column and the option could disagree).  ``None``: each drops file needs the column.
 
     Returns
     -------
@@ -690,6 +706,10 @@ def read_campaign(
     """
     if ball_density is not None:
         ball_density = _ball_density(ball_density)
+    if surface is not None:
+        if not isinstance(surface, str) or surface.strip().lower() not in SURFACES:
+            raise InputError(f"surface must be talc or clean, got {surface!r}")
+        surface = surface.strip().lower()
     if isinstance(paths, str | Path | FrameSource):
         paths = [paths]
     if not paths:
@@ -698,13 +718,13 @@ def read_campaign(
     seen: set[Path | str] = set()
     for p in paths:
         if isinstance(p, FrameSource):
-            _read_frame(p, col)
+            _read_frame(p, col, surface)
             continue
         if isinstance(p, str) and p == STDIN_PATH:  # standard input: read once, named <stdin> in messages
             if STDIN_PATH in seen:
                 raise InputError("standard input ('-') given twice; it can be read only once")
             seen.add(STDIN_PATH)
-            _read_file(STDIN_NAME, col, source=STDIN_PATH)
+            _read_file(STDIN_NAME, col, source=STDIN_PATH, surface=surface)
             continue
         try:
             key = Path(p).resolve()
@@ -715,7 +735,7 @@ def read_campaign(
             col.warn("input_note", f"{p}: file given twice; read once")
             continue
         seen.add(key)
-        _read_file(str(p), col, source=_as_file(p))
+        _read_file(str(p), col, source=_as_file(p), surface=surface)
     if not col.drops:
         col.warn("input_note", "no drops file among the inputs: only critical heights were read")
     indenters = _resolve_indenters(col)
@@ -741,14 +761,34 @@ def _ball_density(value: float) -> float:
     return x
 
 
-def _read_file(path: str, col: Collected, source: str | Path | None = None) -> None:
+def _read_file(path: str, col: Collected, source: str | Path | None = None, surface: str | None = None) -> None:
     """Read one file into ``col``; ``path`` names it in messages, ``source`` (default ``path``) is read."""
     text = _read_text(path if source is None else source, shown=path)
-    _parse_text(text, path, col)
+    _parse_text(text, path, col, surface)
 
 
-def _parse_text(text: str, path: str, col: Collected) -> None:
-    """Read the CSV text of one file (its header, then its rows) into ``col``."""
+def _with_surface(header: list[str], path: str, surface: str | None) -> tuple[list[str], bool]:
+    """The header with a ``surface`` column appended for ``read_campaign(surface=...)`` (True: appended).
+
+    Only a drops file gets one (a file with a drop or rebound height column); one that has its own
+    ``surface`` column is refused, naming the file.
+    """
+    if surface is None:
+        return header, False
+    stems = {_split(h.strip().lower())[0] for h in header}
+    if "surface" in stems:
+        raise InputError(
+            f"has a surface column, and the surface was also given as {surface!r} (--surface / surface=): "
+            "give one of the two",
+            file=path,
+        )
+    if not stems & {"drop_height", "rebound_height"} and not any(_WIDE_REBOUND.fullmatch(h.lower()) for h in header):
+        return header, False
+    return [*header, "surface"], True
+
+
+def _parse_text(text: str, path: str, col: Collected, surface: str | None = None) -> None:
+    """Read the CSV text of one file (its header, then its rows) into ``col`` (``surface``: :func:`read_campaign`)."""
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
     start, end = 0, 0  # the header line: after leading blank and comment lines
@@ -762,7 +802,9 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
         start = end + 1
     body = "" if end < 0 else text[end + 1 :]
     delimiter = _delimiter(header_line)
-    header, wide = _wide([h.strip() for h in _cells(header_line, delimiter, path, None)], path)
+    own = [h.strip() for h in _cells(header_line, delimiter, path, None)]
+    header, added = _with_surface(own, path, surface)
+    header, wide = _wide(header, path)
     kind, columns, ignored = _columns(header, path)
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
@@ -770,13 +812,16 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
     # A quoted field anywhere below the header is for the row reader (a quoted field may not span lines).
     plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)  # the fast path reads the six columns only
     fast = kind == "drops" and plain and wide is None and "\x00" not in body and '"' not in body
-    if fast and fast_drops(body, delimiter, ncols, columns, path, col):
+    if fast and fast_drops(body, delimiter, len(own), columns, path, col, surface if added else None):
         return
 
     def cells_of_rows() -> Iterable[tuple[int, list[str]]]:
         for row_no, line in enumerate(body.split("\n"), start=1):
             if line.strip() and not line.startswith("#"):
-                yield row_no, _cells(line, delimiter, path, row_no)
+                cells = _cells(line, delimiter, path, row_no)
+                if added and len(cells) != len(own) and any(c.strip() for c in cells):
+                    raise InputError(f"has {len(cells)} fields but the header has {len(own)}", file=path, row=row_no)
+                yield row_no, [*cells, surface] if added else cells
 
     _read_some_rows(cells_of_rows(), wide, kind, ncols, columns, path, col, delimiter)
 
@@ -1334,7 +1379,7 @@ def _frame_column(s: pd.Series, numeric: bool) -> np.ndarray:
     return objects(map(_cell, s.tolist()))
 
 
-def _read_frame(src: FrameSource, col: Collected) -> None:
+def _read_frame(src: FrameSource, col: Collected, surface: str | None = None) -> None:
     """Read one DataFrame into ``col``: the header as a file's, then the columns checked as a file's are
     (:func:`record_drops`), or, at any doubt, its rows' cells by the row reader; never via CSV text.
 
@@ -1346,16 +1391,26 @@ def _read_frame(src: FrameSource, col: Collected) -> None:
         raise InputError("column given twice", file=path, column=str(dup))
     if len(df.columns) == 0:
         raise InputError("file is empty (no header line)", file=path)
-    header, wide = _wide([str(c).strip() for c in df.columns], path)
+    own = [str(c).strip() for c in df.columns]
+    header, added = _with_surface(own, path, surface)
+    header, wide = _wide(header, path)
     kind, columns, ignored = _columns(header, path)
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)
     if kind == "drops" and plain and wide is None and len(df):
-        table = {c.index: _frame_column(df.iloc[:, c.index], c.stem in _NUMERIC_STEMS) for c in columns.values()}
+        table = {
+            c.index: _frame_column(df.iloc[:, c.index], c.stem in _NUMERIC_STEMS)
+            for c in columns.values()
+            if c.index < len(own)
+        }
+        if added:
+            table[len(own)] = np.full(len(df), surface, dtype=object)
         if record_drops(table, np.arange(1, len(df) + 1), columns, path, col, decimal_comma=False):
             return
-    rows = ((i, [_cell(x) for x in rec]) for i, rec in enumerate(df.itertuples(index=False, name=None), start=1))
+    extra = [surface] if added else []
+    recs = enumerate(df.itertuples(index=False, name=None), start=1)
+    rows = ((i, [*(_cell(x) for x in rec), *extra]) for i, rec in recs)
     _read_some_rows(rows, wide, kind, len(header), columns, path, col, ",")
 
 

@@ -232,6 +232,7 @@ def run_fit(
     stage: Callable[[str], None] | None = None,
     warnings: Sequence[Diagnostic | str] = (),
     files: Sequence[str] | None = None,
+    surface: str | None = None,
     **options: Any,
 ) -> FitResult:
     """Read, analyse and write a ``rebound fit`` report.
@@ -258,6 +259,9 @@ def run_fit(
         ``"joint fit"``, ``"figures"``, ``"writing"``): long on big campaigns, so a program can show it.
     warnings, files
         The reader's warnings and the names of the inputs, when ``paths`` is a campaign already read.
+    surface
+        ``"talc"`` or ``"clean"``: the surface of every drop of files without a ``surface`` column (a
+        reading option, not a fit setting; see :func:`~reboundfit.campaign.read.read_campaign`).
     **options
         Settings as SI keywords, layered last (they win): every field of
         :class:`~reboundfit.settings.FitSettings` (``young_modulus`` [Pa], ``poisson``, ``k``
@@ -281,7 +285,7 @@ def run_fit(
     timings: dict[str, float] = {}
     _tell(stage, "reading")
     t = time.perf_counter()
-    campaign, names, notes = _read(paths, files, warnings, s.young_modulus, s.ball_density)
+    campaign, names, notes = _read(paths, files, warnings, s.young_modulus, s.ball_density, surface)
     timings["read"] = time.perf_counter() - t
     if out is not None:
         check_output_dir(out, force, inputs=names)  # refuse before the fit, after the (cheap) input checks
@@ -363,13 +367,15 @@ def _read(
     warnings: Sequence[Diagnostic | str],
     E: float,
     ball_density: float | None = None,
+    surface: str | None = None,
 ) -> tuple[Campaign, list[str], list[Diagnostic | str]]:
     """The campaign (read, or given), the inputs' names, and the reader's and the flags' warnings."""
     notes: list[Diagnostic | str] = list(warnings)
     if isinstance(paths, Campaign):
         campaign, names = paths, list(files or [])
     else:
-        campaign, names = read_campaign(list(paths), warnings=notes, ball_density=ball_density), [str(p) for p in paths]
+        campaign = read_campaign(list(paths), warnings=notes, ball_density=ball_density, surface=surface)
+        names = [str(p) for p in paths]
     notes += [d for d in (young_modulus_diagnostic(E),) if d is not None]
     return campaign, names, notes
 
