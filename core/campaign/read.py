@@ -424,7 +424,7 @@ def _frame(
     while end and body[end - 1].isspace():  # trailing blank lines (the file's last line break)
         end -= 1
     rows = np.arange(1, body.count("\n", 0, end) + 2) if end else np.zeros(0, dtype=int)
-    if not skip and (body.startswith("#") or "\n#" in body):
+    if not skip and "#" in body and (body.startswith("#") or "\n#" in body):  # "#" alone: memchr, fast
         return None  # a comment line (maybe a commented-out row that reads as data): read with skip
     if skip:
         lines = body[:end].split("\n")
@@ -436,7 +436,8 @@ def _frame(
     heights = [columns["drop_height"].index, columns["rebound_height"].index]
     table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";")
     if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
-        if any(w in body for w in ("rue", "RUE", "alse", "ALSE")):
+        letters = any(c in body for c in "uUsS")  # one character each: memchr, fast; no u or s, no True/False
+        if letters and any(w in body for w in ("rue", "RUE", "alse", "ALSE")):
             table = None  # True/False, maybe: read the heights as text
     if table is None:
         table = _pandas_read(body, delimiter, ncols, heights, as_float=False)
