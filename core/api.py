@@ -13,6 +13,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from reboundfit.campaign.read import FrameSource, as_sources, is_frame, read_campaign
 from reboundfit.catalog import resolve_indenter
 from reboundfit.diagnostics import Diagnostic, InputError
@@ -245,4 +247,6 @@ def simulate(scene: Any, *, workers: int = 1) -> SimulationRun:
     SimulationRun
         ``.drops`` (and ``.critical``) as DataFrames, ``.result`` the simulation's own result.
     """
-    return SimulationRun(simulate_scene(_scene(scene), workers=workers))
+    if isinstance(workers, bool | np.bool_) or not hasattr(workers, "__index__") or int(workers.__index__()) < 1:
+        raise InputError(f"simulate(): workers must be a whole number >= 1, got {workers!r}")
+    return SimulationRun(simulate_scene(_scene(scene), workers=int(workers.__index__())))

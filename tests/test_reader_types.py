@@ -228,7 +228,6 @@ def test_numpy_integer_scalars_are_integers(call, expected):
 
 def test_a_boolean_is_no_integer():
     import reboundfit
-
     from reboundfit.diagnostics import ReboundError
 
     with pytest.raises(ReboundError, match="boolean"):
@@ -238,3 +237,22 @@ def test_a_boolean_is_no_integer():
     with pytest.raises(SettingsError, match="whole number"):
         parse_settings({"bootstrap": True}, "fit()", edge=False)
     assert parse_settings({"bootstrap": np.int64(5), "seed": np.int32(2)}, "fit()", edge=False)["bootstrap"] == 5
+
+
+SCENE = ROOT / "sample_data" / "synthetic_paper_campaign" / "scene.toml"
+
+
+@pytest.mark.parametrize("workers", [True, np.True_, 2.0, "2", 0])
+def test_simulate_workers_must_be_a_whole_number(workers):
+    import reboundfit
+
+    with pytest.raises(InputError, match="workers must be a whole number"):
+        reboundfit.simulate(SCENE, workers=workers)
+
+
+def test_simulate_with_numpy_workers_and_its_drops_read_as_a_frame():
+    import reboundfit
+
+    run = reboundfit.simulate(SCENE, workers=np.int64(1))
+    camp = read_campaign(FrameSource("drops DataFrame", run.drops), warnings=(w := []))
+    assert len(camp.drops) == len(run.drops) and any("ignored column" in d.message for d in w)
