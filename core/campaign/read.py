@@ -943,6 +943,8 @@ _RENAMES: tuple[tuple[frozenset[str], str], ...] = (
         "name it impact_speed_m_s (and a rebound speed rebound_speed_m_s)",
     ),
 )
+#: The names suggested (read by another part of the reader, or soon): never themselves hinted at.
+_SUGGESTED = frozenset({"restitution", "impact_speed_m_s", "rebound_speed_m_s"})
 #: Stems that need a unit suffix, and the suffix to suggest.
 _NEEDS_UNIT = {"drop_height": "mm", "rebound_height": "mm", "critical_height": "mm", "diameter": "mm", "mass": "g"}
 #: A wide layout the reader does not melt: one column per repeat named Drop1, drop_2, Rebound3, h1, ...
@@ -956,6 +958,8 @@ def _header_hints(header: list[str]) -> str:
     hints = []
     for raw in header:
         name = raw.strip().lower()
+        if _split(name)[0] is not None or name in _SUGGESTED:
+            continue  # a column the reader knows (or the name suggested): nothing to rename
         if name in _NEEDS_UNIT:
             hints.append(f"'{raw}': add a unit suffix such as _{_NEEDS_UNIT[name]} ({name}_{_NEEDS_UNIT[name]})")
         for names, advice in _RENAMES:
