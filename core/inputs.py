@@ -32,6 +32,10 @@ BASE_MEMORY: int = 256 * 1024 * 1024
 STDIN_PATH: str = "-"
 STDIN_NAME: str = "<stdin>"
 
+#: Most bytes asked of one read of a regular file (its size + 1 up to this): a campaign comes in one
+#: piece, so the join makes no copy.
+_CHUNK: int = 1 << 26
+
 _KINDS = (
     (stat.S_ISDIR, "a folder"),
     (stat.S_ISFIFO, "a FIFO (named pipe)"),
@@ -159,7 +163,7 @@ def read_input_bytes(path: str | Path, *, what: str, limit: int, memory_factor: 
         chunks: list[bytes] = []
         total = 0
         while True:
-            chunk = os.read(fd, min(1 << 20, limit + 1 - total))
+            chunk = os.read(fd, min(max(st.st_size + 1, 1 << 16), _CHUNK, limit + 1 - total))
             if not chunk:
                 break
             chunks.append(chunk)

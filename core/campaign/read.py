@@ -900,11 +900,10 @@ def _read_text(source: str | Path, shown: str) -> str:
     raw = read_input_bytes(source, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
     text = decode_utf8(raw, shown)
     path = shown
-    if not text.strip():
+    if not text or text.isspace():  # as `not text.strip()`, without a copy of the text
         raise InputError("file is empty", file=path)
-    codes = np.frombuffer(raw, dtype=np.uint8)
-    low = codes < 32  # no byte of a multi-byte UTF-8 character is below 0x80
-    if np.count_nonzero(low) == sum(int(np.count_nonzero(codes == c)) for c in (9, 10, 13)):
+    low = np.count_nonzero(np.frombuffer(raw, dtype=np.uint8) < 32)  # no byte of a multi-byte character is
+    if low == raw.count(b"\t") + raw.count(b"\n") + raw.count(b"\r"):  # below 0x80; bytes.count makes no copy
         return text
     if "\x00" in text:
         raise InputError("is not a text CSV file (binary data: NUL bytes)", file=path)
