@@ -35,6 +35,8 @@ CODES: dict[str, str] = {
     "fit_failed": "the joint fit did not converge or could not run",
     "fit_note": "a caveat of the joint fit (interval, covariance, variant)",
     "figure_note": "a figure could not be drawn or was drawn with a caveat",
+    "track_scale_suspect": "a video track's flights give a g more than 5 % (and 3σ) from 9.80665 with the scale given",
+    "track_note": "a video track was read with a caveat (a bounce cut, an apex extrapolated)",
 }
 
 

@@ -1,4 +1,5 @@
-"""The figure of a single drop's contact history (``rebound simulate --out`` of a one-drop scene)."""
+"""Time-series figures: a single drop's contact history (``rebound simulate --out`` of a one-drop
+scene) and a video track with its fitted flights (``rebound track --png/--svg``)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from reboundfit.campaign.track import TrackResult
 from reboundfit.report.figures.context import pyplot
 from reboundfit.simulation.contact import TimeSeries
 
@@ -51,5 +53,41 @@ def timeseries_figure(series: TimeSeries, title: str = "") -> Any:
         axes[0, 0].annotate(name, (start * 1e3, 0), fontsize=6, color="0.4", rotation=90, va="bottom")
     if title:
         fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def track_figure(result: TrackResult, title: str = "") -> Any:
+    """Draw a video track: the frames, the fitted flights, the impacts and the apexes (mm against s).
+
+    Heights are above the rest level (the ball's centre at contact), in mm from the track's scale
+    (given, or from gravity); frames left out of the fit (beside the impacts) are drawn hollow.
+    """
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    t, h = result.track.time, result.height() * 1e3
+    used = np.setdiff1d(np.arange(len(t)), result.excluded)
+    ax.plot(t[used], h[used], ".", ms=3, color="C0", label="frames fitted")
+    if len(result.excluded):
+        ax.plot(t[result.excluded], h[result.excluded], "o", ms=3, mfc="none", color="0.5", label="frames left out")
+    for k, (a, b) in enumerate(result.flights):
+        lo, hi = result.params[a], result.params[b]
+        lo = max(lo, t[0]) if k == 0 else lo  # the release: from the first frame
+        hi = min(hi, t[-1]) if result.names[b] == "u_end" else hi  # a flight the track's end cuts
+        tt = np.linspace(lo, hi, 200)
+        ax.plot(tt, result.flight_curve(k, tt) * 1e3, color="C1", lw=1.0, label="fitted flights" if k == 0 else None)
+    ax.errorbar(
+        result.apex_time, result.apex_height * 1e3, yerr=result.apex_height_sd * 1e3, fmt="v", ms=4, color="C3",
+        label="apexes",
+    )  # fmt: skip
+    tau = result.impact_times
+    ax.plot(tau, np.zeros_like(tau), "x", color="C2", ms=5, label="impacts")
+    ax.axhline(0.0, color="0.4", lw=0.6)
+    scale = "from gravity" if result.scale_source == "gravity" else result.scale_source.replace("_", " ")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"height above rest [mm] (scale {scale})")
+    ax.legend(fontsize=7, loc="upper right")
+    if title:
+        ax.set_title(title, fontsize=9)
     fig.tight_layout()
     return fig
