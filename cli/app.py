@@ -105,6 +105,7 @@ COMMANDS: dict[str, str] = {
     "plan": "plan",
     "next": "plan",
     "watch": "plan",
+    "track": "track",
     "sample-data": "app",
     "completion": "app",
 }

@@ -256,7 +256,7 @@ class TrackResult:
             "scale_source": self.scale_source,
             "gravity_m_s2": self.gravity,
             "gravity_sd_m_s2": self.gravity_sd,
-            "rest_level": self.rest_level,
+            "rest_level_y": -self.rest_level if self.y_down else self.rest_level,
             "noise": self.noise,
             "guard_frames": self.guard,
             "impact_times_s": tau.tolist(),
@@ -282,31 +282,33 @@ def orient(track: Track, y_down: bool | None) -> tuple[np.ndarray, bool, str]:
     """The heights (up positive), whether image y grows downward, and how that was decided.
 
     Without ``y_down`` the flights decide: a flight's height is concave (curvature −g), so the sign of
-    the local curvature on most clearly curved frames gives the direction of y.
+    the median local curvature (a quadratic over 11 frames; flights are most of the frames, impacts
+    and rest few) gives the direction of y.
 
     Raises
     ------
     ReboundError
-        When the curvature does not decide (fewer than 70 % of the curved frames agree).
+        When the curvature does not decide (median within 5 standard errors of 0, or under 60 % of the
+        frames sharing its sign).
     """
     if y_down is not None:
         how = "given (--y-down)" if y_down else "given (--y-up)"
         return (-track.y if y_down else track.y), y_down, how
     from scipy.signal import savgol_filter
 
-    window = 7 if len(track.y) >= 7 else len(track.y) | 1
+    window = min(11, len(track.y) - (1 - len(track.y) % 2))
     curv = savgol_filter(track.y, window, 2, deriv=2)
-    noise = 1.4826 * float(np.median(np.abs(curv - np.median(curv)))) + 1e-300
-    strong = curv[np.abs(curv) > 3.0 * noise]
-    up = int(np.sum(strong < 0))  # concave in y: y is the height
-    share = max(up, len(strong) - up) / max(len(strong), 1)
-    if len(strong) < 5 or share < 0.7:
+    centre = float(np.median(curv))
+    spread = 1.4826 * float(np.median(np.abs(curv - centre))) + 1e-300
+    share = float(np.mean(np.sign(curv) == np.sign(centre)))
+    if abs(centre) < 5.0 * spread / math.sqrt(len(curv)) or share < 0.6:
         raise ReboundError(
             f"{track.source}: the flights' curvature does not tell whether y grows up or down "
-            f"({len(strong)} curved frames, {share:.0%} agree); give --y-down or --y-up"
+            f"(median {centre:.3g} {track.unit}/frame², {share:.0%} of the frames share its sign); "
+            "give --y-down or --y-up"
         )
-    y_down = up < len(strong) - up
-    how = f"from the flights' curvature ({share:.0%} of {len(strong)} curved frames agree)"
+    y_down = centre > 0  # a flight's height is concave: y convex means y grows downward
+    how = f"from the flights' curvature ({share:.0%} of the frames curve that way)"
     return (-track.y if y_down else track.y), y_down, how
 
 
@@ -406,7 +408,7 @@ def _initial(t: np.ndarray, h: np.ndarray, lay: _Layout) -> np.ndarray:
     fits = [np.polyfit(t[f], h[f], 2) for f in lay.frames]
     q = float(np.median([p[0] for p in fits]))
     if not q < 0:
-        raise ReboundError("the flights curve the wrong way for the orientation (try --y-down or --y-up)")
+        raise ReboundError("the flights curve the wrong way for y's direction (see --y-down/--y-up)")
     level = float(np.median(h[lay.rest])) if len(lay.rest) else float(np.min(h))
     roots = []
     for f in lay.frames:
@@ -463,7 +465,10 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
     theta = sol.x
     roots = [theta[a] for a, _ in lay.flights] + [theta[lay.flights[-1][1]]]
     if not (sol.success and theta[1] < 0 and np.all(np.diff(roots) > 0)):
-        raise ReboundError("the flights could not be fitted as parabolas meeting at the impacts")
+        raise ReboundError(
+            "the flights could not be fitted as parabolas meeting at the impacts "
+            "(is y's direction right? see --y-down/--y-up)"
+        )
     jac = jacobian(theta)
     sigma2 = float(np.sum(sol.fun**2)) / (n_obs - p)
     cov = sigma2 * np.linalg.pinv(jac.T @ jac)
