@@ -96,7 +96,7 @@ def test_apexes_with_a_given_scale_and_the_gravity_check():
 def test_orientation_is_decided_by_the_flights_or_given():
     t, y, heights, _ = synth_track(3, y_down=False)
     r = analyze_track(as_track(t, y), scale=SCALE)
-    assert not r.y_down and "curvature" in r.orientation
+    assert not r.y_down and "decided by the fit" in r.orientation
     assert np.allclose(r.apex_height, heights, atol=5 * r.apex_height_sd.max())
     with pytest.raises(ReboundError, match="y-up"):
         analyze_track(as_track(t, y), y_down=True)

@@ -278,40 +278,6 @@ def _noise(h: np.ndarray) -> float:
     return max(1.4826 * mad / math.sqrt(6.0), 1e-9 * float(np.ptp(h)) + 1e-300)
 
 
-def orient(track: Track, y_down: bool | None) -> tuple[np.ndarray, bool, str]:
-    """The heights (up positive), whether image y grows downward, and how that was decided.
-
-    Without ``y_down`` the flights decide: a flight's height is concave (curvature −g), so the sign of
-    the median local curvature (a quadratic over 11 frames; flights are most of the frames, impacts
-    and rest few) gives the direction of y.
-
-    Raises
-    ------
-    ReboundError
-        When the curvature does not decide (median within 5 standard errors of 0, or under 60 % of the
-        frames sharing its sign).
-    """
-    if y_down is not None:
-        how = "given (--y-down)" if y_down else "given (--y-up)"
-        return (-track.y if y_down else track.y), y_down, how
-    from scipy.signal import savgol_filter
-
-    window = min(11, len(track.y) - (1 - len(track.y) % 2))
-    curv = savgol_filter(track.y, window, 2, deriv=2)
-    centre = float(np.median(curv))
-    spread = 1.4826 * float(np.median(np.abs(curv - centre))) + 1e-300
-    share = float(np.mean(np.sign(curv) == np.sign(centre)))
-    if abs(centre) < 5.0 * spread / math.sqrt(len(curv)) or share < 0.6:
-        raise ReboundError(
-            f"{track.source}: the flights' curvature does not tell whether y grows up or down "
-            f"(median {centre:.3g} {track.unit}/frame², {share:.0%} of the frames share its sign); "
-            "give --y-down or --y-up"
-        )
-    y_down = centre > 0  # a flight's height is concave: y convex means y grows downward
-    how = f"from the flights' curvature ({share:.0%} of the frames curve that way)"
-    return (-track.y if y_down else track.y), y_down, how
-
-
 def _rest_start(h: np.ndarray, sigma: float) -> int | None:
     """The first frame of the rest at the track's end (the ball lying on the rubber), or ``None``."""
     level = float(np.median(h[-REST_MIN_FRAMES:]))
@@ -326,9 +292,9 @@ def _rest_start(h: np.ndarray, sigma: float) -> int | None:
     return r
 
 
-def segment(t: np.ndarray, h: np.ndarray, sigma: float, guard: int) -> tuple[list[int], int | None, list[str]]:
+def segment(t: np.ndarray, h: np.ndarray, sigma: float, guard: int) -> tuple[list[int], int | None, list[str], int]:
     """The impact frames (lowest frame of each impact; the rest's first frame last if the ball comes to
-    rest), the rest's first frame, and notes on what was cut.
+    rest), the rest's first frame, notes on what was cut, and the end of the frames to fit (exclusive).
 
     Raises
     ------
@@ -360,8 +326,8 @@ def segment(t: np.ndarray, h: np.ndarray, sigma: float, guard: int) -> tuple[lis
                 f"the flight after the impact at t = {t[impacts[j - 1]]:.4g} s has {max(frames, 0)} frames "
                 f"(fewer than {MIN_FLIGHT_FRAMES}): the sequence ends at bounce {j - 1}, with no 0 after it"
             )
-            return impacts[:j], None, notes
-    return impacts, rest, notes
+            return impacts[:j], None, notes, impacts[j - 1] + guard + 1
+    return impacts, rest, notes, len(h)
 
 
 @dataclass
@@ -397,6 +363,11 @@ def layout(n: int, impacts: list[int], rest: int | None, h: np.ndarray, guard: i
         notes.append(
             f"the track ends {len(after)} frames after its last impact, before the ball's apex: that bounce "
             "is not written"
+        )
+    if len(flights) == 1 and not len(rest_frames):
+        raise ReboundError(
+            "the rest level is not determined: the track must go on past the first impact "
+            f"(a flight of {MIN_FLIGHT_FRAMES} frames after it, or the ball at rest)"
         )
     used = np.concatenate([*frames, rest_frames])
     excluded = np.setdiff1d(np.arange(n), used)
@@ -470,6 +441,8 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
             "(is y's direction right? see --y-down/--y-up)"
         )
     jac = jacobian(theta)
+    if np.linalg.matrix_rank(jac) < p:
+        raise ReboundError("the frames do not determine every flight and impact (too few frames about an impact)")
     sigma2 = float(np.sum(sol.fun**2)) / (n_obs - p)
     cov = sigma2 * np.linalg.pinv(jac.T @ jac)
     return theta, cov, math.sqrt(sigma2)
@@ -495,6 +468,85 @@ def _apexes(theta: np.ndarray, cov: np.ndarray, lay: _Layout, scale: float | Non
         sds.append(math.sqrt(max(float(grad @ cov @ grad), 0.0)))
         times.append(0.5 * (theta[a] + theta[b]))
     return np.array(heights), np.array(sds), np.array(times)
+
+
+@dataclass
+class _Fitted:
+    """One direction of y fitted: the layout, parameters, covariance, residual σ, and what was noticed."""
+
+    lay: _Layout
+    theta: np.ndarray
+    cov: np.ndarray
+    noise: float
+    sigma: float
+    rest: bool
+    notes: list[str]
+
+
+def _held(h: np.ndarray, sigma: float) -> int:
+    """The leading frames of a ball still held (within :data:`REST_SIGMAS` σ of the first frame), or 0."""
+    near = np.abs(h - h[0]) <= REST_SIGMAS * sigma
+    run = int(np.argmin(near)) if not near.all() else len(h)
+    return run if run >= REST_MIN_FRAMES else 0
+
+
+def _fit_direction(t: np.ndarray, h: np.ndarray, guard: int) -> _Fitted:
+    """Segment and fit the heights ``h`` (up positive): a ball held at the start is left out first."""
+    sigma = _noise(h)
+    held = _held(h, sigma)
+    if held > len(h) - 2 * MIN_FLIGHT_FRAMES:
+        raise ReboundError(
+            f"the track hardly moves: all but {len(h) - held} frames lie within {REST_SIGMAS:g} σ of the first"
+        )
+    notes = [f"the first {held} frames stay within {REST_SIGMAS:g} noise σ of the first (the ball held, or "
+             "barely moving yet): left out"] if held else []  # fmt: skip
+    impacts, rest, cut, end = segment(t[held:], h[held:], sigma, guard)
+    lay = layout(end, impacts, rest, h[held:], guard, cut)
+    lay.frames = [f + held for f in lay.frames]
+    lay.rest = lay.rest + held
+    lay.excluded = np.setdiff1d(np.arange(len(t)), np.concatenate([*lay.frames, lay.rest]))
+    theta, cov, noise = fit_track(t, h, lay)
+    return _Fitted(lay, theta, cov, noise, sigma, rest is not None, notes + cut)
+
+
+def fit_oriented(track: Track, y_down: bool | None, guard: int) -> tuple[_Fitted, bool, str]:
+    """Fit the track with y's direction given, or with both and keep the one that fits (said how).
+
+    With the wrong direction the apexes look like impacts and the parabolas cannot meet at them: that
+    fit fails or leaves residuals several times the right one's.
+
+    Raises
+    ------
+    ReboundError
+        When neither direction fits, or both fit within a factor 2 of each other's residual σ.
+    """
+    if y_down is not None:
+        return (
+            _fit_direction(track.time, -track.y if y_down else track.y, guard),
+            y_down,
+            ("given (--y-down)" if y_down else "given (--y-up)"),
+        )
+    fits: dict[bool, _Fitted] = {}
+    errors: dict[bool, str] = {}
+    for down in (True, False):
+        try:
+            fits[down] = _fit_direction(track.time, -track.y if down else track.y, guard)
+        except ReboundError as exc:
+            errors[down] = str(exc)
+    if not fits:
+        raise ReboundError(f"{track.source}: {errors[True]}")
+    if len(fits) == 1:
+        down = next(iter(fits))
+        return fits[down], down, "decided by the fit (the other direction does not fit)"
+    down = fits[True].noise < fits[False].noise
+    ratio = fits[not down].noise / fits[down].noise
+    if ratio < 2.0:
+        raise ReboundError(
+            f"{track.source}: both directions of y fit about as well (residual σ {fits[True].noise:.3g} with y down, "
+            f"{fits[False].noise:.3g} with y up); give --y-down or --y-up"
+        )
+    how = f"decided by the fit (residual σ {fits[down].noise:.3g} {track.unit}, {ratio:.0f}× less than the other way)"
+    return fits[down], down, how
 
 
 def analyze_track(
@@ -527,12 +579,9 @@ def analyze_track(
         source = "gravity" if scale is None else "given"
     if guard < 0:
         raise ReboundError(f"--guard-frames must be ≥ 0, got {guard}")
-    h, y_down, how = orient(track, y_down)
-    t = track.time
-    sigma = _noise(h)
-    impacts, rest, notes = segment(t, h, sigma, guard)
-    lay = layout(len(t), impacts, rest, h, guard, notes)
-    theta, cov, noise = fit_track(t, h, lay)
+    fitted, y_down, how = fit_oriented(track, y_down, guard)
+    t, lay, theta, cov, noise, sigma = track.time, fitted.lay, fitted.theta, fitted.cov, fitted.noise, fitted.sigma
+    notes = fitted.notes
     heights, sds, times = _apexes(theta, cov, lay, None if source == "gravity" else scale)
     log = DiagnosticLog()
     q, q_sd = float(theta[1]), math.sqrt(max(float(cov[1, 1]), 0.0))
@@ -552,7 +601,7 @@ def analyze_track(
                 f"{off:+.1%} from 9.80665: {what} or the frame rate is off; the apex heights are lengths in the "
                 "image and share that error (leave --mm-per-px out to take the scale from gravity)",
             )
-    if len(lay.frames[0]) and times[0] < t[lay.frames[0][0]] - (t[1] - t[0]):
+    if times[0] < t[0] - (t[1] - t[0]):
         notes.append("the release apex lies before the track's first frame: bounce 0 is extrapolated")
     for note in notes:
         log.add("track_note", f"{track.source}: {note}")
@@ -561,7 +610,7 @@ def analyze_track(
     limit = max(STANDARD_GRAVITY * t_min**2 / 8.0, PROMINENCE_SIGMAS * sigma * scale)
     return TrackResult(
         track, y_down, how, float(scale), scale_sd, source, gravity, gravity_sd, theta, cov, lay.names,
-        lay.flights, lay.frames, lay.rest, lay.excluded, heights, sds, times, rest is not None, noise, limit,
+        lay.flights, lay.frames, lay.rest, lay.excluded, heights, sds, times, fitted.rest, noise, limit,
         guard, log, [f"y grows {'downward' if y_down else 'upward'}: {how}", *notes],
     )  # fmt: skip
 
