@@ -106,6 +106,8 @@ def track_cmd(
         if path.suffix.lower() != ext:
             raise ReboundError(f"--{ext[1:]} {path}: the file name must end in {ext}")
     for path in [out, *(p for p, _ in figures)]:
+        if path.exists() and track_file.exists() and path.samefile(track_file):
+            raise ReboundError(f"{path}: is the track file itself; give another output name")
         refuse_overwrite(path, force)
     ind = _indenter(indenter, diameter_mm, mass_g)
     surface = surface.strip().lower()
@@ -129,20 +131,20 @@ def track_cmd(
 
 def format_summary(result, out: Path) -> str:
     """The printed summary: scale, orientation, impacts, apexes, rest."""
+    import textwrap
+
     r = result
     if r.scale_source == "gravity":
         scale = f"scale {r.scale * 1e3:.5g} ± {r.scale_sd * 1e3:.2g} mm/px from gravity (the flights' curvature is g)"
-        system = "heights are g·T²/8 from the flight times T: the scale's uncertainty does not enter them"
     else:
         given = "given" if r.scale_source == "given" else "the file's mm"
         check = f"gravity check g = {r.gravity:.4g} ± {r.gravity_sd:.2g} m/s² (9.80665 expected)"
         scale = f"scale {r.scale * 1e3:.5g} mm/{r.track.unit} ({given}); {check}"
-        system = "heights are image lengths: any error of the scale scales them all alike (not included in ±)"
     lines = [
         f"track      {r.track.source}: {len(r.track.time)} frames, noise {r.noise:.3g} {r.track.unit}",
         f"           {r.notes[0]}",
         f"           {scale}",
-        f"           {system}",
+        *textwrap.wrap(r.systematic_note(), 100, initial_indent=" " * 11, subsequent_indent=" " * 11),
         f"impacts    {len(r.impact_times)} at t = {', '.join(f'{x:.4g}' for x in r.impact_times)} s "
         f"({r.guard} frame(s) left out each side of each impact's lowest frame)",
         f"{'bounce':>6} {'apex [mm]':>12} {'± [mm]':>9} {'t [s]':>8}",

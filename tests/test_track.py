@@ -69,7 +69,7 @@ def test_apexes_and_the_scale_from_gravity_lie_within_their_stated_errors():
         t, y, heights, _ = synth_track(
             seed, h0=rng.uniform(0.08, 0.3), e=rng.uniform(0.55, 0.8), noise_px=rng.uniform(0.2, 1.0)
         )
-        r = analyze_track(as_track(t, y))
+        r = analyze_track(as_track(t, y), y_down=True)  # y's direction: test_orientation_...
         assert r.scale_source == "gravity" and r.stuck and len(r.apex_height) == len(heights), r.notes
         z_apex += list((r.apex_height - heights) / r.apex_height_sd)
         z_scale.append((r.scale - SCALE) / r.scale_sd)
@@ -83,7 +83,7 @@ def test_apexes_with_a_given_scale_and_the_gravity_check():
     z, flagged = [], 0
     for seed in range(25):
         t, y, heights, _ = synth_track(seed, h0=0.15, e=0.65)
-        r = analyze_track(as_track(t, y), scale=SCALE)
+        r = analyze_track(as_track(t, y), scale=SCALE, y_down=True)
         z += list((r.apex_height - heights) / r.apex_height_sd)
         assert abs(r.gravity - G) < 4 * r.gravity_sd
         flagged += "track_scale_suspect" in r.log.codes()
@@ -177,6 +177,8 @@ def test_cli_refusals(tmp_path, capsys, monkeypatch):
     assert "y_mm" in _refusal(tmp_path, capsys, monkeypatch, [mm, "--mm-per-px", 0.2])
     assert "Table I" in _refusal(tmp_path, capsys, monkeypatch, [times, "--indenter", "ball9"])
     assert "clean or talc" in _refusal(tmp_path, capsys, monkeypatch, [times, "--surface", "grass"])
+    assert "track file itself" in _refusal(tmp_path, capsys, monkeypatch, [times, "--out", times, "--force"])
+    assert times.read_text().startswith("t_s,")
 
 
 def test_read_track_names_the_cell(tmp_path):

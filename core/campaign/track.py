@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from reboundfit.catalog import Indenter
 from reboundfit.diagnostics import DiagnosticLog, InputError, ReboundError
 from reboundfit.inputs import CSV_LIMIT, read_input_text
 from reboundfit.units import STANDARD_GRAVITY
@@ -41,6 +42,8 @@ REST_SIGMAS = 4.0
 PROMINENCE_SIGMAS = 10.0
 #: The gravity check warns when the measured g differs from standard gravity by more than this and 3σ.
 GRAVITY_TOLERANCE = 0.05
+#: How far the local g may lie from standard gravity (9.78 at the equator to 9.83 m/s² at the poles).
+LOCAL_GRAVITY_REL = 0.003
 #: ``--fps`` and a ``t_s`` column must agree this well (relative, on the median frame interval).
 FPS_TOLERANCE = 0.01
 
@@ -240,6 +243,18 @@ class TrackResult:
         a, b = self.params[self.flights[k][0]], self.params[self.flights[k][1]]
         return self.params[1] * (t - a) * (t - b) * self.scale
 
+    def systematic_note(self) -> str:
+        """What the apex heights share beyond their standard errors, in words."""
+        if self.scale_source == "gravity":
+            return (
+                "heights are g·T²/8 from the flight times T, so the scale's uncertainty does not enter them; "
+                f"they share g: the local g differs from 9.80665 m/s² by up to {LOCAL_GRAVITY_REL:.1%}"
+            )
+        return (
+            "heights are image lengths: an error of the scale scales them all alike and is not in their ±; "
+            "the gravity check bounds it (null: the given scale's error is not known)"
+        )
+
     def to_dict(self) -> dict:
         """The summary as JSON-ready data (SI units; ``None`` for what the track does not determine)."""
         tau = self.impact_times
@@ -264,6 +279,8 @@ class TrackResult:
             "apex_heights_m": self.apex_height.tolist(),
             "apex_heights_sd_m": self.apex_height_sd.tolist(),
             "apex_times_s": self.apex_time.tolist(),
+            "apex_systematic_rel": LOCAL_GRAVITY_REL if self.scale_source == "gravity" else None,
+            "apex_systematic_note": self.systematic_note(),
             "stuck": self.stuck,
             "detection_limit_m": self.detection_limit,
             "notes": list(self.notes),
@@ -619,7 +636,7 @@ def analyze_track(
 SEQUENCE_HEADER = "indenter,diameter_mm,mass_g,surface,release,bounce,apex_height_mm,apex_height_sd_mm"
 
 
-def sequence_rows(result: TrackResult, indenter, surface: str, release: int = 1) -> list[list[str]]:
+def sequence_rows(result: TrackResult, indenter: Indenter, surface: str, release: int = 1) -> list[list[str]]:
     """The rows of the bounce-sequence file: bounce 0 the release height, bounce k the apex after impact k.
 
     A ball at rest after its last flight gets one more row, apex 0 (stuck), with an empty standard error
@@ -654,7 +671,7 @@ def sequence_rows(result: TrackResult, indenter, surface: str, release: int = 1)
     return rows
 
 
-def sequence_text(result: TrackResult, indenter, surface: str, release: int = 1) -> str:
+def sequence_text(result: TrackResult, indenter: Indenter, surface: str, release: int = 1) -> str:
     """The bounce-sequence file's text (see :func:`sequence_rows`)."""
     lines = [SEQUENCE_HEADER, *(",".join(r) for r in sequence_rows(result, indenter, surface, release))]
     return "\n".join(lines) + "\n"
