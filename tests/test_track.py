@@ -189,3 +189,17 @@ def test_read_track_names_the_cell(tmp_path):
     p.write_text("time,y\n0,1\n")
     with pytest.raises(InputError, match="no a time column"):
         read_track(str(p))
+
+
+def test_a_held_start_is_left_out_and_a_low_frame_rate_still_works():
+    t, y, heights, _ = synth_track(8, h0=0.15, e=0.6)
+    rng = np.random.default_rng(8)
+    held_t = np.concatenate([t[0] - np.arange(20, 0, -1) / 240, t])  # the ball held for 20 frames
+    held_y = np.concatenate([y[0] + rng.normal(0, 0.5, 20), y])
+    r = analyze_track(as_track(held_t, held_y), scale=SCALE)
+    assert r.log.codes() == [] and "held" in r.notes[1] and set(range(20)) <= set(r.excluded)
+    assert np.all(np.abs(r.apex_height - heights) < 4 * r.apex_height_sd)
+    t, y, heights, _ = synth_track(9, fps=60.0, h0=0.3, e=0.7, stick=0.05)
+    r = analyze_track(as_track(t, y))
+    assert r.stuck and len(r.apex_height) == len(heights)
+    assert np.all(np.abs(r.apex_height - heights) < 4 * r.apex_height_sd)

@@ -498,6 +498,7 @@ class _Fitted:
     sigma: float
     rest: bool
     notes: list[str]
+    held: int
 
 
 def _held(h: np.ndarray, sigma: float) -> int:
@@ -515,15 +516,13 @@ def _fit_direction(t: np.ndarray, h: np.ndarray, guard: int) -> _Fitted:
         raise ReboundError(
             f"the track hardly moves: all but {len(h) - held} frames lie within {REST_SIGMAS:g} σ of the first"
         )
-    notes = [f"the first {held} frames stay within {REST_SIGMAS:g} noise σ of the first (the ball held, or "
-             "barely moving yet): left out"] if held else []  # fmt: skip
     impacts, rest, cut, end = segment(t[held:], h[held:], sigma, guard)
     lay = layout(end, impacts, rest, h[held:], guard, cut)
     lay.frames = [f + held for f in lay.frames]
     lay.rest = lay.rest + held
     lay.excluded = np.setdiff1d(np.arange(len(t)), np.concatenate([*lay.frames, lay.rest]))
     theta, cov, noise = fit_track(t, h, lay)
-    return _Fitted(lay, theta, cov, noise, sigma, rest is not None, notes + cut)
+    return _Fitted(lay, theta, cov, noise, sigma, rest is not None, cut, held)
 
 
 def fit_oriented(track: Track, y_down: bool | None, guard: int) -> tuple[_Fitted, bool, str]:
@@ -618,10 +617,15 @@ def analyze_track(
                 f"{off:+.1%} from 9.80665: {what} or the frame rate is off; the apex heights are lengths in the "
                 "image and share that error (leave --mm-per-px out to take the scale from gravity)",
             )
-    if times[0] < t[0] - (t[1] - t[0]):
+    a, b = lay.flights[0]
+    vertex_sd = 0.5 * math.sqrt(max(float(cov[a, a] + cov[b, b] + 2 * cov[a, b]), 0.0))
+    if times[0] < t[0] - (t[1] - t[0]) - 2.0 * vertex_sd:  # more than a frame and 2σ before the track
         notes.append("the release apex lies before the track's first frame: bounce 0 is extrapolated")
     for note in notes:
         log.add("track_note", f"{track.source}: {note}")
+    if fitted.held:  # a held ball is no caveat: its frames are left out, said in the summary
+        notes.insert(0, f"the first {fitted.held} frames stay within {REST_SIGMAS:g} noise σ of the first "
+                     "(the ball held, or barely moving yet): left out of the fit")  # fmt: skip
     dt = float(np.median(np.diff(t)))
     t_min = (MIN_FLIGHT_FRAMES + 2 * guard + 1) * dt
     limit = max(STANDARD_GRAVITY * t_min**2 / 8.0, PROMINENCE_SIGMAS * sigma * scale)
