@@ -75,7 +75,7 @@ def track_cmd(
     y_down: bool | None = typer.Option(
         None,
         "--y-down/--y-up",
-        help="Image y grows down/up (default: decided from the flights' curvature, and said so).",
+        help="Image y grows down/up (default: both are fitted and the one that fits is kept, and said so).",
     ),
     guard: int = typer.Option(
         1, "--guard-frames", help="Frames left out on each side of an impact's lowest frame (contact, blur)."
@@ -111,6 +111,8 @@ def track_cmd(
         refuse_overwrite(path, force)
     ind = _indenter(indenter, diameter_mm, mass_g)
     surface = surface.strip().lower()
+    if surface not in ("clean", "talc"):
+        raise ReboundError(f"--surface must be clean or talc, got '{surface}'")
     track = read_track(str(track_file), fps=fps)
     result = analyze_track(track, scale=None if mm_per_px is None else mm_per_px * 1e-3, y_down=y_down, guard=guard)
     text = sequence_text(result, ind, surface, release)
