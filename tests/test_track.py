@@ -203,3 +203,16 @@ def test_a_held_start_is_left_out_and_a_low_frame_rate_still_works():
     r = analyze_track(as_track(t, y))
     assert r.stuck and len(r.apex_height) == len(heights)
     assert np.all(np.abs(r.apex_height - heights) < 4 * r.apex_height_sd)
+
+
+def test_flights_that_curve_differently_are_flagged():
+    """A scale that grows 10 % over the fall's height (lens distortion, perspective) bends the high flights
+    more than the low ones; correct tracks flag 1 of 300 at p < 0.001 (measured; nominal 0.3)."""
+    t, y, heights, _ = synth_track(11, h0=0.2, e=0.7)
+    r = analyze_track(as_track(t, y), y_down=True)
+    assert "track_flights_inconsistent" not in r.log.codes() and r.curvature_p > 1e-3
+    z = (900.0 - y) * SCALE  # the true height [m] with its noise
+    bent = 900.0 - z / SCALE * (1 + 0.5 * z)
+    r = analyze_track(as_track(t, bent), y_down=True)
+    assert "track_flights_inconsistent" in r.log.codes() and r.curvature_p < 1e-6
+    assert len(r.flight_gravity) == len(heights) and np.nanmax(r.flight_gravity) > 1.03 * np.nanmin(r.flight_gravity)

@@ -42,6 +42,8 @@ REST_SIGMAS = 4.0
 PROMINENCE_SIGMAS = 10.0
 #: The gravity check warns when the measured g differs from standard gravity by more than this and 3σ.
 GRAVITY_TOLERANCE = 0.05
+#: The flights' curvatures disagree (``track_flights_inconsistent``) below this p-value.
+CURVATURE_P = 1e-3
 #: How far the local g may lie from standard gravity (9.78 at the equator to 9.83 m/s² at the poles).
 LOCAL_GRAVITY_REL = 0.003
 #: ``--fps`` and a ``t_s`` column must agree this well (relative, on the median frame interval).
@@ -223,6 +225,9 @@ class TrackResult:
     guard: int
     log: DiagnosticLog = field(default_factory=DiagnosticLog)
     notes: list[str] = field(default_factory=list)
+    flight_gravity: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    flight_gravity_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    curvature_p: float = 1.0
 
     @property
     def rest_level(self) -> float:
@@ -281,6 +286,9 @@ class TrackResult:
             "apex_times_s": self.apex_time.tolist(),
             "apex_systematic_rel": LOCAL_GRAVITY_REL if self.scale_source == "gravity" else None,
             "apex_systematic_note": self.systematic_note(),
+            "flight_gravity_m_s2": [x if np.isfinite(x) else None for x in self.flight_gravity.tolist()],
+            "flight_gravity_sd_m_s2": [x if np.isfinite(x) else None for x in self.flight_gravity_sd.tolist()],
+            "flights_agree_p": self.curvature_p,
             "stuck": self.stuck,
             "detection_limit_m": self.detection_limit,
             "notes": list(self.notes),
@@ -465,6 +473,30 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
     return theta, cov, math.sqrt(sigma2)
 
 
+def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Each flight's own curvature ``q_k`` [units/s²] and standard error (noise σ pooled), and the p-value
+    of their agreement (χ² of the ``q_k`` about their weighted mean, K − 1 degrees of freedom; 1 for one).
+
+    A free parabola per flight; flights of fewer than 6 frames are left out (NaN).
+    """
+    from scipy.stats import chi2
+
+    q, sd = np.full(len(lay.frames), np.nan), np.full(len(lay.frames), np.nan)
+    for k, f in enumerate(lay.frames):
+        if len(f) >= 6:
+            x = t[f] - t[f].mean()
+            design = np.column_stack([x * x, x, np.ones_like(x)])
+            q[k] = np.linalg.lstsq(design, h[f], rcond=None)[0][0]
+            sd[k] = noise * math.sqrt(float(np.linalg.inv(design.T @ design)[0, 0]))
+    ok = np.isfinite(q)
+    if ok.sum() < 2:
+        return q, sd, 1.0
+    w = 1.0 / sd[ok] ** 2
+    mean = float(np.sum(w * q[ok]) / np.sum(w))
+    stat = float(np.sum(w * (q[ok] - mean) ** 2))
+    return q, sd, float(chi2.sf(stat, int(ok.sum()) - 1))
+
+
 def _apexes(theta: np.ndarray, cov: np.ndarray, lay: _Layout, scale: float | None) -> tuple[np.ndarray, ...]:
     """Apex heights above the rest level [m], their standard errors [m] (delta method) and times [s].
 
@@ -601,6 +633,15 @@ def analyze_track(
     heights, sds, times = _apexes(theta, cov, lay, None if source == "gravity" else scale)
     log = DiagnosticLog()
     q, q_sd = float(theta[1]), math.sqrt(max(float(cov[1, 1]), 0.0))
+    q_k, q_k_sd, p_value = flight_curvatures(t, -track.y if y_down else track.y, lay, noise)
+    if p_value < CURVATURE_P:
+        ratio = np.nanmax(q_k / q), np.nanmin(q_k / q)
+        log.add(
+            "track_flights_inconsistent",
+            f"{track.source}: the flights' own curvatures differ more than their errors allow (χ² p = "
+            f"{p_value:.2g}; from {ratio[1]:.3f} to {ratio[0]:.3f} times the common one): air drag, perspective "
+            "(a camera close to or not square to the fall), a rolling shutter or uneven frame times",
+        )
     gravity = gravity_sd = scale_sd = None
     if source == "gravity":
         scale = -STANDARD_GRAVITY / (2.0 * q)
@@ -633,6 +674,7 @@ def analyze_track(
         track, y_down, how, float(scale), scale_sd, source, gravity, gravity_sd, theta, cov, lay.names,
         lay.flights, lay.frames, lay.rest, lay.excluded, heights, sds, times, fitted.rest, noise, limit,
         guard, log, [f"y grows {'downward' if y_down else 'upward'}: {how}", *notes],
+        -2.0 * q_k * scale, 2.0 * q_k_sd * scale, p_value,
     )  # fmt: skip
 
 
