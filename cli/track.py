@@ -29,7 +29,7 @@ def register(app: typer.Typer) -> None:
 
 
 def _indenter(name: str | None, diameter_mm: float | None, mass_g: float | None):
-    """The indenter: a Table I name, or a diameter and mass (with an optional name)."""
+    """Resolve the indenter: a Table I name, or a diameter and mass (with an optional name)."""
     from reboundfit import catalog
     from reboundfit.diagnostics import ReboundError
 
@@ -132,7 +132,7 @@ def track_cmd(
 
 
 def format_summary(result, out: Path) -> str:
-    """The printed summary: scale, orientation, impacts, apexes, rest."""
+    """Format the printed summary: scale, orientation, impacts, apexes, rest."""
     import textwrap
 
     r = result

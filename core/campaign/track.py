@@ -76,7 +76,7 @@ class Track:
 
 
 def _number(text: str, path: str, row: int, column: str, decimal_comma: bool) -> float:
-    """One finite number of a cell, else an :class:`InputError` naming the cell."""
+    """Read one finite number from a cell, else raise an :class:`InputError` naming the cell."""
     s = text.strip()
     if decimal_comma:
         s = s.replace(",", ".")
@@ -91,7 +91,7 @@ def _number(text: str, path: str, row: int, column: str, decimal_comma: bool) ->
 
 
 def _header(line: str, path: str) -> tuple[str, str, str, int, int]:
-    """The delimiter, the time and height columns and their indices, from the header line."""
+    """Find the delimiter, the time and height columns and their indices in the header line."""
     counts = {d: line.count(d) for d in (",", ";", "\t")}
     delimiter = max(counts, key=lambda d: counts[d]) if any(counts.values()) else ","
     names = [c.strip().lower() for c in next(csv.reader([line], delimiter=delimiter))]
@@ -231,25 +231,25 @@ class TrackResult:
 
     @property
     def rest_level(self) -> float:
-        """The rest level ``F`` [track units, height up]."""
+        """Return the rest level ``F`` [track units, height up]."""
         return float(self.params[0])
 
     @property
     def impact_times(self) -> np.ndarray:
-        """The impact times [s]."""
+        """Return the impact times [s]."""
         return np.array([self.params[i] for i, n in enumerate(self.names) if n.startswith("tau")])
 
     def height(self) -> np.ndarray:
-        """Every frame's height above the rest level [m] (height up)."""
+        """Return every frame's height above the rest level [m] (height up)."""
         return (self.track.y * (-1.0 if self.y_down else 1.0) - self.rest_level) * self.scale
 
     def flight_curve(self, k: int, t: np.ndarray) -> np.ndarray:
-        """Flight ``k``'s fitted parabola at times ``t`` [s], as height above the rest level [m]."""
+        """Evaluate flight ``k``'s fitted parabola at times ``t`` [s], as height above the rest level [m]."""
         a, b = self.params[self.flights[k][0]], self.params[self.flights[k][1]]
         return self.params[1] * (t - a) * (t - b) * self.scale
 
     def systematic_note(self) -> str:
-        """What the apex heights share beyond their standard errors, in words."""
+        """Say in words what the apex heights share beyond their standard errors."""
         if self.scale_source == "gravity":
             return (
                 "heights are g·T²/8 from the flight times T, so the scale's uncertainty does not enter them; "
@@ -261,7 +261,7 @@ class TrackResult:
         )
 
     def to_dict(self) -> dict:
-        """The summary as JSON-ready data (SI units; ``None`` for what the track does not determine)."""
+        """Return the summary as JSON-ready data (SI units; ``None`` for what the track does not determine)."""
         tau = self.impact_times
         sd = np.sqrt(np.diag(self.cov))
         k_tau = [i for i, n in enumerate(self.names) if n.startswith("tau")]
@@ -297,14 +297,14 @@ class TrackResult:
 
 
 def _noise(h: np.ndarray) -> float:
-    """A robust noise σ of the frames [track units], from their second differences (flights are smooth)."""
+    """Estimate the frames' noise σ [track units] robustly from their second differences (flights are smooth)."""
     d2 = np.diff(h, 2)
     mad = float(np.median(np.abs(d2 - np.median(d2))))
     return max(1.4826 * mad / math.sqrt(6.0), 1e-9 * float(np.ptp(h)) + 1e-300)
 
 
 def _rest_start(h: np.ndarray, sigma: float) -> int | None:
-    """The first frame of the rest at the track's end (the ball lying on the rubber), or ``None``."""
+    """Find the first frame of the rest at the track's end (the ball lying on the rubber), or ``None``."""
     level = float(np.median(h[-REST_MIN_FRAMES:]))
     near = np.abs(h - level) <= REST_SIGMAS * sigma
     if not near[-1]:
@@ -318,7 +318,7 @@ def _rest_start(h: np.ndarray, sigma: float) -> int | None:
 
 
 def segment(t: np.ndarray, h: np.ndarray, sigma: float, guard: int) -> tuple[list[int], int | None, list[str], int]:
-    """The impact frames (lowest frame of each impact; the rest's first frame last if the ball comes to
+    """Find the impact frames (lowest frame of each impact; the rest's first frame last if the ball comes to
     rest), the rest's first frame, notes on what was cut, and the end of the frames to fit (exclusive).
 
     Raises
@@ -367,7 +367,7 @@ class _Layout:
 
 
 def layout(n: int, impacts: list[int], rest: int | None, h: np.ndarray, guard: int, notes: list[str]) -> _Layout:
-    """The flights between the impacts (guards left out), the rest, and a last flight cut by the track's end.
+    """Lay out the flights between the impacts (guards left out), the rest, and a last flight the end cuts.
 
     Parameters are ``F, q, tau1..tauK, u0`` and ``u_end`` when the track ends in flight past an apex.
     """
@@ -400,7 +400,7 @@ def layout(n: int, impacts: list[int], rest: int | None, h: np.ndarray, guard: i
 
 
 def _initial(t: np.ndarray, h: np.ndarray, lay: _Layout) -> np.ndarray:
-    """Starting values: each flight's own parabola, the median curvature, and the level they meet at."""
+    """Start from each flight's own parabola, the median curvature, and the level the flights meet at."""
     fits = [np.polyfit(t[f], h[f], 2) for f in lay.frames]
     q = float(np.median([p[0] for p in fits]))
     if not q < 0:
@@ -474,7 +474,7 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
 
 
 def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Each flight's own curvature ``q_k`` [units/s²] and standard error (noise σ pooled), and the p-value
+    """Fit each flight's own curvature ``q_k`` [units/s²] and standard error (noise σ pooled), and the p-value
     of their agreement (χ² of the ``q_k`` about their weighted mean, K − 1 degrees of freedom; 1 for one).
 
     A free parabola per flight; flights of fewer than 6 frames are left out (NaN).
@@ -498,7 +498,7 @@ def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) 
 
 
 def _apexes(theta: np.ndarray, cov: np.ndarray, lay: _Layout, scale: float | None) -> tuple[np.ndarray, ...]:
-    """Apex heights above the rest level [m], their standard errors [m] (delta method) and times [s].
+    """Compute the apex heights above the rest level [m], their standard errors [m] (delta method), times [s].
 
     With a scale [m per unit], ``H = −s q T²/4``; with the scale from gravity (``scale`` None),
     ``H = g T²/8``: the flight time ``T`` alone.
@@ -534,7 +534,7 @@ class _Fitted:
 
 
 def _held(h: np.ndarray, sigma: float) -> int:
-    """The leading frames of a ball still held (within :data:`REST_SIGMAS` σ of the first frame), or 0."""
+    """Count the leading frames of a ball still held (within :data:`REST_SIGMAS` σ of the first frame), or 0."""
     near = np.abs(h - h[0]) <= REST_SIGMAS * sigma
     run = int(np.argmin(near)) if not near.all() else len(h)
     return run if run >= REST_MIN_FRAMES else 0
@@ -683,7 +683,7 @@ SEQUENCE_HEADER = "indenter,diameter_mm,mass_g,surface,release,bounce,apex_heigh
 
 
 def sequence_rows(result: TrackResult, indenter: Indenter, surface: str, release: int = 1) -> list[list[str]]:
-    """The rows of the bounce-sequence file: bounce 0 the release height, bounce k the apex after impact k.
+    """Make the rows of the bounce-sequence file: bounce 0 the release height, bounce k the apex after impact k.
 
     A ball at rest after its last flight gets one more row, apex 0 (stuck), with an empty standard error
     (no height is measured).
@@ -718,6 +718,6 @@ def sequence_rows(result: TrackResult, indenter: Indenter, surface: str, release
 
 
 def sequence_text(result: TrackResult, indenter: Indenter, surface: str, release: int = 1) -> str:
-    """The bounce-sequence file's text (see :func:`sequence_rows`)."""
+    """Make the bounce-sequence file's text (see :func:`sequence_rows`)."""
     lines = [SEQUENCE_HEADER, *(",".join(r) for r in sequence_rows(result, indenter, surface, release))]
     return "\n".join(lines) + "\n"
