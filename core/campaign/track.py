@@ -463,7 +463,7 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
     if not (sol.success and theta[1] < 0 and np.all(np.diff(roots) > 0)):
         raise ReboundError(
             "the flights could not be fitted as parabolas meeting at the impacts "
-            "(is y's direction right? see --y-down/--y-up)"
+            "(is y's direction right? see --y-down/--y-up; a frame the tracker lost? delete its row)"
         )
     jac = jacobian(theta)
     if np.linalg.matrix_rank(jac) < p:

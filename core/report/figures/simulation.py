@@ -72,7 +72,8 @@ def track_figure(result: TrackResult, title: str = "") -> Any:
         ax.plot(t[result.excluded], h[result.excluded], "o", ms=3, mfc="none", color="0.5", label="frames left out")
     for k, (a, b) in enumerate(result.flights):
         lo, hi = result.params[a], result.params[b]
-        lo = max(lo, t[0]) if k == 0 else lo  # the release: from the first frame
+        if k == 0:  # the release: from its apex or the first frame fitted, whichever is earlier
+            lo = max(lo, min(result.apex_time[0], t[result.frames[0][0]]))
         hi = min(hi, t[-1]) if result.names[b] == "u_end" else hi  # a flight the track's end cuts
         tt = np.linspace(lo, hi, 200)
         ax.plot(tt, result.flight_curve(k, tt) * 1e3, color="C1", lw=1.0, label="fitted flights" if k == 0 else None)
