@@ -68,7 +68,7 @@ def sample_data_cmd(
     Example:
       rebound sample-data demo
       rebound fit demo/synthetic_paper_campaign/*.csv --out demo/report
-    """
+    """  # noqa: D301 (Click's \b is the backspace character)
     from reboundfit.sample import CAMPAIGN, copy_sample_data
 
     result = copy_sample_data(folder, force=force)
@@ -153,7 +153,7 @@ def _root(
 
 
 def command_of(argv: list[str]) -> str | None:
-    """The command a command line names: its first argument that is not an option (``None``: none)."""
+    """Return the command a command line names: its first argument that is not an option (``None``: none)."""
     for arg in argv:
         if arg == "--":
             return None

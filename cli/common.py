@@ -174,18 +174,23 @@ class CheckedRaw(io.RawIOBase):
         self.failed = False  # after one reported failure the rest is dropped: one error, once
 
     def writable(self) -> bool:
+        """Return True: the stream is for writing."""
         return True
 
     def fileno(self) -> int:
+        """Return the wrapped file descriptor."""
         return self._fd
 
     def isatty(self) -> bool:
+        """Return whether the descriptor is a terminal."""
         return os.isatty(self._fd)
 
-    def close(self) -> None:  # the descriptor belongs to the process, not to this wrapper
+    def close(self) -> None:
+        """Close the wrapper, not the descriptor (it belongs to the process)."""
         super().close()
 
     def write(self, b: Any) -> int:
+        """Write all of ``b``; report a failed or short write once, naming the stream."""
         view = memoryview(b).cast("B")
         if self.failed:
             return len(view)

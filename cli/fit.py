@@ -113,7 +113,7 @@ DEFAULT_OUT = Path("rebound-report")
 
 
 def columns_help() -> str:
-    """The CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
+    """Return the CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
     from reboundfit.campaign.data import CRITICAL_COLUMNS, DROP_COLUMNS, OPTIONAL_COLUMNS
     from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 

@@ -30,7 +30,7 @@ def register(app: typer.Typer) -> None:
 
 
 def resolve_indenter(ball: int | None, projectile: int | None, diameter_mm: float | None, mass_g: float | None):
-    """The indenter named by the mutually exclusive options."""
+    """Return the indenter named by the mutually exclusive options."""
     from reboundfit import catalog
     from reboundfit.diagnostics import ReboundError
 
@@ -60,8 +60,11 @@ def resolve_parameters(
     given: dict[str, float] | None = None,
     assume_paper: bool = False,
 ):
-    """The parameter set: the paper's, or a file's, with material overrides; and the notes on what is not the
-    file's (a fit's report that left n, ⟨k·w⟩ or α0 null is refused unless ``given`` or ``assume_paper``)."""
+    """Return the parameter set.
+
+    The paper's, or a file's, with material overrides; and the notes on what is not the file's (a fit's report that left
+    n, ⟨k·w⟩ or α0 null is refused unless ``given`` or ``assume_paper``).
+    """
     from reboundfit.params import PAPER, load_parameters_filled
 
     given = {nm: x for nm, x in (given or {}).items() if x is not None}

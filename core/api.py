@@ -192,7 +192,7 @@ class SimulationRun:
         return None if c is None else pd.DataFrame.from_records(c.to_records())
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``rebound simulate --json`` object."""
+        """Return the ``rebound simulate --json`` object."""
         return self.result.to_dict()
 
     def __repr__(self) -> str:

@@ -75,7 +75,7 @@ CATALOG: dict[str, Indenter] = {
 
 
 def _table_number(what: str, number: object, top: int) -> int:
-    """``number`` as a Python int in 1..top: any integer type (numpy's too), never a bool, a float or text."""
+    """Return ``number`` as a Python int in 1..top: any integer type (numpy's too), never a bool, a float or text."""
     import operator
 
     if isinstance(number, bool) or type(number).__name__ in ("bool", "bool_"):
@@ -114,7 +114,7 @@ def resolve_indenter(
     diameter_mm: float | None = None,
     mass_g: float | None = None,
 ) -> Indenter:
-    """The indenter named by exactly one of: a ball number, a projectile number, or a diameter [mm] and mass [g].
+    """Return the indenter named by exactly one of: a ball number, a projectile number, or a diameter [mm] and mass [g].
 
     Raises
     ------

@@ -58,7 +58,7 @@ class Diagnostic:
             raise ValueError(f"unknown diagnostic code {self.code!r}; add it to reboundfit.diagnostics.CODES")
 
     def to_dict(self) -> dict[str, str]:
-        """The ``report.json`` form, ``{"code", "message"}``."""
+        """Return the ``report.json`` form, ``{"code", "message"}``."""
         return {"code": self.code, "message": self.message}
 
     def __str__(self) -> str:
@@ -85,11 +85,11 @@ class DiagnosticLog:
                 self.items.append(d)
 
     def codes(self) -> list[str]:
-        """The codes, in order (repeats of a code with other messages included)."""
+        """Return the codes, in order (repeats of a code with other messages included)."""
         return [d.code for d in self.items]
 
     def to_list(self) -> list[dict[str, str]]:
-        """The ``report.json`` form."""
+        """Return the ``report.json`` form."""
         return [d.to_dict() for d in self.items]
 
     def __iter__(self) -> Iterator[Diagnostic]:

@@ -108,7 +108,7 @@ def check_memory(size: int, *, what: str, shown: str, factor: int) -> None:
 
 
 def read_input_bytes(path: str | Path, *, what: str, limit: int, memory_factor: int | None = None) -> bytes:
-    """The bytes of the regular file ``path``, refusing anything else quickly.
+    """Return the bytes of the regular file ``path``, refusing anything else quickly.
 
     Parameters
     ----------

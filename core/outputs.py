@@ -75,7 +75,7 @@ class OutputRefused(ReboundError):
 
 
 def read_manifest(folder: Path) -> dict | None:
-    """The manifest of ``folder`` if it has a valid one written by rebound, else ``None``."""
+    """Return the manifest of ``folder`` if it has a valid one written by rebound, else ``None``."""
     try:
         data = json.loads((folder / MANIFEST_NAME).read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError):
@@ -128,7 +128,7 @@ _OPEN_FILE = os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)
 
 
 def _open_parent(root_fd: int, parts: list[str]) -> int | None:
-    """A descriptor of the folder holding ``parts[-1]``, every step a real folder (no link followed), or None."""
+    """Return a descriptor of the folder holding ``parts[-1]``, every step a real folder (no link followed), or None."""
     fd = os.dup(root_fd)
     for part in parts[:-1]:
         try:
@@ -163,7 +163,7 @@ def _sha256_at(dir_fd: int, name: str) -> str | None:
 
 
 def _file_hashes(folder: Path, files: Iterable[str]) -> dict[str, str]:
-    """The SHA-256 of each regular file among ``files`` (relative to ``folder``), at write time."""
+    """Return the SHA-256 of each regular file among ``files`` (relative to ``folder``), at write time."""
     out: dict[str, str] = {}
     root = os.open(folder, _OPEN_DIR)
     try:
@@ -407,7 +407,7 @@ def pid_alive(pid: int) -> bool:
 
 
 def owner_pid(name: str, tag: str) -> int | None:
-    """The pid in a name ``….<tag>-<pid>-<random>``, or ``None``."""
+    """Return the pid in a name ``….<tag>-<pid>-<random>``, or ``None``."""
     tail = name.rpartition(f".{tag}-")[2]
     pid = tail.partition("-")[0]
     return int(pid) if pid.isdigit() else None

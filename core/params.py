@@ -262,8 +262,10 @@ _SHOWN = {"alpha0": "alpha0", "n": "n", "kw": "⟨k·w⟩"}
 
 
 def report_gaps(data: Any) -> dict[str, str]:
-    """``{name: reason}`` of α0, n, ⟨k·w⟩ that a fit's ``report.json`` (as a dict) leaves null; ``{}`` for a
-    parameter file (whose missing fields are the paper's by definition, :func:`parameters_from_dict`)."""
+    """``{name: reason}`` of α0, n, ⟨k·w⟩ that a fit's ``report.json`` (as a dict) leaves null.
+
+    ``{}`` for a parameter file (whose missing fields are the paper's by definition, :func:`parameters_from_dict`).
+    """
     if not isinstance(data, dict) or "joint_fit" not in data:
         return {}
     reasons = data.get("null_reasons") if isinstance(data.get("null_reasons"), dict) else {}

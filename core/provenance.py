@@ -57,7 +57,7 @@ def provenance(inputs: Sequence[tuple[str, int]], command: Sequence[str] | None 
 
 
 def version() -> str:
-    """The version string, ``0+unknown`` when running from a source tree that is not installed."""
+    """Return the version string, ``0+unknown`` when running from a source tree that is not installed."""
     # importlib.metadata costs ~30 ms: imported here, when the version is asked for.
     from importlib.metadata import PackageNotFoundError
     from importlib.metadata import version as _version

@@ -52,7 +52,7 @@ class CopyResult:
 
 
 def bundled_files() -> dict[str, Traversable]:
-    """The sample-data files, keyed by their POSIX path relative to the data folder.
+    """Return the sample-data files, keyed by their POSIX path relative to the data folder.
 
     Returns
     -------

@@ -262,7 +262,7 @@ class FitSettings:
 
     @classmethod
     def layered(cls, *layers: Mapping[str, Any]) -> FitSettings:
-        """Settings from checked partial layers (of :func:`parse_settings`), later ones winning.
+        """Combine checked partial layers (of :func:`parse_settings`), later ones winning.
 
         ``fix`` and ``bounds`` merge parameter by parameter.
         """
@@ -277,19 +277,19 @@ class FitSettings:
 
     @classmethod
     def read(cls, path: str | Path) -> FitSettings:
-        """The settings of a TOML file (see the module docstring)."""
+        """Return the settings of a TOML file (see the module docstring)."""
         return cls.layered(read_settings(path))
 
     def as_layer(self) -> dict[str, Any]:
-        """These settings as a layer of :meth:`layered` (every field, SI)."""
+        """Return these settings as a layer of :meth:`layered` (every field, SI)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     def replace(self, **changes: Any) -> FitSettings:
-        """A copy with some settings changed (SI keywords, checked)."""
+        """Return a copy with some settings changed (SI keywords, checked)."""
         return FitSettings.layered(self.as_layer(), keyword_layer(changes, "FitSettings.replace()"))
 
     def to_config(self) -> dict[str, Any]:
-        """The settings in the TOML grammar (``report.json``'s ``"config"``)."""
+        """Return the settings in the TOML grammar (``report.json``'s ``"config"``)."""
         params: dict[str, dict[str, Any]] = {}
         for name, (edge, _f) in PARAMETERS.items():
             entry: dict[str, Any] = {}
@@ -306,12 +306,12 @@ class FitSettings:
         return {name: getattr(self, name) for name in KEYS} | {"parameters": params}
 
     def to_toml(self) -> str:
-        """A fit file that reproduces these settings."""
+        """Return a fit file that reproduces these settings."""
         return to_toml(self.to_config())
 
 
 def _edge(name: str, value: float | None) -> float | None:
-    """A parameter's SI value in the unit the TOML and the flags name (``sigma_abs_mm``)."""
+    """Return a parameter's SI value in the unit the TOML and the flags name (``sigma_abs_mm``)."""
     if value is None:
         return None
     f = PARAMETERS[name][1]
@@ -462,7 +462,7 @@ def _toml_value(value: Any) -> str:
 
 
 def to_toml(config: Mapping[str, Any]) -> str:
-    """A fit file from a configuration in the TOML grammar (flat keys and ``[parameters.NAME]`` tables)."""
+    """Return a fit file from a configuration in the TOML grammar (flat keys and ``[parameters.NAME]`` tables)."""
     # TOML has no null: a setting that is None (not given) is left out, which reads back as None.
     lines = [
         f"{key} = {_toml_value(value)}" for key, value in config.items() if key != "parameters" and value is not None

@@ -146,7 +146,7 @@ def height_column_diagnostic(
 
 
 def _better_unit(unit: str, top_m: float, step: int) -> str:
-    """The nearest length unit (larger for ``step=+1``) that makes the largest height plausible."""
+    """Return the nearest length unit (larger for ``step=+1``) that makes the largest height plausible."""
     if unit not in _LENGTH_UNITS:
         return "another unit"
     i = _LENGTH_UNITS.index(unit)
@@ -265,8 +265,11 @@ def density_diagnostic(
 
 
 def _any_ball(name: str, diameter: float, mass: float, mass_header: str, diameter_header: str) -> Diagnostic | None:
-    """A ball of undeclared material: ``unit_suspect`` outside :data:`BALL_DENSITY_RANGE`, an ``input_note``
-    when it is far from steel (so the reading is not silent), else ``None``."""
+    """Return a ball of undeclared material.
+
+    ``unit_suspect`` outside :data:`BALL_DENSITY_RANGE`, an ``input_note`` when it is far from steel (so the reading is
+    not silent), else ``None``.
+    """
     rho = mass / (math.pi / 6.0 * diameter**3)
     lo, hi = BALL_DENSITY_RANGE
     unit = mass_header.rpartition("_")[2].lower()
@@ -316,7 +319,7 @@ def predict_units_diagnostics(
     *,
     where: str = "predict",
 ) -> list[Diagnostic]:
-    """Unit warnings for the values ``predict`` is given: a custom indenter's D [m] and M [kg], an h_c [m].
+    """Check the units of the values ``predict`` is given: a custom indenter's D [m] and M [kg], an h_c [m].
 
     A mass about 1000x off a steel sphere of its diameter (``--mass-g`` given in kg or mg), a diameter
     outside 0.1 mm-1 m, and a critical height outside the plausible drop heights

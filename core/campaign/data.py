@@ -104,7 +104,7 @@ class Drops:
         return len(self.drop_height)
 
     def select(self, mask: np.ndarray) -> Drops:
-        """The drops where ``mask`` is true."""
+        """Return the drops where ``mask`` is true."""
         return Drops(
             self.indenter[mask],
             self.surface[mask],
@@ -115,8 +115,10 @@ class Drops:
         )
 
     def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
-        """Each drop's position of its indenter in ``names`` (-1 if not there): one pass over the drops
-        in place of a comparison of every drop's name per indenter."""
+        """Each drop's position of its indenter in ``names``.
+
+        (-1 if not there): one pass over the drops in place of a comparison of every drop's name per indenter.
+        """
         return name_codes(self.indenter, names)
 
     @property
@@ -126,14 +128,14 @@ class Drops:
 
 
 def name_codes(values: np.ndarray, names: Sequence[str]) -> np.ndarray:
-    """The position in ``names`` of each of ``values`` (-1 if not there), in one pass."""
+    """Return the position in ``names`` of each of ``values`` (-1 if not there), in one pass."""
     index = {nm: i for i, nm in enumerate(names)}
     vals = np.asarray(values).tolist()
     return np.fromiter(map(index.get, vals, repeat(-1, len(vals))), dtype=np.intp, count=len(vals))
 
 
 def rows_by_name(values: np.ndarray, names: Sequence[str]) -> list[np.ndarray]:
-    """The row indices of each of ``names`` in ``values`` (ascending), in ``O(N log N)`` for all of them.
+    """Return the row indices of each of ``names`` in ``values`` (ascending), in ``O(N log N)`` for all of them.
 
     In place of ``values == name`` per name, which costs N·M and made many indenters quadratic (issue 20).
     """

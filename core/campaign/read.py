@@ -464,7 +464,8 @@ def fast_drops(
 
 def _load(lines: list[str], delimiter: str, ncols: int, columns: dict[str, Column]) -> np.ndarray | None:
     """The lines as a record array (fields ``f0``, ``f1``, ...; the heights as floats but in a ``;``
-    file, the rest as str), or None if numpy refuses them (a field count, an empty or bad height)."""
+    file, the rest as str), or None if numpy refuses them (a field count, an empty or bad height).
+    """
     as_float = set() if delimiter == ";" else {columns["drop_height"].index, columns["rebound_height"].index}
     dtype = np.dtype([(f"f{i}", np.float64 if i in as_float else object) for i in range(ncols)])
     if not lines:

@@ -1,4 +1,4 @@
-"""Write campaign CSVs that :func:`reboundfit.campaign.read.read_campaign` reads back whole.
+r"""Write campaign CSVs that :func:`reboundfit.campaign.read.read_campaign` reads back whole.
 
 The same columns and number format as ``rebound simulate`` has always written (mm and g, ``%.10g``,
 ``0`` for a stuck drop, ``\n`` line ends), so files without odd names come out byte-identical.  A
@@ -21,7 +21,7 @@ CRITICAL_HEADER = "indenter,diameter_mm,mass_g,critical_height_mm"
 
 
 def format_number(x: float) -> str:
-    """A number as the CSVs hold it: ``0`` for zero, else 10 significant digits (``%.10g``)."""
+    """Return a number as the CSVs hold it: ``0`` for zero, else 10 significant digits (``%.10g``)."""
     return "0" if x == 0 else f"{x:.10g}"
 
 

@@ -182,7 +182,7 @@ def a_coefficient(
     g: float = STANDARD_GRAVITY,
     hertz_constant: float = HERTZ_CONSTANT_PAPER,
 ) -> float | v.FloatArray:
-    """A of Eq 17 [J m^((n−12)/10)]; prefer :func:`log_a_coefficient` for extreme inputs."""
+    """Return a of Eq 17 [J m^((n−12)/10)]; prefer :func:`log_a_coefficient` for extreme inputs."""
     return v.scalar_or_array(np.exp(log_a_coefficient(radius, n, kw, g, hertz_constant)))
 
 
@@ -379,7 +379,7 @@ def rebound_height_gamma(
 def _rebound_from_log_gamma(
     h: v.FloatArray, m: v.FloatArray, log_gamma_: ArrayLike, a0: v.FloatArray, beta: ArrayLike, g: float
 ) -> v.FloatArray:
-    """h' [m] of Eqs 20/23 from ln Γ; arguments already validated, 0 where the ball sticks."""
+    """H' [m] of Eqs 20/23 from ln Γ; arguments already validated, 0 where the ball sticks."""
     # h'/(α0 h) = 1 − Γ h^(β−1)/(α0 M g): evaluate the ratio in log space.
     log_frac = log_gamma_ + (beta - 1.0) * np.log(h) - np.log(a0 * m * g)
     out = -a0 * h * np.expm1(np.minimum(log_frac, 0.0))

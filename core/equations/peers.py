@@ -229,7 +229,7 @@ def thornton_ning_restitution(speed: ArrayLike, sticking_velocity: ArrayLike) ->
 def _log_sticking_velocity_or_zero(
     w: ArrayLike, radius: ArrayLike, mass: ArrayLike, reduced_modulus: ArrayLike
 ) -> tuple[v.FloatArray, v.FloatArray]:
-    """Validated, broadcast ``w`` and ln v_s, the latter finite (and unused) where w = 0."""
+    """Validate and broadcast ``w`` and ln v_s, the latter finite (and unused) where w = 0."""
     ww = v.non_negative("w", w)
     r = v.positive("radius", radius)
     m = v.positive("mass", mass)

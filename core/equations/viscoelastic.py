@@ -268,7 +268,7 @@ def restitution_integrated(
     reduced_modulus: ArrayLike,
     rtol: float = 1e-10,
 ) -> float | v.FloatArray:
-    """Reference e(v) [1] from the integrated equation of motion ``M δ'' = −F(δ, δ')``.
+    """Return the reference e(v) [1] from the integrated equation of motion ``M δ'' = −F(δ, δ')``.
 
     Each speed is one :func:`integrate_reduced` call with ``x² = β v^(1/5)`` (about 4 ms each).
     Gravity is left out during the contact, as in the theory behind the Padé approximant; for

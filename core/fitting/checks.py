@@ -1122,7 +1122,7 @@ CONFLICT_SIGMAS = 3.0
 
 
 def alpha0_conflict(procedure: ProcedureResult, joint: JointFit | None) -> Diagnostic | None:
-    """The joint fit's α0 against the talc runs' α0, more than 3σ apart.
+    """Return the joint fit's α0 against the talc runs' α0, more than 3σ apart.
 
     The combined σ is the root-sum-square of the two stderr: the joint fit also sees the talc
     drops, so the two are positively correlated and this σ is conservative (fewer false alarms).

@@ -214,7 +214,7 @@ class Plan:
         return self.vary_kw or ("kw" in self.held and self.locates_hc)
 
     def value(self, j: int, default: float) -> float:
-        """The held value of θ_j (ln for ⟨k·w⟩), else ``default``."""
+        """Return the held value of θ_j (ln for ⟨k·w⟩), else ``default``."""
         nm = ("alpha0", "n", "kw")[j]
         if nm not in self.fixed:
             return default
@@ -297,7 +297,7 @@ def plan(campaign: Campaign, inv: Inventory, log: DiagnosticLog, hold: dict[str,
 
 
 def shared_problem(campaign: Campaign, ms: ModelSetup, pl: Plan) -> Problem:
-    """The residuals of the shared model (the talc drops alone when no h_c is located)."""
+    """Return the residuals of the shared model (the talc drops alone when no h_c is located)."""
     if pl.has_hc:
         return build_problem(campaign, ms.elastic, ms.errors, "shared", g=ms.g, hertz_constant=ms.hertz_constant)
     return build_problem(
@@ -410,7 +410,7 @@ def lnkw_start(prob: Problem, a0: float, n: float) -> float:
 
 
 def _group_median(values: np.ndarray, groups: np.ndarray, m: int) -> np.ndarray:
-    """The median of ``values`` in each group 0..m-1 (NaN for an empty group), from one sort."""
+    """Return the median of ``values`` in each group 0..m-1 (NaN for an empty group), from one sort."""
     out = np.full(m, np.nan)
     if not len(values):
         return out
@@ -426,7 +426,7 @@ def _group_median(values: np.ndarray, groups: np.ndarray, m: int) -> np.ndarray:
 
 
 def starts(prob: Problem, campaign: Campaign, errors: ErrorModel, pl: Plan) -> np.ndarray:
-    """Starting points θ, one per n of the grid (one when n is held)."""
+    """Return the starting points θ, one per n of the grid (one when n is held)."""
     a0 = alpha0_start(campaign, errors) if pl.vary[0] else pl.value(0, PAPER.alpha0)
     n_grid = N_STARTS if pl.vary_n else (pl.value(1, PAPER.n),)
     lkw0 = pl.value(2, math.log(PAPER.kw))
@@ -482,7 +482,7 @@ class ErrorEstimate:
     interval_dof: np.ndarray = field(default_factory=lambda: np.full(3, np.inf))
 
     def quantile_residual(self) -> float:
-        """The two-sided 95 % t quantile on :attr:`residual_dof` (1.96 when no σ is estimated)."""
+        """Return the two-sided 95 % t quantile on :attr:`residual_dof` (1.96 when no σ is estimated)."""
         if self.residual_dof is None or not self.estimated.any():
             return Z95
         from scipy.stats import t as t_dist
@@ -490,8 +490,10 @@ class ErrorEstimate:
         return float(t_dist.ppf(0.975, max(self.residual_dof, 1)))
 
     def quantiles(self) -> np.ndarray:
-        """The two-sided 95 % quantile of each θ's interval [1]: Student's t on :attr:`interval_dof`
-        (1.96 where it is infinite)."""
+        """Return the two-sided 95 % quantile of each θ's interval [1].
+
+        Student's t on :attr:`interval_dof` (1.96 where it is infinite).
+        """
         from scipy.stats import t as t_dist
 
         dof = np.asarray(self.interval_dof, dtype=float)
@@ -501,7 +503,7 @@ class ErrorEstimate:
         return out
 
     def stderr(self, j: int) -> float | None:
-        """stderr of σ_abs (j = 0) [m] or σ_rel (j = 1) [1], by the delta method from ln σ; None if held."""
+        """Stderr of σ_abs (j = 0) [m] or σ_rel (j = 1) [1], by the delta method from ln σ; None if held."""
         if self.source == "replicates":
             return self.replicate_stderr[j]
         var = self.cov_log[j, j]
@@ -728,7 +730,7 @@ def fit_student_t(
 
 
 def gaussian_scale_ratio(nu: float) -> float:
-    """The Student-t(ν) maximum-likelihood scale of N(0, 1) data [1] (< 1; 0.831 at ν = 4, 0.733 at ν = 2).
+    """Return the Student-t(ν) maximum-likelihood scale of N(0, 1) data [1] (< 1; 0.831 at ν = 4, 0.733 at ν = 2).
 
     The fixed point ``s² = E[(ν+1) z² / (ν + z²/s²)]``, z ~ N(0, 1), by Gauss-Hermite quadrature.  A
     residual divided by the t scale is larger than one divided by the Gaussian σ by 1/s: the outlier
@@ -751,7 +753,7 @@ def _sigma_objective(e2: np.ndarray, m2: np.ndarray, a: float, r: float, c: floa
 
 
 def _abs_upper_limit(e: np.ndarray, m: np.ndarray, x: np.ndarray, c: float, settings: ErrorSettings) -> float:
-    """The largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %)."""
+    """Return the largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %)."""
     e2, m2 = e * e, m * m
     f_min = _sigma_objective(e2, m2, math.exp(x[0]), math.exp(x[1]), c)
     best = settings.abs_bounds[0]
@@ -974,7 +976,7 @@ def minimise(
     bounds: tuple[np.ndarray, np.ndarray] | None = None,
     nu: float | None = None,
 ) -> tuple[Problem, Solution]:
-    """The minimum of the negative log-likelihood; returns the (possibly reweighted) problem and it.
+    """Return the minimum of the negative log-likelihood; returns the (possibly reweighted) problem and it.
 
     With ``settings.estimating``, σ_abs and σ_rel are estimated with the physics
     (:func:`~reboundfit.fitting.joint.fit_errors`); the solution's ``errors`` says what was used.
@@ -1030,7 +1032,7 @@ def _student_t_stage(
     log: DiagnosticLog,
     max_iter: int,
 ) -> tuple[StudentT, ErrorEstimate | None]:
-    """The Student-t fit from the Gaussian minimum; σ re-estimated wherever the caller left it free.
+    """Return the Student-t fit from the Gaussian minimum; σ re-estimated wherever the caller left it free.
 
     The Gaussian pass may have held σ_abs at an upper limit or σ_rel at its floor because outliers
     inflated one of them; the t fit estimates both afresh (when the data hold enough rebounds).
@@ -1101,7 +1103,7 @@ def _at_sigma(
     max_iter: int,
     warm: bool = False,
 ) -> _AtSigma:
-    """The best of the starts, reweighted (σ at the model's h'), then with σ estimated if asked.
+    """Return the best of the starts, reweighted (σ at the model's h'), then with σ estimated if asked.
 
     ``warm``: the one start is already the minimum for ``err`` (found on a thinned copy), so it is not
     first refitted at the observed-h' weights that the reweighting replaces at once.
@@ -1252,7 +1254,7 @@ def _full_objective(prob: Problem, theta: np.ndarray, err: ErrorModel, c: float)
 def _sigma_profiled(
     prob: Problem, theta: np.ndarray, ee: ErrorEstimate, settings: ErrorSettings, lo: np.ndarray, hi: np.ndarray
 ) -> tuple[Callable, float]:
-    """The inner fit of a profile that re-estimates σ as well, and the minimum it is measured from.
+    """Return the inner fit of a profile that re-estimates σ as well, and the minimum it is measured from.
 
     Each inner fit is the physics fit at the current σ (warm, from the previous point on the same side),
     then the ML σ of its residuals (:func:`~reboundfit.fitting.likelihood.ml_sigma`, a σ at its floor
@@ -1302,9 +1304,12 @@ def _profile_all(
     level_delta: np.ndarray | None = None,
     inner_fit: Callable | None = None,
 ) -> None:
-    """Profile intervals at the fitted σ, widened about θ by ``inflate`` (full/conditional stderr: the
-    share of an estimated σ's uncertainty, which a profile at fixed σ misses); ``level_delta[j]`` is the rise
-    of −2 ln L at an end of θ_j (3.84 = 1.96², or t² on its dof when σ is estimated; None: 3.84)."""
+    """Profile intervals at the fitted σ.
+
+    Widened about θ by ``inflate`` (full/conditional stderr: the share of an estimated σ's uncertainty, which a profile
+    at fixed σ misses); ``level_delta[j]`` is the rise of −2 ln L at an end of θ_j (3.84 = 1.96², or t² on its dof when
+    σ is estimated; None: 3.84).
+    """
     default_step = np.array([0.01, 0.05, 0.1, 0.02])
     for j in np.flatnonzero(u.est):
         step = u.se[j] / inflate[j] if np.isfinite(u.se[j]) and u.se[j] > 0 else default_step[j]
@@ -1421,10 +1426,12 @@ def parameters(
     at_bound: np.ndarray | None = None,
     v_ref: float | None = None,
 ) -> dict[str, JointParameter]:
-    """α0, n, ⟨k·w⟩, w, β, ψ with stderr and interval (None where the data do not determine them,
-    for the ``unidentified`` components of θ: fitted, but with a singular covariance, and for the
-    components ``at_bound``: a fitted value at a bound of the search range is not a measurement);
-    with the power-law α0(v) (θ of length 4) also ``m`` [1] and ``v_ref`` [m s^-1] (α0 is then α0(v_ref)).
+    """Return α0, n, ⟨k·w⟩, w, β, ψ with their stderr and interval.
+
+    None where the data do not determine them, for the ``unidentified``
+    components of θ: fitted, but with a singular covariance, and for the components ``at_bound``: a fitted value at a
+    bound of the search range is not a measurement); with the power-law α0(v) (θ of length 4) also ``m`` [1] and
+    ``v_ref`` [m s^-1] (α0 is then α0(v_ref)).
 
     Every None carries its reason (``underdetermined: ...``, ``at_bound: ...``); β and ψ share n's,
     w shares ⟨k·w⟩'s.
@@ -1661,7 +1668,7 @@ class SharedFit:
 
 
 def _problem(campaign: Campaign, names: list[str], shared: SharedFit, ms: ModelSetup) -> Problem:
-    """The free-h_c problem, with the σ of the shared fit's rebounds so that χ² compare like with like."""
+    """Return the free-h_c problem, with the σ of the shared fit's rebounds so that χ² compare like with like."""
     sp = shared.problem
     if list(names) == list(sp.names):
         return replace(sp, kind="free")  # every indenter located: the same observations, the same σ
@@ -1841,9 +1848,11 @@ def fit_joint(
     adhesion_level: float | None = None,
     start: np.ndarray | None = None,
 ) -> JointFit:
-    """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22); what is fitted
-    depends on the data (:func:`~reboundfit.fitting.joint.plan`, the module docstring), and whether
-    the data show adhesion at all is a verdict (:func:`with_adhesion_verdict`).
+    """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22).
+
+    What is fitted depends on the data
+    (:func:`~reboundfit.fitting.joint.plan`, the module docstring), and whether the data show adhesion at all is a
+    verdict (:func:`with_adhesion_verdict`).
 
     Parameters
     ----------
@@ -2248,7 +2257,7 @@ def power_setup(
     g: float,
     log: DiagnosticLog,
 ) -> tuple[Problem, np.ndarray, tuple[np.ndarray, np.ndarray], float]:
-    """The power-law α0(v) = α0 (v/v_ref)^m: its problem, starts (m = 0), bounds and v_ref [m s^-1].
+    """Return the power-law α0(v) = α0 (v/v_ref)^m: its problem, starts (m = 0), bounds and v_ref [m s^-1].
 
     v_ref is the geometric mean impact speed sqrt(2 g h) of the talc drops that rebounded (of the clean
     bounces when there is no talc drop), so that α0 is the resilience at the middle of the talc data's
@@ -2352,8 +2361,11 @@ def crit_dof(campaign: Campaign, settings: ErrorSettings) -> int:
 
 
 def _initial_errors(campaign: Campaign, errors: ErrorModel | None, settings: ErrorSettings) -> ErrorModel:
-    """The error model the fit starts from: ``errors`` or the defaults, with held σ and, when estimating,
-    the critical σ from repeats (the censoring scale follows it)."""
+    """Return the error model the fit starts from.
+
+    ``errors`` or the defaults, with held σ and, when estimating, the critical σ from repeats (the censoring scale
+    follows it).
+    """
     base = settings.initial() if errors is None else errors
     if settings.sigma_abs is not None:
         base = replace(base, rebound_abs=settings.sigma_abs)
@@ -2404,7 +2416,7 @@ def _quality_notes(
     estimated: bool,
     log: DiagnosticLog,
 ) -> None:
-    """Tests of the model (``model_inadequate``, naming the test), and bounces above the talc line α0·h."""
+    """Test of the model (``model_inadequate``, naming the test), and bounces above the talc line α0·h."""
     from scipy.stats import t as t_dist
 
     if not estimated and stats.chi2_red is not None and stats.chi2_red > 3.0:
@@ -2471,7 +2483,7 @@ def neg2_loglik(prob: Problem, theta: np.ndarray, err: ErrorModel, settings: Err
 
 
 def null_campaign(campaign: Campaign) -> Campaign:
-    """The campaign under the null model: every bouncing clean drop as a talc drop (h' = α0·h)."""
+    """Return the campaign under the null model: every bouncing clean drop as a talc drop (h' = α0·h)."""
     from reboundfit.campaign.data import Drops
 
     d = campaign.drops
@@ -2586,7 +2598,7 @@ def with_adhesion_verdict(
 
 
 def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign: Campaign) -> JointFit:
-    """The fit to report when the data do not support adhesion: the null model's numbers, adhesion null."""
+    """Return the fit to report when the data do not support adhesion: the null model's numbers, adhesion null."""
     why = f"no_adhesion: {test.reason}"
     params = {
         nm: (

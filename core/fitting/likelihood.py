@@ -107,7 +107,7 @@ class ErrorSettings:
         return self.kind == "estimate" and (self.sigma_abs is None or self.sigma_rel is None)
 
     def initial(self) -> ErrorModel:
-        """The error model to start from (held values, else the defaults)."""
+        """Return the error model to start from (held values, else the defaults)."""
         d = ErrorModel()
         return ErrorModel(
             rebound_abs=d.rebound_abs if self.sigma_abs is None else self.sigma_abs,
@@ -248,7 +248,7 @@ class CompactJacobian:
     _m: int = 0
 
     def dense(self) -> np.ndarray:
-        """The Jacobian ``(B, N, P)``."""
+        """Return the Jacobian ``(B, N, P)``."""
         d_all = self.dense_d()
         bsz, _, npar = d_all.shape
         jac = np.zeros((bsz, self.n_rows, npar))
@@ -377,7 +377,7 @@ class ArrowMatrix:
         self.gg[rows], self.gl[rows], self.ll[rows] = other.gg, other.gl, other.ll
 
     def dense(self) -> np.ndarray:
-        """The ``(B, P, P)`` array."""
+        """Return the ``(B, P, P)`` array."""
         bsz, p, _ = self.shape
         out = np.zeros((bsz, p, p))
         out[:, :2, :2] = self.gg
@@ -388,7 +388,7 @@ class ArrowMatrix:
         return out
 
     def diagonal(self) -> np.ndarray:
-        """The diagonal ``(B, P)``."""
+        """Return the diagonal ``(B, P)``."""
         return np.concatenate([np.einsum("bpp->bp", self.gg), self.ll], axis=1)
 
     def masked(self, keep: np.ndarray) -> ArrowMatrix:
@@ -399,7 +399,7 @@ class ArrowMatrix:
         )
 
     def plus_diagonal(self, v: np.ndarray) -> ArrowMatrix:
-        """The matrix plus ``diag(v)``, ``v`` ``(B, P)``."""
+        """Return the matrix plus ``diag(v)``, ``v`` ``(B, P)``."""
         gg = self.gg.copy()
         gg[:, 0, 0] += v[:, 0]
         gg[:, 1, 1] += v[:, 1]
@@ -454,7 +454,7 @@ def _add_m_column(
     sums: dict[str, np.ndarray],
     m: int,
 ) -> None:
-    """The terms of the normal equations that the e_m factors add (θ_3 = m of the power-law α0(v)).
+    """Return the terms of the normal equations that the e_m factors add (θ_3 = m of the power-law α0(v)).
 
     Kept apart from the α0, n, ln h_c terms, so that a fit without m sums exactly as before.
     """
@@ -484,7 +484,7 @@ def _row_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 def _per_indenter(
     x: np.ndarray, ind: np.ndarray, m: int, segments: tuple[np.ndarray, np.ndarray] | None = None
 ) -> np.ndarray:
-    """Sums of ``x`` ``(B, n)`` over the rows of each indenter ``ind`` ``(n,)``: ``(B, m)``.
+    """Sum of ``x`` ``(B, n)`` over the rows of each indenter ``ind`` ``(n,)``: ``(B, m)``.
 
     With ``segments`` (each indenter's rows consecutive) a sum over slices, quicker than ``bincount``.
     """
@@ -607,7 +607,7 @@ class Problem:
 
     # ------------------------------------------------------------------ model
     def log_critical_heights(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """ln h_c per indenter and its gradient: shapes ``(B, M)`` and ``(B, M, P)``."""
+        """Ln h_c per indenter and its gradient: shapes ``(B, M)`` and ``(B, M, P)``."""
         b = theta.shape[0]
         m = len(self.names)
         if self.kind == "free":
@@ -631,7 +631,7 @@ class Problem:
         return lhc, d
 
     def _log_critical_heights_power(self, theta: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """ln h_c of Eq 17 at α0(v_c), v_c = sqrt(2 g h_c), with α0(v) = α0 (v/v_ref)^m, and its gradient.
+        """Ln h_c of Eq 17 at α0(v_c), v_c = sqrt(2 g h_c), with α0(v) = α0 (v/v_ref)^m, and its gradient.
 
         Eq 17 is ``ln h_c = e·(D − k ln α0(v_c))`` with e = 10/(6−3n), k = (8−n)/10, D = p + q n + ln⟨k·w⟩,
         and ``ln α0(v_c) = ln α0 + m (½ ln h_c + L)`` (L = ½ ln 2g − ln v_ref).  The fixed point is linear in
@@ -852,7 +852,7 @@ class Problem:
         )
 
     def subset(self, talc: np.ndarray, bounce: np.ndarray, stuck: np.ndarray) -> Problem:
-        """The problem of these talc, bounce and stuck rows (index arrays) and every measured h_c.
+        """Return the problem of these talc, bounce and stuck rows (index arrays) and every measured h_c.
 
         Its observations' campaign rows (``obs_block``, ``obs_src``) are not kept: it is for fitting only.
         """
@@ -889,14 +889,14 @@ class Problem:
         return talc, clean
 
     def reweighted(self, theta: np.ndarray, errors: ErrorModel) -> Problem:
-        """A copy with σ(h') evaluated at the model's h' at ``theta`` (see ``ErrorModel.sigma_from``)."""
+        """Return a copy with σ(h') evaluated at the model's h' at ``theta`` (see ``ErrorModel.sigma_from``)."""
         from dataclasses import replace
 
         talc, clean = self.model_rebounds(theta)
         return replace(self, talc_sig=errors.rebound_sigma(talc, talc=True), bounce_sig=errors.rebound_sigma(clean))
 
     def downweighted(self, weights: np.ndarray) -> Problem:
-        """A copy whose talc and clean rebound σ are divided by sqrt(w): weights ``w`` ``(n_talc + n_bounce,)``.
+        """Return a copy whose talc and clean rebound σ are divided by sqrt(w): weights ``w`` ``(n_talc + n_bounce,)``.
 
         A weighted least-squares fit with weights w/σ² is the plain fit of this copy, so the solver,
         the covariance and the profile see the weights without knowing of them: the iteratively
@@ -925,7 +925,7 @@ class Problem:
 
 
 def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
-    """Indices (sorted) of every ``every``-th row of each indenter's rows, starting with its first."""
+    """Return the indices (sorted) of every ``every``-th row of each indenter's rows, starting with its first."""
     order = np.argsort(ind, kind="stable")
     grouped = ind[order]
     rank = np.arange(len(ind)) - np.searchsorted(grouped, grouped, side="left")
@@ -933,9 +933,11 @@ def _every_per_indenter(ind: np.ndarray, every: int) -> np.ndarray:
 
 
 def _by_indenter(rows: np.ndarray, codes: np.ndarray) -> np.ndarray:
-    """``rows`` grouped by indenter, the groups in the order the indenters first appear, each in campaign
-    order: it depends on the order of the drops only (not on how indenters are numbered), and rows that
-    are already grouped stay as they are."""
+    """``rows`` grouped by indenter.
+
+    The groups in the order the indenters first appear, each in campaign order: it depends on the order of the drops
+    only (not on how indenters are numbered), and rows that are already grouped stay as they are.
+    """
     c = codes[rows]
     if c.size == 0:
         return rows

@@ -136,8 +136,10 @@ class Prediction:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``--json`` object: SI units throughout; ``peers`` holds Thornton & Ning's threshold (the interval
-        is ``null`` without a covariance)."""
+        """Return the ``--json`` object: SI units throughout.
+
+        ``peers`` holds Thornton & Ning's threshold (the interval is ``null`` without a covariance).
+        """
         tn = self.thornton_ning
         return {
             "critical_height_m": self.critical_height,
@@ -180,7 +182,7 @@ class ParameterCovariance:
 
     @classmethod
     def from_report(cls, data: dict[str, Any], source: str = "<report>") -> ParameterCovariance | None:
-        """The ``"covariance"`` of a fit's ``report.json`` dict, or None when it has none."""
+        """Return the ``"covariance"`` of a fit's ``report.json`` dict, or None when it has none."""
         from reboundfit.diagnostics import InputError
 
         entry = data.get("covariance") if isinstance(data, dict) else None
@@ -203,7 +205,7 @@ class ParameterCovariance:
 
 
 def load_covariance(path) -> ParameterCovariance | None:
-    """The covariance of a fit's ``report.json`` (None for a parameter file without one)."""
+    """Return the covariance of a fit's ``report.json`` (None for a parameter file without one)."""
     from reboundfit.inputs import JSON_LIMIT, read_input_text
     from reboundfit.params import parse_json_text
 

@@ -179,7 +179,7 @@ class ProcedureResult:
         }
 
     def diagnostics(self) -> list[Diagnostic]:
-        """The notes as warnings with a code (a disagreement of the two α0 is ``alpha0_conflict``)."""
+        """Return the notes as warnings with a code (a disagreement of the two α0 is ``alpha0_conflict``)."""
         return [Diagnostic(_note_code(n), f"procedure: {n}") for n in self.notes]
 
 
@@ -192,6 +192,7 @@ def _note_code(note: str) -> str:
 
 
 def clean_number(x: float | None) -> float | None:
+    """Return ``x`` as a float, or None where it is None or not finite."""
     return None if x is None or not math.isfinite(x) else float(x)
 
 
@@ -568,7 +569,7 @@ def _bracket_spread(
 
 
 def _critical_heights(campaign: Campaign, a0: float | None, kw: Estimate, model: _Model) -> dict[str, float]:
-    """The procedure's h_c for every indenter (Eq 17 with α0, n_assumed and the mean ⟨k·w⟩)."""
+    """Return the procedure's h_c for every indenter (Eq 17 with α0, n_assumed and the mean ⟨k·w⟩)."""
     K, n0, hertz_constant, g = model.K, model.n0, model.hertz_constant, model.g
     hcs: dict[str, float] = {}
     if a0 is not None and kw.value is not None:
@@ -596,7 +597,7 @@ def _critical_heights(campaign: Campaign, a0: float | None, kw: Estimate, model:
 def similar_balls(
     indenters: dict[str, Indenter], tolerance: float = SIMILARITY_TOLERANCE
 ) -> tuple[list[str], dict[str, str]]:
-    """The largest set of geometrically similar balls (M/D³ within ``tolerance``), and the rest.
+    """Return the largest set of geometrically similar balls (M/D³ within ``tolerance``), and the rest.
 
     Table I projectiles are always left out.  Among the others, the set is the largest window of
     M/D³ values whose largest and smallest differ by at most ``tolerance`` (ties: the window with
@@ -664,7 +665,7 @@ def _kw_from_hc(
 
 
 def _two_distinct(x: np.ndarray) -> bool:
-    """True if the (finite) values hold at least two different numbers (a regression needs them)."""
+    """Return True if the (finite) values hold at least two different numbers (a regression needs them)."""
     return x.size >= 2 and bool(np.any(x != x[0]))
 
 

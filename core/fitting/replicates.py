@@ -78,7 +78,7 @@ def replicate_sigma(campaign: Campaign, prob: Problem) -> checks.PureError | che
 def held_sigma(
     pe: checks.PureError, campaign: Campaign | None = None, prob: Problem | None = None
 ) -> tuple[float, float, bool]:
-    """The (σ_abs [m], σ_rel [1]) the fit holds, and whether σ_abs was raised to its upper limit.
+    """Return the (σ_abs [m], σ_rel [1]) the fit holds, and whether σ_abs was raised to its upper limit.
 
     A component at its bound of 0 is held at its 95 % upper limit; so is a σ_abs that the replicates
     cannot tell from 0 (−2 ln L of the pure error at σ_abs = 0, σ_rel profiled, within

@@ -180,7 +180,7 @@ class Residuals(Sequence[Residual]):
 
     @classmethod
     def from_rows(cls, rows: Iterable[Residual]) -> Residuals:
-        """The columns of a sequence of :class:`Residual` (``None`` becomes NaN)."""
+        """Return the columns of a sequence of :class:`Residual` (``None`` becomes NaN)."""
         rows = list(rows)
 
         def floats(name: str) -> np.ndarray:
@@ -382,18 +382,18 @@ class JointFit:
         return self.parameters[name].value
 
     def stderr(self, name: str) -> float | None:
-        """Standard error of ``name``, or None."""
+        """Return the standard error of ``name``, or None."""
         return self.parameters[name].stderr
 
     def parameter_set(self) -> ParameterSet | None:
-        """The fitted rubber as a :class:`ParameterSet` (None unless α0, n and ⟨k·w⟩ all have values)."""
+        """Return the fitted rubber as a :class:`ParameterSet` (None unless α0, n and ⟨k·w⟩ all have values)."""
         a0, n, kw = (self.value(x) for x in THETA_NAMES)
         if a0 is None or n is None or kw is None:
             return None
         return ParameterSet(self.young_modulus, self.poisson, a0, n, self.k, kw, name="joint fit")
 
     def indenter(self, name: str) -> IndenterFit | None:
-        """The per-indenter row of ``name``, or None (a lookup table, not a search: M lookups cost M, not M²)."""
+        """Return the per-indenter row of ``name``, or None (a lookup table, not a search: M lookups cost M, not M²)."""
         index = self.__dict__.get("_indenter_index")
         if index is None or index[0] is not self.indenters or index[1] != len(self.indenters):
             index = (self.indenters, len(self.indenters), {r.indenter: r for r in reversed(self.indenters)})
@@ -453,7 +453,7 @@ LMFIT_EXPRESSIONS = {"w": "kw / k", "beta": "(4 + 3*n) / 10", "psi": "-10 / (6 -
 
 
 def lmfit_parameters(fit: JointFit) -> Any:
-    """The physical parameters of a joint fit as an :class:`lmfit.Parameters`.
+    """Return the physical parameters of a joint fit as an :class:`lmfit.Parameters`.
 
     ``alpha0`` [1], ``n`` [1] and ``kw`` [J m^-(2+n) s^n] with their values, standard errors,
     correlations, bounds and ``vary`` as fitted (a held or unidentified parameter has ``vary`` False
@@ -494,7 +494,7 @@ def lmfit_parameters(fit: JointFit) -> Any:
 
 
 def lmfit_minimizer(fit: JointFit) -> Any:
-    """An :class:`lmfit.Minimizer` of the joint fit's likelihood over ``alpha0``, ``n`` and ``kw``.
+    """Return an :class:`lmfit.Minimizer` of the joint fit's likelihood over ``alpha0``, ``n`` and ``kw``.
 
     Its residuals are the fit's normalised residuals at the fitted error model (σ held), so
     ``-0.5·Σr²`` is the log-likelihood: ``Minimizer.minimize()`` refits,
@@ -527,7 +527,7 @@ def lmfit_minimizer(fit: JointFit) -> Any:
 
 
 def lr_prob(best: Any, new: Any) -> float:
-    """The ``prob_func`` of :func:`lmfit.conf_interval` for this likelihood: a likelihood-ratio test.
+    """Return the ``prob_func`` of :func:`lmfit.conf_interval` for this likelihood: a likelihood-ratio test.
 
     lmfit's default F test scales Δχ² by χ²/(N − p), which assumes every residual is a Gaussian one; the
     joint fit's censoring residuals (≈ 0 for drops far from h_c) would make its intervals too narrow.
@@ -599,7 +599,7 @@ class FitResult:
         return None if self.joint is None else self.joint.value(name)
 
     def joint_parameter_set(self) -> ParameterSet | None:
-        """The shared-model parameter set of the joint fit, if α0, n and ⟨k·w⟩ are all known."""
+        """Return the shared-model parameter set of the joint fit, if α0, n and ⟨k·w⟩ are all known."""
         vals = {n: self.joint_parameter(n) for n in ("alpha0", "n", "kw")}
         if any(x is None for x in vals.values()):
             return None
@@ -611,7 +611,7 @@ class FitResult:
             return None
 
     def something_fitted(self) -> bool:
-        """True if either analysis estimated at least one quantity."""
+        """Return True if either analysis estimated at least one quantity."""
         p = self.procedure
         if any(e.value is not None for e in (p.alpha0, p.kw, p.psi, p.beta)):
             return True
@@ -632,7 +632,7 @@ class FitResult:
         return lmfit_parameters(self._joint_or_raise())
 
     def fit_report(self, **kws: Any) -> str:
-        """lmfit's ``fit_report`` of :attr:`params`, under a header with the method and fit statistics.
+        """Lmfit's ``fit_report`` of :attr:`params`, under a header with the method and fit statistics.
 
         ``kws`` go to :func:`lmfit.fit_report` (e.g. ``min_correl=0.3``).
         """
@@ -652,7 +652,7 @@ class FitResult:
         return "\n".join(head) + "\n" + lmfit.fit_report(self.params, **kws)
 
     def minimizer(self) -> lmfit.Minimizer:
-        """An :class:`lmfit.Minimizer` of the joint likelihood (σ held at the fitted error model).
+        """Return an :class:`lmfit.Minimizer` of the joint likelihood (σ held at the fitted error model).
 
         The path to lmfit's tools::
 

@@ -216,7 +216,7 @@ def covariance(problem: Problem, theta: np.ndarray, vary: np.ndarray) -> tuple[n
 
 
 def covariance_diagonal(problem: Problem, theta: np.ndarray, vary: np.ndarray) -> tuple[np.ndarray | None, str | None]:
-    """The variances (diagonal of :func:`covariance`) of the varied parameters at ``theta`` (one row).
+    """Return the variances (diagonal of :func:`covariance`) of the varied parameters at ``theta`` (one row).
 
     The free-h_c variant's matrix is an arrowhead: its inverse's diagonal, positive definiteness and
     condition number follow from the 2x2 Schur complement and a rank-2 reduced problem in ``O(M)``

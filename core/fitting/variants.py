@@ -189,7 +189,7 @@ class BulkLossFit:
         return f"the talc data favour the {better} bulk loss (ΔAIC = {d:.3g})"
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``"bulk_loss"`` object of report.json (SI)."""
+        """Return the ``"bulk_loss"`` object of report.json (SI)."""
         return {
             "model": "viscoelastic",
             "restitution": (
@@ -441,7 +441,7 @@ def fit_bulk_loss(
 
 
 def _start_ln_a(h: np.ndarray, c: np.ndarray, target: float) -> float:
-    """ln A making α0 = e² at the median drop equal to ``target`` (bisection in ln x² on the table)."""
+    """Ln A making α0 = e² at the median drop equal to ``target`` (bisection in ln x² on the table)."""
     i = int(np.argsort(h)[h.size // 2])
     lo, hi = (math.log(x) for x in viscoelastic.MASTER_X2_RANGE)
     for _ in range(60):
@@ -500,7 +500,7 @@ class DynamicFit:
     status: str = ""
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``"dynamics_fit"`` object of report.json (SI)."""
+        """Return the ``"dynamics_fit"`` object of report.json (SI)."""
         units = {"alpha0": "1", "n": "1", "kw": "J m^-(2+n) s^n"}
         return {
             "model": "time-resolved dynamics (bulk_loss + adhesion, method auto)",
@@ -561,7 +561,7 @@ class _Model:
         return hc
 
     def rebounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Simulated h' of the talc drops and the clean bounces, in one batch."""
+        """Simulate h' of the talc drops and the clean bounces, in one batch."""
         p = self.prob
         talc_m, adh_m = self.models(theta, False), self.models(theta, True)
         models = [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]

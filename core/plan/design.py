@@ -84,14 +84,14 @@ class Criterion:
     weights: tuple[tuple[str, float], ...] = (("n", 1.0),)
 
     def describe(self) -> str:
-        """A phrase for reports."""
+        """Return a phrase for reports."""
         if self.kind == "d-optimal":
             return "D-optimal (the determinant of the information about α0, n, ln⟨k·w⟩)"
         parts = [f"{w:g}×var({_SCALE_NAME[nm]})" if w != 1 else f"var({_SCALE_NAME[nm]})" for nm, w in self.weights]
         return "minimum " + " + ".join(parts)
 
     def to_text(self) -> str:
-        """The ``--optimise`` text that gives this criterion."""
+        """Return the ``--optimise`` text that gives this criterion."""
         if self.kind == "d-optimal":
             return "d-optimal"
         return ",".join(nm if w == 1 else f"{nm}={w:g}" for nm, w in self.weights)
@@ -245,8 +245,11 @@ class Design:
 
     @staticmethod
     def of(which, surface, height) -> Design:
-        """A design sorted for the lab: clean drops first (talc would soil the surface), by indenter
-        then rising height, then the talc drops in the same order."""
+        """Return a design sorted for the lab.
+
+        Clean drops first (talc would soil the surface), by indenter then rising height, then the talc drops in the same
+        order.
+        """
         which = np.asarray(which, dtype=int)
         surface = np.asarray(surface, dtype=object)
         height = np.asarray(height, dtype=float)
@@ -281,7 +284,7 @@ def candidate_heights(request: PlanRequest) -> np.ndarray:
 
 
 def scenarios(params: L.ParameterSet) -> list[tuple[str, L.ParameterSet]]:
-    """The guess and the guess with n or ⟨k·w⟩ moved by ±30 % (moves outside n's domain are left out)."""
+    """Return the guess and the guess with n or ⟨k·w⟩ moved by ±30 % (moves outside n's domain are left out)."""
     out = [("guess", params)]
     for label, name, f in (
         ("n −30 %", "n", 1 - SHIFT),
@@ -340,7 +343,7 @@ class _Objective:
 
 
 def _allocate(cand: _Candidates, criterion: Criterion, n_drops: int, max_passes: int = 60) -> np.ndarray:
-    """Counts per candidate: greedy sequential design, then Fedorov single-drop exchanges."""
+    """Count per candidate: greedy sequential design, then Fedorov single-drop exchanges."""
     info = cand.info
     s_, c_ = info.shape[:2]
     objective = _Objective(criterion, cand.scale)
@@ -379,8 +382,11 @@ def _allocate(cand: _Candidates, criterion: Criterion, n_drops: int, max_passes:
 
 
 def _spread_talc(request: PlanRequest, heights: np.ndarray) -> np.ndarray:
-    """Indenter of each talc drop: round robin over the indenters in rising height, so that every
-    indenter gets a share of the talc runs (a check that α0 does not depend on the indenter)."""
+    """Indenter of each talc drop.
+
+    Round robin over the indenters in rising height, so that every indenter gets a share of the talc runs (a check that
+    α0 does not depend on the indenter).
+    """
     order = np.argsort(heights, kind="stable")
     which = np.zeros(len(heights), dtype=int)
     which[order] = np.arange(len(heights)) % len(request.indenters)
@@ -388,7 +394,7 @@ def _spread_talc(request: PlanRequest, heights: np.ndarray) -> np.ndarray:
 
 
 def optimise(request: PlanRequest, drops: int | None = None, cand: _Candidates | None = None) -> Design:
-    """The optimal design of ``drops`` drops (default ``request.drops``)."""
+    """Return the optimal design of ``drops`` drops (default ``request.drops``)."""
     n_drops = int(request.drops if drops is None else drops)
     cand = _candidates(request) if cand is None else cand
     counts = _allocate(cand, request.criterion, n_drops)
@@ -402,7 +408,7 @@ def optimise(request: PlanRequest, drops: int | None = None, cand: _Candidates |
 
 
 def naive_design(request: PlanRequest, drops: int | None = None) -> Design:
-    """The design of a lab without a plan, same budget.
+    """Return the design of a lab without a plan, same budget.
 
     Assumed: a quarter of the drops (rounded, at least one) on talc, shared round robin by
     the indenters; the rest on the clean surface, shared evenly by the indenters (the first
@@ -496,8 +502,10 @@ def plan_campaign(
     targets: dict[str, tuple[float, bool]] | None = None,
     max_drops: int | None = None,
 ) -> Plan:
-    """Plan a campaign: the optimal design of ``request.drops`` drops, or with ``targets`` the
-    smallest budget (≤ ``max_drops``, default 20000) whose optimal design reaches them all.
+    """Plan a campaign.
+
+    The optimal design of ``request.drops`` drops, or with ``targets`` the smallest budget (≤ ``max_drops``, default
+    20000) whose optimal design reaches them all.
 
     Raises
     ------
@@ -749,8 +757,10 @@ def build_request(
 
 
 def simulate_plan(request: PlanRequest, design: Design, seed: int, params: L.ParameterSet | None = None) -> L.Campaign:
-    """One campaign that follows ``design`` drop for drop (rebound 0 = stuck), drawn at ``params``
-    (default the guess) with the noise of ``request.errors``."""
+    """One campaign that follows ``design`` drop for drop.
+
+    (rebound 0 = stuck), drawn at ``params`` (default the guess) with the noise of ``request.errors``.
+    """
     p = request.params if params is None else params
     rebound = np.zeros(len(design))
     seeds = np.random.SeedSequence(seed).generate_state(2 * len(request.indenters))

@@ -74,7 +74,7 @@ __all__ = [
 
 
 def campaign_of(indenters: dict[str, Indenter], names, surfaces, drop_heights, rebound_heights) -> Campaign:
-    """A campaign of drops only (no measured critical height), in SI."""
+    """Return a campaign of drops only (no measured critical height), in SI."""
     drops = Drops(
         np.asarray(names, dtype=object),
         np.asarray(surfaces, dtype=object),
@@ -93,8 +93,11 @@ def simulate_drops(
     errors: ErrorModel,
     seed: int,
 ) -> np.ndarray:
-    """Rebound heights [m] (0 = stuck) of one indenter's drops on one surface, drawn from the
-    closed-form model with the noise of ``errors`` (:func:`~reboundfit.simulation.closed_form.synthetic_campaign`)."""
+    """Draw the rebound heights [m] of one indenter's drops on one surface.
+
+    0 = stuck. They are drawn from the closed-form model with the noise of ``errors``
+    (:func:`~reboundfit.simulation.closed_form.synthetic_campaign`).
+    """
     from reboundfit.simulation.closed_form import synthetic_campaign
 
     h = np.asarray(drop_heights, dtype=float)
@@ -117,7 +120,7 @@ def simulate_drops(
 
 
 def fit_campaign(campaign: Campaign, params: ParameterSet, errors: ErrorModel) -> Any:
-    """The joint fit (analysis B of ``rebound fit``) with a fixed error model, covariance only.
+    """Return the joint fit (analysis B of ``rebound fit``) with a fixed error model, covariance only.
 
     The campaigns are simulated from the model, so the outlier screen (a second, Student-t fit) is not
     run on them; the design assumes a constant α0 (``alpha0_model="power"`` is a fit option only).
@@ -139,8 +142,11 @@ def fit_campaign(campaign: Campaign, params: ParameterSet, errors: ErrorModel) -
 
 
 def fit_estimated(campaign: Campaign, params: ParameterSet, errors: ErrorModel, start: np.ndarray | None) -> Any:
-    """The joint fit with the error model estimated from ``errors`` (held there while the data cannot
-    estimate it, with a warning), covariance only, warm-started at θ ``start`` (``rebound next``)."""
+    """Return the joint fit with the error model estimated from ``errors``.
+
+    (held there while the data cannot estimate it, with a warning), covariance only, warm-started at θ ``start``
+    (``rebound next``).
+    """
     from reboundfit.fitting.joint import fit_joint
 
     return fit_joint(
@@ -203,7 +209,7 @@ def drop_information(
     params: ParameterSet,
     errors: ErrorModel,
 ) -> DropInformation:
-    """Expected information of each drop (module docstring) at the parameters ``params``.
+    """Return the expected information of each drop (module docstring) at the parameters ``params``.
 
     Parameters
     ----------

@@ -128,7 +128,7 @@ class NextDrop:
     n_drops: int
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``--json`` object (heights in mm, the rest SI)."""
+        """Return the ``--json`` object (heights in mm, the rest SI)."""
         nxt = None
         if self.drop_height is not None:
             nxt = {"indenter": self.indenter, "surface": self.surface, "drop_height_mm": self.drop_height * 1e3}
@@ -149,8 +149,11 @@ class NextDrop:
 
 
 def candidate_grid(request: NextRequest) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Candidate drops ``(which, surface, height)``: every indenter on clean, and talc, at log-spaced
-    heights rounded to the rig's step [m] and kept within its limits."""
+    """Return the candidate drops ``(which, surface, height)``.
+
+    Every indenter on clean, and talc, at log-spaced heights rounded to the rig's step [m] and kept
+    within its limits.
+    """
     step = request.height_step
     hs = np.geomspace(request.min_height, request.max_height, GRID_POINTS)
     hs = np.round(hs / step) * step
@@ -164,8 +167,11 @@ def candidate_grid(request: NextRequest) -> tuple[np.ndarray, np.ndarray, np.nda
 
 
 def fit_so_far(campaign: L.Campaign, request: NextRequest, start: np.ndarray | None = None) -> Any:
-    """The joint fit of the drops so far (covariance intervals, σ estimated, no free-h_c variant),
-    warm-started at ``start``; None when nothing can be fitted yet (no talc rebound, no bounce)."""
+    """Return the joint fit of the drops so far.
+
+    (covariance intervals, σ estimated, no free-h_c variant), warm-started at ``start``; None when nothing can be fitted
+    yet (no talc rebound, no bounce).
+    """
     try:
         return L.fit_estimated(campaign, request.prior, request.errors, start)
     except L.DomainError:
@@ -194,7 +200,7 @@ def _fitted(fit: Any) -> dict[str, tuple[float | None, float | None, tuple[float
 
 
 def _errors_of(fit: Any, request: NextRequest) -> L.ErrorModel:
-    """The fit's (estimated) error model, for the information; the request's before any fit."""
+    """Return the fit's (estimated) error model, for the information; the request's before any fit."""
     if fit is None or not fit.error_model:
         return request.errors
     em = fit.error_model
@@ -207,7 +213,7 @@ def _errors_of(fit: Any, request: NextRequest) -> L.ErrorModel:
 
 
 def _estimate(fitted: dict, request: NextRequest) -> L.ParameterSet:
-    """The fitted values where the data determine them (a stderr), else the prior's (design only)."""
+    """Return the fitted values where the data determine them (a stderr), else the prior's (design only)."""
     changes = {nm: v for nm, (v, se, _) in fitted.items() if v is not None and se is not None}
     try:
         return request.prior.with_(**changes, name="current estimate")
@@ -216,8 +222,10 @@ def _estimate(fitted: dict, request: NextRequest) -> L.ParameterSet:
 
 
 def hedge(estimate: L.ParameterSet, shifts: dict[str, float]) -> list[tuple[str, L.ParameterSet]]:
-    """The estimate and the estimate with n or ⟨k·w⟩ moved by ± their relative shift (default ±30 %, the
-    hedge of ``rebound plan``); moves outside n's domain are left out."""
+    """Return the estimate and the estimate with n or ⟨k·w⟩ moved by ± their relative shift.
+
+    (default ±30 %, the hedge of ``rebound plan``); moves outside n's domain are left out.
+    """
     out = [("estimate", estimate)]
     for name in ("n", "kw"):
         f = shifts.get(name, SHIFT)
@@ -232,8 +240,10 @@ def hedge(estimate: L.ParameterSet, shifts: dict[str, float]) -> list[tuple[str,
 
 
 def _shifts(fitted: dict, estimate: L.ParameterSet) -> dict[str, float]:
-    """Relative hedge of n and ⟨k·w⟩: twice the fit's relative stderr once the data determine it, never
-    more than plan's ±30 % (which applies before)."""
+    """Relative hedge of n and ⟨k·w⟩.
+
+    Twice the fit's relative stderr once the data determine it, never more than plan's ±30 % (which applies before).
+    """
     out = {}
     for nm in ("n", "kw"):
         se = fitted[nm][1]
@@ -260,8 +270,10 @@ def choose(
     observed_info: np.ndarray | None = None,
     shifts: dict[str, float] | None = None,
 ) -> tuple[int, np.ndarray, list[tuple[L.ParameterSet, np.ndarray]]]:
-    """Index of the best candidate of :func:`candidate_grid`, the information after it at ``estimate``,
-    and the expected information of the drops made at each hedging scenario ``(params, info)``.
+    """Index of the best candidate of :func:`candidate_grid`.
+
+    The information after it at ``estimate``, and the expected information of the drops made at each hedging scenario
+    ``(params, info)``.
 
     The information so far is the expected information of the drops made (at each hedging scenario)
     or, at the estimate, ``observed_info`` (the inverse of the fit's covariance) when given.
@@ -302,8 +314,9 @@ def choose(
 
 
 def next_drop(campaign: L.Campaign, request: NextRequest, start: np.ndarray | None = None) -> NextDrop:
-    """One round at the bench: refit the drops so far, say whether the targets are met, and choose
-    the next drop (module docstring).
+    """One round at the bench.
+
+    Refit the drops so far, say whether the targets are met, and choose the next drop (module docstring).
 
     Parameters
     ----------
@@ -372,12 +385,12 @@ def _observed_info(fit: Any, fitted: dict) -> np.ndarray | None:
 def lab_round(
     params: L.ParameterSet, indenter: L.Indenter, surface: str, height: float, errors: L.ErrorModel, seed: int
 ) -> float:
-    """A simulated drop [m] (0 = stuck) from the closed-form lab."""
+    """Return a simulated drop [m] (0 = stuck) from the closed-form lab."""
     return float(L.simulate_drops(params, indenter, surface, np.array([height]), errors, seed)[0])
 
 
 def append_drop(campaign: L.Campaign, indenter: L.Indenter, surface: str, height: float, rebound: float) -> L.Campaign:
-    """The campaign with one more drop (SI)."""
+    """Return the campaign with one more drop (SI)."""
     d = campaign.drops
     table = dict(campaign.indenters)
     table.setdefault(indenter.name, indenter)
@@ -398,8 +411,11 @@ def run_loop(
     seed: int,
     max_drops: int = 60,
 ) -> tuple[NextDrop, list[NextDrop]]:
-    """Simulate a lab following ``next`` from ``start_drops`` (indenter name, surface, height [m]) until
-    the target is met or ``max_drops``; return the last round and every round."""
+    """Simulate a lab following ``next`` from ``start_drops``.
+
+    (indenter name, surface, height [m]) until the target is met or ``max_drops``; return the last round and every
+    round.
+    """
     table = {i.name: i for i in request.indenters}
     campaign = L.campaign_of(table, [], [], [], [])
     for j, (nm, surf, h) in enumerate(start_drops):
@@ -420,8 +436,10 @@ def run_loop(
 
 
 def draw_watch(campaign: L.Campaign, rounds: Sequence[NextDrop], path: Any) -> None:
-    """Fig 4 (h' against h per indenter on clean, talc together; Eq 22 and Eq 18 at the current
-    estimate) beside the history of the stderr of n [1], to a PNG at ``path``."""
+    """Fig 4 (h' against h per indenter on clean, talc together.
+
+    Eq 22 and Eq 18 at the current estimate) beside the history of the stderr of n [1], to a PNG at ``path``.
+    """
     from matplotlib.figure import Figure
 
     last = rounds[-1]
@@ -461,7 +479,7 @@ def draw_watch(campaign: L.Campaign, rounds: Sequence[NextDrop], path: Any) -> N
 
 
 def format_round(r: NextDrop, targets: dict[str, float]) -> str:
-    """The terminal text of one round."""
+    """Return the terminal text of one round."""
 
     def show(v: float | None) -> str:
         return "null (not determined yet)" if v is None else f"{v:.3g}"

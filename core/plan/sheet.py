@@ -53,7 +53,7 @@ def drop_rows(request: PlanRequest, design: Design) -> list[dict[str, Any]]:
 
 
 def config_dict(plan: Plan, seed: int | None = None, check: int | None = None) -> dict[str, Any]:
-    """The effective inputs of a plan (units named in the keys)."""
+    """Return the effective inputs of a plan (units named in the keys)."""
     r = plan.request
     p = r.params
     return {
@@ -79,7 +79,7 @@ def config_dict(plan: Plan, seed: int | None = None, check: int | None = None) -
 
 
 def plan_dict(plan: Plan, seed: int | None = None, check: int | None = None) -> dict[str, Any]:
-    """The ``--json`` object: drops, predicted and naive stderr, config, sensitivity, check."""
+    """Return the ``--json`` object: drops, predicted and naive stderr, config, sensitivity, check."""
     di = plan.design.information(plan.request)
     return {
         "drops": drop_rows(plan.request, plan.design),
@@ -108,12 +108,12 @@ def write_csv(plan: Plan, path: str | Path) -> None:
 
 
 def _literal(text: str) -> str:
-    """A user's name drawn as written: matplotlib would read ``$...$`` as TeX."""
+    """Return a user's name drawn as written: matplotlib would read ``$...$`` as TeX."""
     return str(text).replace("\\", "\\\\").replace("$", r"\$")
 
 
 def figure(plan: Plan) -> Any:
-    """The planned heights on the predicted h'(h)/h curves at the guess (a ``matplotlib.figure.Figure``)."""
+    """Return the planned heights on the predicted h'(h)/h curves at the guess (a ``matplotlib.figure.Figure``)."""
     from matplotlib.figure import Figure
 
     r = plan.request
@@ -191,7 +191,7 @@ def _group_effects(plan: Plan) -> list[tuple[str, int, str]]:
 
 
 def markdown(plan: Plan, seed: int | None = None) -> str:
-    """The text of ``plan.md``: inputs, the drops, why, predicted errors, sensitivity, check, assumptions."""
+    """Return the text of ``plan.md``: inputs, the drops, why, predicted errors, sensitivity, check, assumptions."""
     di = plan.design.information(plan.request)
     sections = (
         _inputs_section(plan, di),
@@ -390,8 +390,10 @@ def _seed(seed: int | None) -> str:
 
 
 def write_sheet(plan: Plan, folder: str | Path, seed: int | None = None, check: int | None = None) -> list[Path]:
-    """Write plan.csv, plan.md, plan.png and plan.json (the ``--json`` object) into ``folder``
-    (which must exist); return the paths."""
+    """Write plan.csv, plan.md, plan.png and plan.json into ``folder``.
+
+    plan.json is the ``--json`` object; ``folder`` must exist. Return the paths.
+    """
     import json
 
     out = Path(folder)

@@ -117,7 +117,7 @@ def render_summary_md(rows: Sequence[dict[str, Any]], figure: str | None = None)
 
 
 def format_summary_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The summary for a terminal: one line per sample (α0, n, ⟨k·w⟩ ± stderr, warnings, or the failure)."""
+    """Return the summary for a terminal: one line per sample (α0, n, ⟨k·w⟩ ± stderr, warnings, or the failure)."""
     cells = [("sample", "alpha0", "n", "kw [J m^-(2+n) s^n]", "warnings")]
     for r in rows:
         name = " ".join(str(r["sample"]).split())

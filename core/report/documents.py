@@ -1,8 +1,10 @@
-"""Writing the ``rebound fit`` reports: ``report.json`` (:mod:`~reboundfit.report.json_report`),
-``report.md`` (:mod:`~reboundfit.report.markdown`), ``report.html`` (:mod:`~reboundfit.report.html`), the
-tables ``parameters.csv``, ``parameters.tex`` and ``indenters.csv`` (:mod:`~reboundfit.report.tables`), and
-on request ``report.ipynb`` with its ``fit.toml`` (:func:`write_notebook`).  The terminal summary is in
-:mod:`~reboundfit.report.terminal` (``format_summary`` is imported here for the CLI).
+"""Writing the ``rebound fit`` reports.
+
+``report.json`` (:mod:`~reboundfit.report.json_report`), ``report.md`` (:mod:`~reboundfit.report.markdown`),
+``report.html`` (:mod:`~reboundfit.report.html`), the tables ``parameters.csv``, ``parameters.tex`` and
+``indenters.csv`` (:mod:`~reboundfit.report.tables`), and on request ``report.ipynb`` with its ``fit.toml``
+(:func:`write_notebook`).  The terminal summary is in :mod:`~reboundfit.report.terminal` (``format_summary`` is imported
+here for the CLI).
 
 ``report.ipynb`` (``rebound fit … --notebook``) rebuilds the report from its inputs: it re-reads the same
 CSV files (by their path relative to the report folder, else the absolute path of the run; each checked
@@ -36,10 +38,11 @@ __all__ = ["format_summary", "notebook_inputs", "write_notebook", "write_reports
 def write_reports(
     result: FitResult, folder: Path, *, notebook: bool = False, final: Path | None = None
 ) -> dict[str, Path]:
-    """Write ``report.json``, ``report.md``, ``report.html``, ``parameters.csv``, ``parameters.tex``,
-    ``indenters.csv``, (with a joint fit) ``residuals.csv`` and (``notebook``) ``report.ipynb`` and
-    ``fit.toml`` into ``folder``, whose ``figures/`` are already written (``final``: the folder it will be
-    moved to, which the notebook names).
+    """Write the report documents and tables into ``folder``.
+
+    They are ``report.json``, ``report.md``, ``report.html``, ``parameters.csv``, ``parameters.tex``,
+    ``indenters.csv``, (with a joint fit) ``residuals.csv`` and (``notebook``) ``report.ipynb`` and ``fit.toml``.
+    The folder's ``figures/`` are already written (``final``: the folder it will be moved to, which the notebook names).
 
     Returns their paths by key (``json``, ``md``, ``html``, ``parameters``, ``tex``, ``indenters``,
     ``residuals``, ``notebook``, ``settings``).
@@ -68,7 +71,7 @@ SETTINGS_FILE = "fit.toml"
 
 
 def notebook_inputs(result: FitResult) -> list[str]:
-    """The inputs of ``result`` as files the notebook can read again.
+    """Return the inputs of ``result`` as files the notebook can read again.
 
     Raises
     ------
@@ -97,7 +100,7 @@ def _cell(kind: str, source: str, k: int, tags: Sequence[str] = ()) -> dict[str,
 
 
 def notebook_json(result: FitResult, final: Path) -> dict[str, object]:
-    """The notebook (nbformat 4.5) that rebuilds the report that will live in the folder ``final``."""
+    """Return the notebook (nbformat 4.5) that rebuilds the report that will live in the folder ``final``."""
     final = Path(final).resolve()
     sha = {i["path"]: i.get("sha256") for i in (result.provenance or {}).get("inputs") or []}
     inputs = []

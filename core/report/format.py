@@ -41,13 +41,13 @@ def fmt_g(x: Any, digits: int = 4) -> str:
 
 
 def fmt_pct(x: Any) -> str:
-    """A fraction as a whole percentage, ``—`` for None."""
+    """Return a fraction as a whole percentage, ``—`` for None."""
     x = finite_or_none(x)
     return "—" if x is None else f"{x:.0%}"
 
 
 def fmt_mm(value: Any, stderr: Any = None) -> str:
-    """A length [m] shown in mm, with its error."""
+    """Return a length [m] shown in mm, with its error."""
     return format_pm(value, stderr, 1e3)
 
 
@@ -128,7 +128,7 @@ MODEL_FIGURE_CAPTIONS: dict[str, str] = {
 
 
 def short_float(x: float) -> str:
-    """A float as the CSV outputs write it: the shortest ``repr`` of ``x`` rounded to 15 significant digits.
+    """Return a float as the CSV outputs write it: the shortest ``repr`` of ``x`` rounded to 15 significant digits.
 
     A value computed in SI from a unit at the edge (``33.6 mm * 1e-3``) carries noise in its 17th digit
     (``0.033600000000000005``); 15 digits drop it and change any value by less than 5e-15 relative.

@@ -81,14 +81,14 @@ def esc(x: Any) -> str:
 
 
 def unit_html(unit: str) -> str:
-    """A unit string of :data:`~reboundfit.units.PARAMETERS` with its powers raised (``m^-2`` → m<sup>-2</sup>)."""
+    """Return a unit of :data:`~reboundfit.units.PARAMETERS` with its powers raised (``m^-2`` → m<sup>-2</sup>)."""
     import re
 
     return '<span class="unit">' + re.sub(r"\^(\S+)", r"<sup>\1</sup>", esc(unit)) + "</span>"
 
 
 def page(title: str, body: Sequence[str]) -> str:
-    """A whole self-contained HTML document around ``body`` (already HTML)."""
+    """Return a whole self-contained HTML document around ``body`` (already HTML)."""
     return "\n".join(
         [
             "<!DOCTYPE html>",
@@ -110,7 +110,7 @@ def page(title: str, body: Sequence[str]) -> str:
 
 
 def table(head: Sequence[str], rows: Sequence[Sequence[str]], numeric: Sequence[int] = ()) -> str:
-    """A table (cells already HTML) in a sideways-scrolling box; columns ``numeric`` right-aligned."""
+    """Return a table (cells already HTML) in a sideways-scrolling box; columns ``numeric`` right-aligned."""
     num = set(numeric)
 
     def cell(tag: str, j: int, c: str) -> str:
@@ -122,7 +122,7 @@ def table(head: Sequence[str], rows: Sequence[Sequence[str]], numeric: Sequence[
 
 
 def data_uri(path: Path) -> str | None:
-    """The file as a ``data:`` URI (PNG or SVG), or None for another format or a missing file."""
+    """Return the file as a ``data:`` URI (PNG or SVG), or None for another format or a missing file."""
     mime = _MIME.get(path.suffix.lower())
     if mime is None or not path.is_file():
         return None

@@ -88,7 +88,7 @@ def write_residuals(joint: JointFit, path: str | Path) -> int:
 
 
 def _text_cells(values: np.ndarray) -> list[str]:
-    """A column of str as ``csv.writer`` writes each cell (quoted if it holds a delimiter, quote or line break)."""
+    """Return a str column as ``csv.writer`` writes each cell (quoted if it holds a delimiter, a quote or a newline)."""
     cells = values.tolist()
     written = {x: _csv_cell(x) for x in set(cells)}  # a few distinct names and files
     if all(w == x for x, w in written.items()):
@@ -103,9 +103,10 @@ def _csv_cell(x: str) -> str:
 
 
 def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
-    """:func:`~reboundfit.report.format.short_float` of each float, ``""`` where not finite; ``repeats``:
-    format each distinct value once
-    (drop heights repeat down a campaign)."""
+    """:func:`~reboundfit.report.format.short_float` of each float, ``""`` where not finite.
+
+    ``repeats``: format each distinct value once (drop heights repeat down a campaign).
+    """
     if repeats and x.size:
         distinct, at = np.unique(x.view(np.int64), return_inverse=True)  # bit patterns: 0.0 and -0.0 differ
         if 4 * distinct.size < x.size:
@@ -117,7 +118,7 @@ def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
 
 
 def residuals_pointer(joint: JointFit) -> dict[str, object]:
-    """What ``report.json`` says in place of the residual list: the file, its row count and columns."""
+    """Describe what ``report.json`` says in place of the residual list: the file, its row count and columns."""
     return {"file": RESIDUALS_FILE, "rows": len(joint.residuals), "columns": list(RESIDUAL_COLUMNS)}
 
 
@@ -130,7 +131,7 @@ SCHEMA_VERSION = "1.0"
 
 
 def report_dict(result: FitResult) -> dict[str, Any]:
-    """The report object of a fit (JSON-ready, SI, no NaN)."""
+    """Return the report object of a fit (JSON-ready, SI, no NaN)."""
     proc = result.procedure
     joint = result.joint
     out: dict[str, Any] = {
@@ -202,14 +203,14 @@ def null_reasons(joint: JointFit | None) -> dict[str, str]:
 
 
 def _joint_dict(joint: JointFit) -> dict[str, Any]:
-    """The joint fit's dict, its residual list replaced by a pointer to ``residuals.csv``."""
+    """Return the joint fit's dict, its residual list replaced by a pointer to ``residuals.csv``."""
     out = replace(joint, residuals=[]).to_dict()
     out["residuals"] = residuals_pointer(joint)
     return out
 
 
 def covariance_entry(joint) -> dict[str, Any] | None:
-    """The covariance of the fitted θ for ``predict --params`` (``kw`` enters as ln⟨k·w⟩).
+    """Return the covariance of the fitted θ for ``predict --params`` (``kw`` enters as ln⟨k·w⟩).
 
     ``{"names": [...], "parametrisation": {...}, "matrix": [[...]]}`` over the parameters that were
     fitted and have a finite variance (held ones have none); None when there is none.
@@ -312,7 +313,7 @@ def _thornton_ning_row(result: FitResult, ind: Any, pset: Any) -> dict[str, Any]
 
 
 def data_summary(campaign: Campaign) -> dict[str, Any]:
-    """Counts and ranges of the campaign (SI)."""
+    """Count and ranges of the campaign (SI)."""
     d = campaign.drops
     clean = d.surface == "clean"
     out = {

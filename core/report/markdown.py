@@ -23,7 +23,7 @@ _SYMBOL = {"alpha0": "α0", "n": "n", "kw": "⟨k·w⟩", "w": "w", "beta": "β"
 
 
 def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str:
-    """The report for a person, in Markdown, with the figures embedded."""
+    """Return the report for a person, in Markdown, with the figures embedded."""
     rep = rep or report_dict(result)
     L: list[str] = ["# Rebound campaign report", ""]
     L.append(
@@ -37,7 +37,7 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
 
 
 def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The data: counts, and one row per indenter."""
+    """Return the data: counts, and one row per indenter."""
     data = rep["data"]
     L: list[str] = []
     L += ["", "## Data", ""]
@@ -67,7 +67,7 @@ def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The two analyses side by side."""
+    """Return the two analyses side by side."""
     proc = result.procedure
     joint = result.joint
     L: list[str] = []
@@ -123,7 +123,7 @@ def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _joint(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The joint fit: statistics, correlations, and the free-h_c comparison."""
+    """Return the joint fit: statistics, correlations, and the free-h_c comparison."""
     joint = result.joint
     L: list[str] = []
     if joint:
@@ -158,7 +158,7 @@ def _joint(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The opt-in models beside the closed form: ``--bulk-loss viscoelastic`` and ``--model dynamics``."""
+    """Return the opt-in models beside the closed form: ``--bulk-loss viscoelastic`` and ``--model dynamics``."""
     L: list[str] = []
     bl, dyn = result.bulk_loss, result.dynamics
     if bl is None and dyn is None and not (result.bulk_loss_error or result.dynamics_error):
@@ -232,7 +232,7 @@ def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def adhesion_paragraph(adh: dict[str, Any]) -> str:
-    """The adhesion verdict: the test, its statistic and p, and what follows from it."""
+    """Return the adhesion verdict: the test, its statistic and p, and what follows from it."""
     head = {
         "adhesion": "supported",
         "no_adhesion": "**not supported**: h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported",
@@ -263,7 +263,7 @@ def _sigma(entry: dict[str, Any], scale: float, unit: str) -> str:
 
 
 def error_model_text(em: dict[str, Any]) -> str:
-    """The error model in words: σ(h')² = σ_abs² + (σ_rel·h')², estimated or fixed, and the σ of h_c."""
+    """Return the error model in words: σ(h')² = σ_abs² + (σ_rel·h')², estimated or fixed, and the σ of h_c."""
     if not em or "sigma_abs_m" not in em:
         return "Error model: not recorded."
     how = (
@@ -337,7 +337,7 @@ def _critical_heights(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _figures(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The figures, embedded (PNG) with links to the other formats."""
+    """Return the figures, embedded (PNG) with links to the other formats."""
     L: list[str] = []
     if result.figure_files:
         L += ["", "## Figures", ""]

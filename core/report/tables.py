@@ -93,8 +93,11 @@ def parameter_records(result: FitResult) -> list[dict[str, Any]]:
 
 
 def parameters_frame(result: FitResult) -> pd.DataFrame:
-    """The parameters as a DataFrame indexed by name, columns value, stderr, ci_low, ci_high, unit, fitted,
-    reason (why a value is empty: ``no_adhesion: ...``, ``at_bound: ...``, ``underdetermined: ...``)."""
+    """Return the parameters as a DataFrame indexed by name.
+
+    Columns value, stderr, ci_low, ci_high, unit, fitted, reason (why a value is empty: ``no_adhesion: ...``,
+    ``at_bound: ...``, ``underdetermined: ...``).
+    """
     import pandas as pd
 
     frame = pd.DataFrame.from_records(parameter_records(result), index="name", columns=["name", *_COLUMNS])
@@ -161,8 +164,11 @@ def csv_cell(x: Any) -> str:
 
 
 def write_tables(result: FitResult, folder: Path) -> dict[str, Path]:
-    """Write ``parameters.csv`` and ``indenters.csv`` (the rows of :attr:`FitResult.parameters` and
-    :attr:`FitResult.indenters`, SI, comma-separated, empty cell = not estimated); return their paths."""
+    """Write ``parameters.csv`` and ``indenters.csv``.
+
+    (the rows of :attr:`FitResult.parameters` and :attr:`FitResult.indenters`, SI, comma-separated, empty cell = not
+    estimated); return their paths.
+    """
     import csv
 
     out = {}
@@ -205,7 +211,7 @@ def tex_text(text: str) -> str:
 
 
 def tex_number(text: str) -> str:
-    """A number as :mod:`~reboundfit.report.format` prints it, in LaTeX math (``1.2e+05`` → ``1.2\\times10^{5}``)."""
+    r"""Return a number as :mod:`~reboundfit.report.format` prints it, in LaTeX (``1.2e+05`` → ``1.2\times10^{5}``)."""
     import re
 
     def power(m: re.Match[str]) -> str:
@@ -215,9 +221,11 @@ def tex_number(text: str) -> str:
 
 
 def parameters_tex(result: FitResult) -> str:
-    """``parameters.tex``: the joint fit's parameters as a booktabs ``tabular`` (symbols, units, value ±
-    stderr rounded as in report.md by :func:`~reboundfit.report.format.format_pm`, the 95 % interval to
-    4 significant digits as :func:`~reboundfit.report.format.fmt_g`).
+    r"""Return ``parameters.tex``.
+
+    The joint fit's parameters as a booktabs ``tabular`` (symbols, units, value ± stderr rounded as in report.md by
+    :func:`~reboundfit.report.format.format_pm`, the 95 % interval to 4 significant digits as
+    :func:`~reboundfit.report.format.fmt_g`).
 
     A value the fit did not estimate is "---" with a footnote that says why; a value held by the user is
     marked "held" (it has no standard error).  ``\\input{parameters.tex}`` inside a ``table`` float, with

@@ -70,13 +70,13 @@ def format_summary(result: FitResult) -> str:
 
 
 def adhesion_text(adh: dict[str, Any]) -> str:
-    """The adhesion verdict in one line: ``no adhesion (LR ..., p ...): ...``."""
+    """Return the adhesion verdict in one line: ``no adhesion (LR ..., p ...): ...``."""
     head = {"adhesion": "yes", "no_adhesion": "NO", "not_tested": "not tested"}.get(adh["verdict"], adh["verdict"])
     return f"{head} — {adh['reason']}"
 
 
 def _fitted_hc(hc: dict[str, Any]) -> str:
-    """The shared-model h_c [mm] ± stderr, or ``— (reason)``."""
+    """Return the shared-model h_c [mm] ± stderr, or ``— (reason)``."""
     if hc["fitted"] is None:
         return null_tag(hc.get("fitted_reason"))
     return _mm(hc["fitted"], hc["fitted_stderr"])
@@ -135,8 +135,10 @@ def _correlations(result: FitResult, least: float = 0.1) -> list[tuple[str, str,
 
 
 def fit_repr(result: FitResult) -> str:
-    """The plain repr of a :class:`~reboundfit.fitting.result.FitResult`: method, statistics, parameters,
-    correlations and warnings, at most :data:`REPR_LIMIT` characters."""
+    """Return the plain repr of a :class:`~reboundfit.fitting.result.FitResult`.
+
+    Method, statistics, parameters, correlations and warnings, at most :data:`REPR_LIMIT` characters.
+    """
     rep = report_dict(result)
     names = ", ".join(rep["files"]) if rep["files"] else "a campaign"
     L = [f"<FitResult: rebound fit of {names}>", f"  method: {result.method}"]
@@ -182,8 +184,11 @@ def simulation_lines(run: Any) -> list[str]:
 
 
 def fit_html(result: FitResult) -> str:
-    """HTML for a notebook, in the manner of lmfit's ``_repr_html_``: the method and fit statistics, the
-    parameters with their errors and intervals, the correlations and the warnings (names escaped)."""
+    """HTML for a notebook.
+
+    In the manner of lmfit's ``_repr_html_``: the method and fit statistics, the parameters with their errors and
+    intervals, the correlations and the warnings (names escaped).
+    """
     esc = html.escape
     parts = [
         f"<h4>rebound fit of {esc(', '.join(result.files) or 'a campaign')}</h4>",

@@ -82,7 +82,7 @@ class BatchResult:
 
 
 def find_samples(folders: Sequence[str | Path]) -> list[Sample]:
-    """The samples of the folders given (each folder one sample, named after it).
+    """Return the samples of the folders given (each folder one sample, named after it).
 
     Raises
     ------
@@ -174,7 +174,7 @@ def run_batch(
 
 
 def sample_settings(sample: Sample, settings: FitSettings) -> FitSettings:
-    """The settings of one sample: the batch's, with the sample's ``fit.toml`` (if any) layered over them.
+    """Return the settings of one sample: the batch's, with the sample's ``fit.toml`` (if any) layered over them.
 
     Raises
     ------

@@ -69,7 +69,6 @@ def uncertainty_rows(quick: bool = False) -> list[dict[str, Any]]:
         the free-h_c comparison) [s], ``interval_time_s`` the intervals alone [s],
         and ``intervals`` are in SI (``kw`` in J m^-(2+n) s^n, ``w`` in J m^-2).
     """
-
     campaign = sample_like_campaign(seed=BENCH_SEED)
     kwargs = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
     fit_joint(campaign, intervals="covariance", **kwargs)  # warm-up: lmfit and scipy imports
@@ -339,7 +338,7 @@ def uncertainty_section(quick: bool) -> list[dict[str, Any]]:
 
 
 def format_drop_header(b: BenchSetup) -> str:
-    """The lines of the drops table above its rows."""
+    """Return the lines of the drops table above its rows."""
     return "\n".join(
         [
             f"Drops: {b.indenter} on the paper's rubber, effects bulk_loss + adhesion; dynamics h_c = "
@@ -368,19 +367,19 @@ def format_drop_row(r: dict[str, Any]) -> str:
 
 
 def format_drop_footer(rows: Sequence[dict[str, Any]]) -> str:
-    """The line under the drops table (the closed form's batch), or ``""``."""
+    """Return the line under the drops table (the closed form's batch), or ``""``."""
     cf = [r for r in rows if r["model"] == "closed form"]
     return f"\nclosed form: {CLOSED_FORM_BATCH:.0e} drops in {cf[0]['batch_time_s'] * 1e3:.1f} ms" if cf else ""
 
 
 def format_drop_table(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> str:
-    """The drops table as plain text."""
+    """Return the drops table as plain text."""
     footer = format_drop_footer(rows)
     return "\n".join([format_drop_header(b), *map(format_drop_row, rows)]) + ("\n" + footer if footer else "")
 
 
 def format_uncertainty_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The uncertainties rows of :func:`uncertainty_section` as plain text."""
+    """Return the uncertainties rows of :func:`uncertainty_section` as plain text."""
     if not rows:
         return "Uncertainties: (no rows)"
     params = list(rows[0].get("intervals", {}))
@@ -489,7 +488,7 @@ def target_rows(b: BenchSetup, method: str = "auto", repeats: int = 15, goal: fl
 
 
 def format_target_table(rows: Sequence[dict[str, Any]]) -> str:
-    """The target rows as plain text."""
+    """Return the target rows as plain text."""
     lines = [
         f"Target: an adhesive drop to 1e-6 relative accuracy in < {_fmt_time(TARGET_TIME)} per drop "
         f"(auto: in a batch of {DYNAMICS_BATCH}; the loosest rtol that reaches it)"

@@ -139,15 +139,16 @@ class NothingFitted(ReboundError):
 
 @dataclass(repr=False)
 class FitReport(FitResult):
-    """A :class:`~reboundfit.fitting.result.FitResult` with its report: what :func:`run_fit` and
-    :func:`reboundfit.fit` return.
+    """A :class:`~reboundfit.fitting.result.FitResult` with its report.
+
+    What :func:`run_fit` and :func:`reboundfit.fit` return.
 
     ``.parameters`` and ``.indenters`` (pandas tables), ``.figures()``, ``.write(folder)``,
     ``.to_dict()`` (the report.json object), a short repr and an HTML display for a notebook.
     """
 
     def to_dict(self) -> dict[str, Any]:
-        """The report object (what ``report.json`` holds and ``--json`` prints)."""
+        """Return the report object (what ``report.json`` holds and ``--json`` prints)."""
         return json_report.report_dict(self)
 
     @property
@@ -161,7 +162,7 @@ class FitReport(FitResult):
         return tables.indenters_frame(self)
 
     def figures(self) -> dict[str, Figure]:
-        """The report's figures as :class:`matplotlib.figure.Figure` objects (name → figure)."""
+        """Return the report's figures as :class:`matplotlib.figure.Figure` objects (name → figure)."""
         figs = draw_all(self)[0]
         extra = model_figure_names(self)
         return {**figs, **draw_all(self, extra)[0]} if extra else figs
@@ -176,8 +177,9 @@ class FitReport(FitResult):
         stage: Callable[[str], None] | None = None,
         notebook: bool = False,
     ) -> Path:
-        """Write ``report.md``, ``report.html``, ``report.json``, ``residuals.csv``, the tables and the figures
-        into ``folder`` (all or nothing).
+        """Write the whole report into ``folder``, all or nothing.
+
+        It holds ``report.md``, ``report.html``, ``report.json``, ``residuals.csv``, the tables and the figures.
 
         ``formats`` are the figure formats (default PNG only; any that matplotlib writes, e.g.
         ``("png", "svg", "pdf")``).  ``stage`` is called with ``"figures"`` and ``"writing"`` as each starts.
@@ -339,7 +341,7 @@ def run_fit(
 def resolve_settings(
     settings: FitSettings | None, config: str | Path | Mapping[str, Any] | None, options: Mapping[str, Any]
 ) -> FitSettings:
-    """The settings of a run: ``settings`` (or the defaults), then the fit file, then the keywords.
+    """Return the settings of a run: ``settings`` (or the defaults), then the fit file, then the keywords.
 
     Raises
     ------
@@ -364,7 +366,7 @@ def _read(
     E: float,
     ball_density: float | None = None,
 ) -> tuple[Campaign, list[str], list[Diagnostic | str]]:
-    """The campaign (read, or given), the inputs' names, and the reader's and the flags' warnings."""
+    """Return the campaign (read, or given), the inputs' names, and the reader's and the flags' warnings."""
     notes: list[Diagnostic | str] = list(warnings)
     if isinstance(paths, Campaign):
         campaign, names = paths, list(files or [])

@@ -27,7 +27,7 @@ FORMAT_VERSION = 2
 
 
 def drop_columns(result: SimulationResult) -> dict[str, np.ndarray]:
-    """The per-drop columns of simulation.json (SI), in order, without the energies.
+    """Return the per-drop columns of simulation.json (SI), in order, without the energies.
 
     An indenter's diameter and mass are in the ``"indenters"`` table, not repeated per drop.
     """
@@ -83,7 +83,7 @@ def _indenters(result: SimulationResult) -> dict[str, dict[str, float]]:
 
 
 def simulation_json(result: SimulationResult) -> str:
-    """The text of simulation.json (columnar drops)."""
+    """Return the text of simulation.json (columnar drops)."""
     s = result.scene
     head = {
         "format": FORMAT_VERSION,

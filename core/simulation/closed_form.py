@@ -364,7 +364,7 @@ def synthetic_campaign(
     errors: ErrorModel | None = None,
     seed: int = 0,
 ) -> Campaign:
-    """A campaign drawn from the closed-form model with the noise of ``errors``.
+    """Return a campaign drawn from the closed-form model with the noise of ``errors``.
 
     Parameters
     ----------
@@ -442,7 +442,7 @@ def synthetic_campaign(
 
 
 def _campaign(names, surfaces, hs, ys, crit_names, crit_values, table: dict[str, Indenter]) -> Campaign:
-    """A :class:`Campaign` of synthetic rows (source "synthetic", numbered from 1)."""
+    """Return a :class:`Campaign` of synthetic rows (source "synthetic", numbered from 1)."""
     nd = len(hs)
     drops = Drops(
         np.array(names, dtype=object),
@@ -462,7 +462,7 @@ def _campaign(names, surfaces, hs, ys, crit_names, crit_values, table: dict[str,
 
 
 def _draw_positive(rng: np.random.Generator, mean: float, sigma: float, upper: float) -> float:
-    """A normal draw truncated to (0, upper): redrawn up to 100 times, then clipped."""
+    """Return a normal draw truncated to (0, upper): redrawn up to 100 times, then clipped."""
     for _ in range(100):
         y = mean + sigma * rng.standard_normal()
         if 0.0 < y < upper:
@@ -471,13 +471,16 @@ def _draw_positive(rng: np.random.Generator, mean: float, sigma: float, upper: f
 
 
 def sample_like_campaign(seed: int = 20240601, errors: ErrorModel | None = None) -> Campaign:
-    """A campaign like the paper's, from its parameters: all ten Table I indenters on the
-    clean surface below and above h_c, talc runs with balls 3 and 6, a measured h_c each."""
+    """Return a campaign like the paper's.
+
+    From its parameters: all ten Table I indenters on the clean surface below and above h_c, talc runs with balls 3 and
+    6, a measured h_c each.
+    """
     return synthetic_campaign(PAPER, tuple(CATALOG), errors=errors, seed=seed)
 
 
 def coverage_campaign(seed: int, errors: ErrorModel | None = None) -> Campaign:
-    """The small campaign of the coverage checks (``tests/test_coverage.py``, ``benchmarks/coverage.py``).
+    """Return the small campaign of the coverage checks (``tests/test_coverage.py``, ``benchmarks/coverage.py``).
 
     Balls 2 and 4 and projectile 1 on the clean surface, seven drops each from 0.6 to 12 h_c, one
     measured h_c each, and six talc drops of ball 3 from 3 cm to 1 m, from the paper's parameters.

@@ -132,7 +132,7 @@ def _first_event(events: Sequence[Event], y: np.ndarray, y_new: np.ndarray) -> t
 
 
 def _locate(rhs: Rhs, y: np.ndarray, f0: np.ndarray, h: np.ndarray, p: np.ndarray, index: np.ndarray, tol: float):
-    """The state where ``y[index]`` reaches 0 inside the step ``h`` (Illinois iteration on the step size)."""
+    """Return the state where ``y[index]`` reaches 0 inside the step ``h`` (Illinois iteration on the step size)."""
     cols = np.arange(y.shape[1])
     lo = np.zeros_like(h)
     hi = h.copy()
@@ -309,7 +309,7 @@ class Turnaround:
 
 
 def turnaround(sc: fx.ScaledContact, z_t: float, s_t: float) -> Turnaround:
-    """The turnaround from the loading's end ``z_t = √x_t``, ``s_t``; bulk loss ``(1 − r) x_t^(5/2)``."""
+    """Return the turnaround from the loading's end ``z_t = √x_t``, ``s_t``; bulk loss ``(1 − r) x_t^(5/2)``."""
     x_t = z_t * z_t
     return Turnaround(x_t, s_t, (1.0 - sc.ratio) * x_t * x_t * z_t)
 
@@ -379,7 +379,7 @@ class ContactEnd:
 def finish_contact(
     sc: fx.ScaledContact, t: Turnaround, end: ContactEnd, nfev: int, series: TimeSeries | None = None
 ) -> ContactResult:
-    """The SI :class:`ContactResult` with its energy balance (the residual measures the integration)."""
+    """Return the SI :class:`ContactResult` with its energy balance (the residual measures the integration)."""
     sep = end.separated
     visc = end.viscous
     ke_out = end.y * end.y if sep else 0.0
@@ -423,7 +423,7 @@ def exact_hertz_unloading(sc: fx.ScaledContact, t: Turnaround) -> ContactEnd:
 
 
 def pinned_stuck_end(sc: fx.ScaledContact, t: Turnaround, p: Pinned) -> ContactEnd:
-    """The end of a contact that sticks while pinned."""
+    """Return the end of a contact that sticks while pinned."""
     u_el = fx.scaled_elastic_energy(sc.ratio, t.alpha, p.x)
     return ContactEnd(False, 0.0, p.x, t.s + p.duration, u_el, 0.0, 0.0, "pinned")
 
@@ -539,7 +539,7 @@ def receding_rhs(sc: fx.ScaledContact):
 
 
 def _receding_core(sc, w_hat, ln_speed, ln_wk, inv_n, ln_cap, force, gamma, ce, lam0, phi0):
-    """The receding field of :func:`receding_rhs` without the viscous term (six states)."""
+    """Return the receding field of :func:`receding_rhs` without the viscous term (six states)."""
     log, exp = math.log, math.exp
 
     def rhs(_t, state):
@@ -570,7 +570,7 @@ def _receding_core(sc, w_hat, ln_speed, ln_wk, inv_n, ln_cap, force, gamma, ce, 
 
 
 def crossing_event(index: int, direction: int):
-    """A terminal solve_ivp event: ``state[index]`` crosses 0 in ``direction``."""
+    """Return a terminal solve_ivp event: ``state[index]`` crosses 0 in ``direction``."""
 
     def event(_t, state):
         return state[index]
@@ -662,8 +662,11 @@ def simulate_contact(
 
 
 def _viscous_contact(sc: fx.ScaledContact, opts: dict, series: _Recorder | None) -> ContactResult:
-    """A ``viscoelastic_loss`` contact: viscous Hertz loading, then the viscous Hertz unloading to F = 0
-    or, with adhesion, the viscous receding contact from the turnaround (its pinned part included)."""
+    """Return a ``viscoelastic_loss`` contact.
+
+    Viscous Hertz loading, then the viscous Hertz unloading to F = 0 or, with adhesion, the viscous receding contact
+    from the turnaround (its pinned part included).
+    """
     from scipy.integrate import solve_ivp
 
     c, gamma = sc.damping, sc.gravity
@@ -867,7 +870,7 @@ def _viscous_hertz_field(y: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def _viscous_receding_field(y: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """The receding field plus the dissipative force ``(5/4)c α y`` and its work D_viscous (7th state)."""
+    """Return the receding field plus the dissipative force ``(5/4)c α y`` and its work D_viscous (7th state)."""
     out = _receding_field(y[:6], p[:9])
     u, al, c = y[1], y[2], p[9]
     attached = al > 0.0
@@ -878,8 +881,11 @@ def _viscous_receding_field(y: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def _viscous_contacts(scs: Sequence[fx.ScaledContact], rtol: float) -> list[ContactResult]:
-    """``viscoelastic_loss`` contacts: the viscous Hertz loading of all of them together, then the viscous
-    Hertz unloading to F = 0 of the non-adhesive ones and the viscous receding contact of the others."""
+    """``viscoelastic_loss`` contacts.
+
+    The viscous Hertz loading of all of them together, then the viscous Hertz unloading to F = 0 of the non-adhesive
+    ones and the viscous receding contact of the others.
+    """
     tol = rtol * TOL_FACTOR
     n = len(scs)
     p = np.array([[sc.damping, sc.gravity] for sc in scs]).T
@@ -997,7 +1003,7 @@ def simulate_contacts(scs: Sequence[fx.ScaledContact], rtol: float) -> list[Cont
 
 
 def _elastic_contacts(scs: Sequence[fx.ScaledContact], rtol: float) -> list[ContactResult]:
-    """The contacts without ``viscoelastic_loss`` (exact phases where they have a closed form)."""
+    """Return the contacts without ``viscoelastic_loss`` (exact phases where they have a closed form)."""
     turns, nfev = _loading(scs, rtol)
     plain = [i for i, sc in enumerate(scs) if sc.adhesion is None]
     sticky = [i for i, sc in enumerate(scs) if sc.adhesion is not None]

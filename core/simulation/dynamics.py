@@ -90,7 +90,7 @@ SCIPY_METHOD = "DOP853"
 
 
 def solve_ivp_method(method: str) -> str:
-    """The solve_ivp method for ``method`` (``"auto"`` = :data:`SCIPY_METHOD`)."""
+    """Return the solve_ivp method for ``method`` (``"auto"`` = :data:`SCIPY_METHOD`)."""
     return SCIPY_METHOD if method == AUTO_METHOD else method
 
 
@@ -134,7 +134,7 @@ class DropModel:
     dissipative_constant: float | None = None
 
     def scaled(self, impact_speed: float) -> fx.ScaledContact:
-        """The dimensionless contact at ``impact_speed`` [m s^-1]."""
+        """Return the dimensionless contact at ``impact_speed`` [m s^-1]."""
         return fx.scaled_contact(
             self.mass,
             self.radius,
@@ -188,7 +188,7 @@ def _impact_speed(model: DropModel, drop_height: float) -> float:
 
 
 def _after_contact(model: DropModel, drop_height: float, v_in: float, contact: ContactResult) -> DropResult:
-    """The drop from its contact: the rebound flight to the apex, and the energy lost to air."""
+    """Return the drop from its contact: the rebound flight to the apex, and the energy lost to air."""
     g, m = model.g, model.mass
     air = 0.0
     if model.terminal_speed2 is not None:

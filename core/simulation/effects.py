@@ -128,7 +128,7 @@ EXCLUSIVE_EFFECTS: tuple[str, str] = ("bulk_loss", "viscoelastic_loss")
 
 
 def bulk_loss_moduli(elastic_constant: float, alpha0: float) -> tuple[float, float]:
-    """Loading and unloading moduli ``(K/√α0, √α0·K)`` [Pa] of the ``bulk_loss`` effect.
+    """Return the loading and unloading moduli ``(K/√α0, √α0·K)`` [Pa] of the ``bulk_loss`` effect.
 
     Their ratio ``K_u/K_l = α0`` is the talc resilience h'/h, at every impact speed.
     """

@@ -59,7 +59,7 @@ class DropTable:
         return len(self.drop_height)
 
     def to_records(self) -> list[dict[str, Any]]:
-        """The ``--json`` drop objects (SI; NaN becomes ``None``)."""
+        """Return the ``--json`` drop objects (SI; NaN becomes ``None``)."""
         out = []
         keys = list(self.energy)
         for i in range(len(self)):
@@ -115,7 +115,7 @@ class CriticalTable:
     method: str
 
     def to_records(self) -> list[dict[str, Any]]:
-        """The ``--json`` objects (SI)."""
+        """Return the ``--json`` objects (SI)."""
         return [
             {
                 "indenter": n,
@@ -154,7 +154,7 @@ class SimulationResult:
     series: TimeSeries | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``--json`` object: ``{"drops": [...]}`` plus the scene summary and critical heights."""
+        """Return the ``--json`` object: ``{"drops": [...]}`` plus the scene summary and critical heights."""
         out: dict[str, Any] = {
             "scene": self.scene.source,
             "fidelity": self.scene.fidelity,
@@ -166,7 +166,7 @@ class SimulationResult:
         return out
 
     def to_campaign(self) -> Campaign:
-        """The measured campaign as :class:`reboundfit.campaign.data.Campaign` (what ``rebound fit`` would read)."""
+        """Return the measured campaign as :class:`reboundfit.campaign.data.Campaign` (what ``fit`` reads)."""
         d = self.drops
         n = len(d)
         drops = Drops(
@@ -197,8 +197,11 @@ class SimulationResult:
 
 
 def assemble_table(releases, parts: list[dict[str, Any]], dynamic: bool = False) -> DropTable:
-    """One :class:`DropTable` from per-bounce parts (``release``, ``bounce``, ``h``, ``reb``, ``stuck``,
-    ``energy``, and with ``dynamic`` the contact columns), rows ordered by release then bounce."""
+    """One :class:`DropTable` from per-bounce parts.
+
+    (``release``, ``bounce``, ``h``, ``reb``, ``stuck``, ``energy``, and with ``dynamic`` the contact columns), rows
+    ordered by release then bounce.
+    """
     release = np.concatenate([p["release"] for p in parts])
     order = np.lexsort((np.concatenate([p["bounce"] for p in parts]), release))
 

@@ -58,7 +58,7 @@ def add_noise(scene: Scene, t: DropTable, rng: np.random.Generator) -> None:
 
 
 def _truncated_normal(rng: np.random.Generator, mean: np.ndarray, sigma: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Normal draws kept in (0, upper): redrawn up to 100 times, then clipped inside."""
+    """Draw normals kept in (0, upper): redrawn up to 100 times, then clipped inside."""
     y = mean + sigma * rng.standard_normal(mean.size)
     bad = ~((y > 0) & (y < upper))
     for _ in range(100):
@@ -73,7 +73,7 @@ def _truncated_normal(rng: np.random.Generator, mean: np.ndarray, sigma: np.ndar
 
 
 def critical_table(scene: Scene, hc_true: dict[str, float], rng: np.random.Generator) -> CriticalTable | None:
-    """The ``[critical_heights]`` table: true h_c, with its lognormal noise and resolution, and Eq 17's."""
+    """Return the ``[critical_heights]`` table: true h_c, with its lognormal noise and resolution, and Eq 17's."""
     spec = scene.critical
     if spec is None:
         return None
@@ -119,7 +119,7 @@ ProgressWrapper = Callable[[Iterable[Any], int, str], Iterable[Any]]
 
 
 def drop_model(scene: Scene, run: Run) -> dynamics.DropModel:
-    """The dynamics model of a run: only the effects the run simulates."""
+    """Return the dynamics model of a run: only the effects the run simulates."""
     eff = run.effects
     ind = run.indenter
     rubber = scene.rubber
@@ -197,7 +197,7 @@ def _simulate(scene: Scene, workers: int, progress: ProgressWrapper | None) -> S
 
 
 def _critical_heights(scene: Scene, workers: int, progress: ProgressWrapper | None) -> dict[str, float]:
-    """True h_c of every adhesive indenter that needs one (relative heights, windows, [critical_heights])."""
+    """Return True h_c of every adhesive indenter that needs one (relative heights, windows, [critical_heights])."""
     need: dict[str, Run] = {}
     for run in scene.runs:
         if run.adhesive and (run.heights.relative or run.heights.window is not None):

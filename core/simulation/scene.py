@@ -751,7 +751,7 @@ def _run_effects(
 def _materials(
     r: SceneReader, data: Mapping[str, Any], needed: set[str], fidelity: str
 ) -> tuple[Rubber, Adhesion | None, AirDrag | None]:
-    """The rubber and the parameters of the effects some run needs."""
+    """Return the rubber and the parameters of the effects some run needs."""
     rubber = _rubber(r, r.table(data, "rubber", required=True), "bulk_loss" in needed, "viscoelastic_loss" in needed)
     adhesion = None
     if "adhesion" in needed:

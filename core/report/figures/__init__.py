@@ -52,7 +52,7 @@ MODEL_BUILDERS: dict[str, Callable[[FigureContext], Figure | str]] = {
 
 
 def model_figure_names(result: FitResult) -> list[str]:
-    """The names of :data:`MODEL_BUILDERS` that ``result`` has the data for."""
+    """Return the names of :data:`MODEL_BUILDERS` that ``result`` has the data for."""
     names = []
     if getattr(result, "bulk_loss", None) is not None:
         names.append("bulk_loss_talc")

@@ -1,5 +1,7 @@
-"""What the ``rebound fit`` figures share: the data, colours and markers per indenter, the model
-curves of both analyses, and small axis helpers.  matplotlib is imported inside the helpers.
+"""What the ``rebound fit`` figures share.
+
+The data, colours and markers per indenter, the model curves of both analyses, and small axis helpers.  matplotlib is
+imported inside the helpers.
 
 The house style of reboundfit's figures, saving them, and the predict figure (h'/h against h, Figs 6-7).
 
@@ -53,7 +55,7 @@ STYLE: dict[str, Any] = {
 
 @contextmanager
 def style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
-    """The house style (and ``extra``) for the duration of a ``with`` block; rcParams restored after."""
+    """Return the house style (and ``extra``) for the duration of a ``with`` block; rcParams restored after."""
     import matplotlib
 
     with matplotlib.rc_context({**STYLE, **(extra or {})}):
@@ -65,7 +67,7 @@ class FigureFactory:
 
     @staticmethod
     def figure(**kwargs: Any) -> Figure:
-        """A new :class:`~matplotlib.figure.Figure` in the house style."""
+        """Return a new :class:`~matplotlib.figure.Figure` in the house style."""
         from matplotlib.figure import Figure
 
         with style():
@@ -87,7 +89,7 @@ class FigureFactory:
 
 
 def pyplot() -> FigureFactory:
-    """A pyplot-like factory of styled figures (``.subplots``, ``.figure``) that leaves the backend alone."""
+    """Return a pyplot-like factory of styled figures (``.subplots``, ``.figure``) that leaves the backend alone."""
     return FigureFactory()
 
 
@@ -223,12 +225,12 @@ class FigureContext:
                     self.hc_fit_stderr[n] = float(se)
 
     def alpha0(self) -> float | None:
-        """The joint fit's α0, else the procedure's."""
+        """Return the joint fit's α0, else the procedure's."""
         a = self.result.joint_parameter("alpha0")
         return a if a is not None else self.proc.alpha0.value
 
     def drops(self, name: str, surface: str):
-        """The drops of one indenter on one surface."""
+        """Return the drops of one indenter on one surface."""
         d = self.camp.drops
         return d.select((d.indenter == name) & (d.surface == surface))
 
@@ -240,7 +242,7 @@ class FigureContext:
         return np.asarray(rebound_height(h, hc, self.pset.alpha0, self.pset.n))
 
     def procedure_curve(self, name: str, h: np.ndarray) -> np.ndarray | None:
-        """The paper's procedure h'(h) [m]: Eq 22 with its α0, its n assumed and its h_c."""
+        """Return the paper's procedure h'(h) [m]: Eq 22 with its α0, its n assumed and its h_c."""
         hc = self.proc.critical_heights.get(name)
         a0 = self.proc.alpha0.value
         if hc is None or a0 is None:
@@ -300,7 +302,7 @@ def pm(value: float | None, stderr: float | None) -> str:
 
 
 def single(ctx: FigureContext, figsize=(4.8, 3.5), right: float = 0.97) -> tuple[Figure, Axes]:
-    """A figure with one axes and fixed margins."""
+    """Return a figure with one axes and fixed margins."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize)
@@ -320,7 +322,7 @@ def log_ticks(axis, subs=(1.0, 2.0, 5.0)) -> None:
 
 
 def proxy(**kw: Any) -> Any:
-    """A legend handle that draws nothing on the axes."""
+    """Return a legend handle that draws nothing on the axes."""
     from matplotlib.lines import Line2D
 
     return Line2D([], [], **kw)
@@ -380,7 +382,7 @@ def tick_lines(fig: Figure) -> None:
 
 @functools.cache
 def _tick_lines_class() -> type:
-    """The artist of :func:`tick_lines` (made on first use: matplotlib loads lazily)."""
+    """Return the artist of :func:`tick_lines` (made on first use: matplotlib loads lazily)."""
     from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
 
@@ -412,7 +414,7 @@ def _tick_lines_class() -> type:
             self.set_clip_on(False)
 
         def locations(self) -> np.ndarray:
-            """The tick locations matplotlib would draw: in view, no minor one on a major tick."""
+            """Return the tick locations matplotlib would draw: in view, no minor one on a major tick."""
             axis = self.target
             locs = np.asarray((self.locator or axis.get_major_locator())(), dtype=float)
             if locs.size == 0:
@@ -454,7 +456,7 @@ def _tick_lines_class() -> type:
 
 @functools.cache
 def _in_view_class() -> type:
-    """The locator wrapper of :func:`ticks_in_view` (a class made on first use: matplotlib loads lazily)."""
+    """Return the locator wrapper of :func:`ticks_in_view` (a class made on first use: matplotlib loads lazily)."""
     from matplotlib.ticker import Locator
 
     class InView(Locator):

@@ -84,7 +84,7 @@ def fig4_rebound(ctx: FigureContext) -> Figure | str:
 
 
 def _talc_panel(ctx: FigureContext, ax, talc_names: list[str]) -> float:
-    """The talc runs of every indenter in one panel; returns the highest drop [m]."""
+    """Return the talc runs of every indenter in one panel; returns the highest drop [m]."""
     hmax = max(ctx.drops(n, "talc").drop_height.max() for n in talc_names)
     for n in talc_names:
         t = ctx.drops(n, "talc")
@@ -164,7 +164,7 @@ def _clean_panel(ctx: FigureContext, ax, name: str) -> float:
 
 
 def _model_layer(ctx: FigureContext, axes: list, panels: list[str]) -> None:
-    """The joint fit's curves and the talc line on every panel, and the y limits."""
+    """Return the joint fit's curves and the talc line on every panel, and the y limits."""
     a0 = ctx.alpha0()
     for ax, name in zip(axes, panels, strict=True):
         _lo, hi = ax.get_xlim()
@@ -187,7 +187,7 @@ def _model_layer(ctx: FigureContext, axes: list, panels: list[str]) -> None:
 
 
 def constant_groups(indenters: dict, key: str, rtol: float = GROUP_RTOL) -> list[list[str]]:
-    """Groups (>= 2 members) of indenters sharing ``key`` ('diameter' or 'mass') within ``rtol``, largest first."""
+    """Group (>= 2 members) of indenters sharing ``key`` ('diameter' or 'mass') within ``rtol``, largest first."""
     items = sorted(indenters.items(), key=lambda kv: getattr(kv[1], key))
     groups: list[list[str]] = []
     for name, ind in items:
@@ -411,7 +411,7 @@ def _fig5_measured_legend(ctx: FigureContext, sigma: float | None, n_brackets: i
 
 
 def _fig5_psi_line(ctx: FigureContext, ax: Any) -> tuple[Any, str]:
-    """The regression line of slope ψ (Eq 19) with its band; its legend entry."""
+    """Return the regression line of slope ψ (Eq 19) with its band; its legend entry."""
     proc = ctx.proc
     ds = np.array([ctx.camp.indenters[n].diameter for n in proc.psi_indenters])
     grid = np.geomspace(ds.min() / 1.12, ds.max() * 1.12, 50)
@@ -452,7 +452,7 @@ def _fig5_axes(ctx: FigureContext, ax: Any) -> None:
 
 
 def _fig5_fitted(ctx: FigureContext, ax: Any) -> tuple[Any, str]:
-    """The joint fit's shared-model h_c ± its standard error; its legend entry."""
+    """Return the joint fit's shared-model h_c ± its standard error; its legend entry."""
     names = list(ctx.hc_fit)
     se = [ctx.hc_fit_stderr.get(n) for n in names]
     h = ax.errorbar(

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 
 def residuals(ctx: FigureContext) -> Figure | str:
-    """The joint fit's normalised residuals and the master-curve regression's, side by side."""
+    """Return the joint fit's normalised residuals and the master-curve regression's, side by side."""
     from matplotlib.figure import Figure
 
     m = ctx.proc.master
@@ -82,8 +82,11 @@ def residuals(ctx: FigureContext) -> Figure | str:
 
 
 def _points(ctx: FigureContext, res: Residuals) -> dict[str, tuple[np.ndarray, np.ndarray, list[Any]]]:
-    """Per block (in order of first appearance): h [mm] (the measured, else fitted, h_c for a critical
-    height), normalised residual and colour of each residual that can be drawn."""
+    """Return the points of the residual panel, per block.
+
+    In order of first appearance: h [mm] (the measured, else fitted, h_c for a critical height), normalised residual
+    and colour of each residual that can be drawn.
+    """
     x = np.where(np.isfinite(res.drop_height_m), res.drop_height_m, np.nan)
     for name in set(res.indenter[res.block == "critical"].tolist()):
         hc = ctx.hc_meas.get(name) or ctx.hc_fit.get(name)
