@@ -14,23 +14,12 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from reboundfit.cli.app import COMMANDS, app, command_of, main, register_commands
+from reboundfit.cli.app import COMMANDS, app, command_of, register_commands
 from reboundfit.cli.console import ProgressCounter
 
 ROOT = Path(__file__).resolve().parents[1]
 CAMPAIGN = ROOT / "sample_data" / "synthetic_paper_campaign"
 DROPS = CAMPAIGN / "drops.csv"
-
-
-def run(args, capsys, monkeypatch, stdin: bytes | None = None) -> tuple[int, str, str]:
-    """``rebound ARGS`` in-process through :func:`main` (the console entry point)."""
-    monkeypatch.setattr(sys, "argv", ["rebound", *map(str, args)])
-    if stdin is not None:
-        monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(stdin), encoding="utf-8"))
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def error_line(err: str) -> str:
@@ -43,8 +32,8 @@ def error_line(err: str) -> str:
 # -- bare rebound, help, examples ----------------------------------------------------------------
 
 
-def test_bare_rebound_prints_usage_and_every_command(capsys, monkeypatch):
-    code, out, err = run([], capsys, monkeypatch)
+def test_bare_rebound_prints_usage_and_every_command(run_rebound, capsys, monkeypatch):
+    code, out, err = run_rebound([])
     assert code == 0 and err == ""
     assert out.startswith("Usage: rebound")
     for name in COMMANDS:
@@ -87,36 +76,36 @@ def test_fit_help_lists_the_readers_columns_and_suffixes():
         (["--bogus"], "try `rebound --help`"),
     ],
 )
-def test_usage_errors_are_one_line_with_a_help_hint(capsys, monkeypatch, args, hint):
-    code, _out, err = run(args, capsys, monkeypatch)
+def test_usage_errors_are_one_line_with_a_help_hint(run_rebound, capsys, monkeypatch, args, hint):
+    code, _out, err = run_rebound(args)
     assert code == 2
     assert hint in error_line(err)
 
 
-def test_input_errors_carry_no_usage_hint(capsys, monkeypatch, tmp_path):
-    code, _out, err = run(["fit", tmp_path / "missing.csv"], capsys, monkeypatch)
+def test_input_errors_carry_no_usage_hint(run_rebound, capsys, monkeypatch, tmp_path):
+    code, _out, err = run_rebound(["fit", tmp_path / "missing.csv"])
     assert code == 2 and "--help" not in error_line(err)
 
 
 # -- -o, -q, -v, --json ---------------------------------------------------------------------------
 
 
-def test_short_out_quiet_and_verbose(capsys, monkeypatch, tmp_path):
+def test_short_out_quiet_and_verbose(run_rebound, capsys, monkeypatch, tmp_path):
     out = tmp_path / "r"
-    code, stdout, err = run(["fit", DROPS, "-o", out, "-q", "--no-plots"], capsys, monkeypatch)
+    code, stdout, err = run_rebound(["fit", DROPS, "-o", out, "-q", "--no-plots"])
     assert code == 0 and stdout == "" and err == ""
     assert (out / "report.json").is_file()
-    code, stdout, err = run(["-v", "fit", DROPS, "-o", tmp_path / "v", "--no-plots"], capsys, monkeypatch)
+    code, stdout, err = run_rebound(["-v", "fit", DROPS, "-o", tmp_path / "v", "--no-plots"])
     assert code == 0 and "report written to" in stdout and "timings [s]: read=" in err
 
 
-def test_quiet_still_shows_errors(capsys, monkeypatch, tmp_path):
-    code, stdout, err = run(["-q", "fit", tmp_path / "missing.csv"], capsys, monkeypatch)
+def test_quiet_still_shows_errors(run_rebound, capsys, monkeypatch, tmp_path):
+    code, stdout, err = run_rebound(["-q", "fit", tmp_path / "missing.csv"])
     assert code == 2 and stdout == "" and "no such file" in error_line(err)
 
 
-def test_quiet_and_verbose_together_is_refused(capsys, monkeypatch):
-    code, _out, err = run(["fit", str(DROPS), "-q", "-v"], capsys, monkeypatch)
+def test_quiet_and_verbose_together_is_refused(run_rebound, capsys, monkeypatch):
+    code, _out, err = run_rebound(["fit", str(DROPS), "-q", "-v"])
     assert code == 2 and "not both" in error_line(err)
 
 
@@ -127,9 +116,9 @@ def test_every_out_has_a_short_o(command):
     assert "-o, --out" in text
 
 
-def test_json_without_out_writes_nothing(capsys, monkeypatch, tmp_path):
+def test_json_without_out_writes_nothing(run_rebound, capsys, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
-    code, stdout, _err = run(["fit", DROPS, "--json"], capsys, monkeypatch)
+    code, stdout, _err = run_rebound(["fit", DROPS, "--json"])
     assert code == 0 and '"joint_fit"' in stdout
     assert os.listdir(tmp_path) == []
 
@@ -137,33 +126,33 @@ def test_json_without_out_writes_nothing(capsys, monkeypatch, tmp_path):
 # -- CSV on stdin ---------------------------------------------------------------------------------
 
 
-def test_dash_reads_the_csv_from_stdin(capsys, monkeypatch, tmp_path):
-    code, stdout, _err = run(["fit", "-", "--json"], capsys, monkeypatch, stdin=DROPS.read_bytes())
+def test_dash_reads_the_csv_from_stdin(run_rebound, capsys, monkeypatch, tmp_path):
+    code, stdout, _err = run_rebound(["fit", "-", "--json"], stdin=DROPS.read_bytes())
     assert code == 0
-    code2, stdout2, _ = run(["fit", DROPS, "--json"], capsys, monkeypatch)
+    code2, stdout2, _ = run_rebound(["fit", DROPS, "--json"])
     a, b = json.loads(stdout), json.loads(stdout2)
     assert a["files"] == ["-"] and code2 == 0
     for name in ("alpha0", "n", "kw", "w", "beta", "psi"):
         assert a[name] == b[name], name
 
 
-def test_stdin_errors_name_stdin_row_and_column(capsys, monkeypatch):
+def test_stdin_errors_name_stdin_row_and_column(run_rebound, capsys, monkeypatch):
     bad = DROPS.read_text().splitlines()
     bad[2] = bad[2].replace(",20,", ",twenty,", 1)
-    code, _out, err = run(["fit", "-"], capsys, monkeypatch, stdin="\n".join(bad).encode())
+    code, _out, err = run_rebound(["fit", "-"], stdin="\n".join(bad).encode())
     line = error_line(err)
     assert code == 2 and "<stdin>" in line and "row 2" in line and "drop_height_mm" in line
 
 
-def test_stdin_is_bounded_like_a_file(capsys, monkeypatch):
+def test_stdin_is_bounded_like_a_file(run_rebound, capsys, monkeypatch):
     monkeypatch.setattr("reboundfit.campaign.read.CSV_LIMIT", 100)
-    code, _out, err = run(["fit", "-"], capsys, monkeypatch, stdin=DROPS.read_bytes())
+    code, _out, err = run_rebound(["fit", "-"], stdin=DROPS.read_bytes())
     line = error_line(err)
     assert code == 2 and "<stdin>" in line and "limit" in line
 
 
-def test_stdin_twice_is_refused(capsys, monkeypatch):
-    code, _out, err = run(["fit", "-", "-"], capsys, monkeypatch, stdin=DROPS.read_bytes())
+def test_stdin_twice_is_refused(run_rebound, capsys, monkeypatch):
+    code, _out, err = run_rebound(["fit", "-", "-"], stdin=DROPS.read_bytes())
     assert code == 2 and "twice" in error_line(err)
 
 

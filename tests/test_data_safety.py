@@ -23,7 +23,6 @@ from hypothesis import strategies as st
 
 from reboundfit.campaign.read import read_campaign
 from reboundfit.campaign.write import write_critical_csv, write_drops_csv
-from reboundfit.cli.app import main
 from reboundfit.diagnostics import InputError
 from reboundfit.outputs import (
     MANIFEST_NAME,
@@ -37,14 +36,6 @@ from reboundfit.outputs import (
 ROOT = Path(__file__).resolve().parents[1]
 DROPS = "indenter,diameter_mm,mass_g,surface,drop_height_mm,rebound_height_mm\n"
 GOOD = DROPS + "ball3,,,talc,100,62\nball3,,,clean,200,70\nball3,,,clean,100,40\n"
-
-
-def run_cli(args, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["rebound", *map(str, args)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def one_error(code, err, expected=2) -> str:
@@ -68,24 +59,26 @@ def made_by_rebound(folder: Path, files=("a.txt",), force=False) -> Path:
 
 
 @pytest.mark.parametrize("force", [False, True])
-def test_out_that_is_or_contains_an_input_is_refused_and_nothing_is_deleted(tmp_path, monkeypatch, capsys, force):
+def test_out_that_is_or_contains_an_input_is_refused_and_nothing_is_deleted(
+    run_rebound, tmp_path, monkeypatch, capsys, force
+):
     data = tmp_path / "data"
     data.mkdir()
     (data / "drops.csv").write_text(GOOD)
     (data / "notes.txt").write_text("mine")
     extra = ["--force"] if force else []
     for out in (data, tmp_path, data / "drops.csv"):
-        code, _, err = run_cli(["fit", data / "drops.csv", "--out", out, "--no-plots", *extra], monkeypatch, capsys)
+        code, _, err = run_rebound(["fit", data / "drops.csv", "--out", out, "--no-plots", *extra])
         line = one_error(code, err)
         assert "input file" in line or "not a folder" in line
     # a symlinked input whose target is inside --out, and --out . from the data folder (the case)
     link_dir = tmp_path / "links"
     link_dir.mkdir()
     (link_dir / "d.csv").symlink_to(data / "drops.csv")
-    code, _, err = run_cli(["fit", link_dir / "d.csv", "--out", data, "--no-plots", *extra], monkeypatch, capsys)
+    code, _, err = run_rebound(["fit", link_dir / "d.csv", "--out", data, "--no-plots", *extra])
     assert "input file" in one_error(code, err)
     monkeypatch.chdir(data)
-    code, _, err = run_cli(["fit", "drops.csv", "--out", ".", "--no-plots", *extra], monkeypatch, capsys)
+    code, _, err = run_rebound(["fit", "drops.csv", "--out", ".", "--no-plots", *extra])
     assert "current folder" in one_error(code, err)
     assert sorted(p.name for p in data.iterdir()) == ["drops.csv", "notes.txt"]
     assert (data / "notes.txt").read_text() == "mine"
@@ -101,14 +94,14 @@ def test_root_home_and_current_folder_are_refused(tmp_path, monkeypatch, force):
             check_output_dir(out, force)
 
 
-def test_foreign_non_empty_folder_is_refused_with_or_without_force(tmp_path, monkeypatch, capsys):
+def test_foreign_non_empty_folder_is_refused_with_or_without_force(run_rebound, tmp_path, monkeypatch, capsys):
     f = tmp_path / "c.csv"
     f.write_text(GOOD)
     out = tmp_path / "results"
     out.mkdir()
     (out / "thesis.tex").write_text("years of work")
     for extra in ([], ["--force"]):
-        code, _, err = run_cli(["fit", f, "--out", out, "--no-plots", *extra], monkeypatch, capsys)
+        code, _, err = run_rebound(["fit", f, "--out", out, "--no-plots", *extra])
         assert "did not write" in one_error(code, err)
     assert (out / "thesis.tex").read_text() == "years of work"
 
@@ -274,17 +267,17 @@ def test_a_temporary_folder_left_by_sigkill_is_removed_by_the_next_run(tmp_path)
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o027])
-def test_modes_follow_the_umask_in_fit_simulate_and_predict_plot(tmp_path, monkeypatch, capsys, umask):
+def test_modes_follow_the_umask_in_fit_simulate_and_predict_plot(run_rebound, tmp_path, monkeypatch, capsys, umask):
     old = os.umask(umask)
     try:
         f = tmp_path / "c.csv"
         f.write_text(GOOD)
-        code, _, err = run_cli(["fit", f, "--out", tmp_path / "fit", "--no-plots"], monkeypatch, capsys)
+        code, _, err = run_rebound(["fit", f, "--out", tmp_path / "fit", "--no-plots"])
         assert code == 0, err
         scene = ROOT / "sample_data" / "scenes" / "hertz_elastic.toml"
-        code, _, err = run_cli(["simulate", scene, "--out", tmp_path / "sim", "--no-progress"], monkeypatch, capsys)
+        code, _, err = run_rebound(["simulate", scene, "--out", tmp_path / "sim", "--no-progress"])
         assert code == 0, err
-        code, _, err = run_cli(["predict", "--ball", "3", "--plot", tmp_path / "p.svg"], monkeypatch, capsys)
+        code, _, err = run_rebound(["predict", "--ball", "3", "--plot", tmp_path / "p.svg"])
         assert code == 0, err
     finally:
         os.umask(old)
@@ -296,17 +289,17 @@ def test_modes_follow_the_umask_in_fit_simulate_and_predict_plot(tmp_path, monke
     assert (tmp_path / "p.svg").stat().st_mode & 0o777 == files
 
 
-def test_bench_plot_format_is_checked_before_any_work(monkeypatch, capsys, tmp_path):
+def test_bench_plot_format_is_checked_before_any_work(run_rebound, monkeypatch, capsys, tmp_path):
     for name, words in (("plot.xyz", "'.xyz' is not a figure format"), ("plot", "no extension")):
-        code, _, err = run_cli(["bench", "--quick", "--plot", tmp_path / name], monkeypatch, capsys)
+        code, _, err = run_rebound(["bench", "--quick", "--plot", tmp_path / name])
         assert words in one_error(code, err)
     assert list(tmp_path.iterdir()) == []
 
 
-def test_predict_plot_refuses_an_existing_file_without_force(tmp_path, monkeypatch, capsys):
+def test_predict_plot_refuses_an_existing_file_without_force(run_rebound, tmp_path, monkeypatch, capsys):
     p = tmp_path / "p.png"
     p.write_text("a photo")
-    code, _, err = run_cli(["predict", "--ball", "3", "--plot", p], monkeypatch, capsys)
+    code, _, err = run_rebound(["predict", "--ball", "3", "--plot", p])
     assert "--force" in one_error(code, err) and p.read_text() == "a photo"
     assert [x.name for x in tmp_path.iterdir()] == ["p.png"]
 
@@ -398,11 +391,11 @@ def test_the_portable_no_replace_fallback_claims_the_name_with_mkdir(tmp_path, m
     assert sorted(p.name for p in tmp_path.iterdir()) == ["o", "p"]
 
 
-def test_simulate_refuses_an_out_that_holds_its_scene(tmp_path, monkeypatch, capsys):
+def test_simulate_refuses_an_out_that_holds_its_scene(run_rebound, tmp_path, monkeypatch, capsys):
     scene = tmp_path / "s.toml"
     scene.write_text((ROOT / "sample_data" / "scenes" / "hertz_elastic.toml").read_text())
     for extra in ([], ["--force"]):
-        code, _, err = run_cli(["simulate", scene, "--out", tmp_path, *extra], monkeypatch, capsys)
+        code, _, err = run_rebound(["simulate", scene, "--out", tmp_path, *extra])
         assert "input file" in one_error(code, err)
     assert [p.name for p in tmp_path.iterdir()] == ["s.toml"]
 

@@ -19,7 +19,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from reboundfit.campaign.read import read_campaign
-from reboundfit.cli.app import main
 from reboundfit.diagnostics import InputError
 from reboundfit.params import load_parameters
 from reboundfit.simulation.scene import load_scene
@@ -38,14 +37,6 @@ FEW = settings(max_examples=8, derandomize=True, deadline=None, suppress_health_
 #: Characters that have broken readers before: delimiters, quotes, comment marks, line breaks,
 #: separators, non-ASCII digits, signs, exponents, NUL, BOM, TeX.
 TRICKY = [*',;"#\r\n\t \x00_.e-+$\\{}[]=', "\u2028", "\u0085", "\ufeff", "٣", "1e999", "nan", "α", "'"]
-
-
-def run_cli(args, capsys, monkeypatch) -> tuple[int, str, str]:
-    monkeypatch.setattr(sys, "argv", ["rebound", *map(str, args)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 def assert_clean_end(code: int, err: str, allowed=(0, 1, 2)) -> None:
@@ -101,11 +92,11 @@ def test_mutated_csv_reads_or_raises_input_error(text):
 
 @FEW
 @given(mutated(GOOD))
-def test_mutated_csv_through_fit_ends_cleanly_and_leaves_nothing(capsys, monkeypatch, text):
+def test_mutated_csv_through_fit_ends_cleanly_and_leaves_nothing(run_rebound, capsys, monkeypatch, text):
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "d.csv"
         p.write_text(text, encoding="utf-8", newline="")
-        code, _, err = run_cli(["fit", p, "--out", Path(d) / "out", "--no-plots"], capsys, monkeypatch)
+        code, _, err = run_rebound(["fit", p, "--out", Path(d) / "out", "--no-plots"])
         assert_clean_end(code, err)
         assert leftovers(Path(d), {"d.csv", "out"} if code == 0 else {"d.csv"}) == set()
 
@@ -125,11 +116,11 @@ def test_mutated_scene_loads_or_raises_input_error(text):
 
 @FUZZ
 @given(mutated(PARAMS))
-def test_mutated_params_file_through_predict_ends_cleanly(capsys, monkeypatch, text):
+def test_mutated_params_file_through_predict_ends_cleanly(run_rebound, capsys, monkeypatch, text):
     with tempfile.TemporaryDirectory() as d:
         p = Path(d) / "p.json"
         p.write_text(text, encoding="utf-8", newline="")
-        code, out, err = run_cli(["predict", "--ball", "3", "--params", p, "--json"], capsys, monkeypatch)
+        code, out, err = run_rebound(["predict", "--ball", "3", "--params", p, "--json"])
         assert_clean_end(code, err, allowed=(0, 2))
         if code == 0:
             assert json.loads(out)["critical_height_m"] > 0
@@ -144,9 +135,9 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
     return p
 
 
-def test_csv_field_longer_than_131072_characters(tmp_path, capsys, monkeypatch):
+def test_csv_field_longer_than_131072_characters(run_rebound, tmp_path, capsys, monkeypatch):
     p = write(tmp_path, "d.csv", DROPS + "x" * 200_000 + ",4,0.3,clean,100,10\n" + GOOD[len(DROPS) :])
-    code, _, err = run_cli(["fit", p, "--out", tmp_path / "o", "--no-plots"], capsys, monkeypatch)
+    code, _, err = run_rebound(["fit", p, "--out", tmp_path / "o", "--no-plots"])
     assert_clean_end(code, err)
     rep = json.loads((tmp_path / "o" / "report.json").read_text())
     assert code == 0 and any(row["indenter"] == "x" * 200_000 for row in rep["indenters"])
@@ -154,8 +145,8 @@ def test_csv_field_longer_than_131072_characters(tmp_path, capsys, monkeypatch):
 
 @pytest.mark.parametrize("command", [["predict", "--ball", "3"], ["bench", "--quick"]])
 @pytest.mark.parametrize("plot", ["p.xyz", "p", "p."])
-def test_plot_with_unsupported_or_missing_extension(tmp_path, capsys, monkeypatch, command, plot):
-    code, _, err = run_cli([*command, "--plot", tmp_path / plot], capsys, monkeypatch)
+def test_plot_with_unsupported_or_missing_extension(run_rebound, tmp_path, capsys, monkeypatch, command, plot):
+    code, _, err = run_rebound([*command, "--plot", tmp_path / plot])
     assert_clean_end(code, err, allowed=(2,))
     assert "figure format" in err and list(tmp_path.iterdir()) == []
 
@@ -172,24 +163,24 @@ def test_plot_with_unsupported_or_missing_extension(tmp_path, capsys, monkeypatc
         ('{"name": {"x": 1}}', "column 'name'"),
     ],
 )
-def test_params_json_w_zero_huge_integer_deep_nesting(tmp_path, capsys, monkeypatch, text, words):
+def test_params_json_w_zero_huge_integer_deep_nesting(run_rebound, tmp_path, capsys, monkeypatch, text, words):
     p = write(tmp_path, "p.json", text)
-    code, _, err = run_cli(["predict", "--ball", "3", "--params", p], capsys, monkeypatch)
+    code, _, err = run_rebound(["predict", "--ball", "3", "--params", p])
     assert_clean_end(code, err, allowed=(2,))
     assert words in err and str(p) in err
 
 
 @pytest.mark.parametrize("seed", ["-1", str(2**32), "99999999999999999999999"])
-def test_seed_out_of_range(tmp_path, capsys, monkeypatch, seed):
+def test_seed_out_of_range(run_rebound, tmp_path, capsys, monkeypatch, seed):
     p = write(tmp_path, "d.csv", GOOD)
-    code, _, err = run_cli(["fit", p, "--bootstrap", "5", "--seed", seed, "--out", tmp_path / "o"], capsys, monkeypatch)
+    code, _, err = run_rebound(["fit", p, "--bootstrap", "5", "--seed", seed, "--out", tmp_path / "o"])
     assert_clean_end(code, err, allowed=(2,))
     assert "--seed" in err and leftovers(tmp_path, {"d.csv"}) == set()
 
 
 @pytest.mark.parametrize("command", ["fit", "simulate", "predict"])
 @pytest.mark.parametrize("kind", ["symlink loop", "fifo", "/dev/zero", "folder"])
-def test_special_files_as_inputs_end_at_once(tmp_path, capsys, monkeypatch, command, kind):
+def test_special_files_as_inputs_end_at_once(run_rebound, tmp_path, capsys, monkeypatch, command, kind):
     if kind == "symlink loop":
         p = tmp_path / "loop1"
         p.symlink_to(tmp_path / "loop2")
@@ -205,12 +196,12 @@ def test_special_files_as_inputs_end_at_once(tmp_path, capsys, monkeypatch, comm
     args = {"fit": ["fit", p, "--out", tmp_path / "o"], "simulate": ["simulate", p], "predict": ["predict"]}[command]
     if command == "predict":
         args += ["--ball", "3", "--params", p]
-    code, _, err = run_cli(args, capsys, monkeypatch)
+    code, _, err = run_rebound(args)
     assert_clean_end(code, err, allowed=(2,))
     assert str(p) in err and not (tmp_path / "o").exists()
 
 
-def test_input_over_the_size_limit(tmp_path, capsys, monkeypatch):
+def test_input_over_the_size_limit(run_rebound, tmp_path, capsys, monkeypatch):
     from reboundfit import inputs
 
     monkeypatch.setattr(inputs, "CSV_LIMIT", 100)
@@ -218,7 +209,7 @@ def test_input_over_the_size_limit(tmp_path, capsys, monkeypatch):
     from reboundfit.campaign import read
 
     monkeypatch.setattr(read, "CSV_LIMIT", 100)
-    code, _, err = run_cli(["fit", p, "--out", tmp_path / "o"], capsys, monkeypatch)
+    code, _, err = run_rebound(["fit", p, "--out", tmp_path / "o"])
     assert_clean_end(code, err, allowed=(2,))
     assert "limit" in err and str(p) in err
 
@@ -237,7 +228,7 @@ def test_a_terminal_that_cannot_encode_greek_letters(encoding):
     assert "alpha0 = 0.625" in out and "<k" in out and "k = 1440" in out
 
 
-def test_sharp_names_round_trip_from_simulate_to_fit(tmp_path, capsys, monkeypatch):
+def test_sharp_names_round_trip_from_simulate_to_fit(run_rebound, tmp_path, capsys, monkeypatch):
     scene = write(
         tmp_path,
         "s.toml",
@@ -249,7 +240,7 @@ def test_sharp_names_round_trip_from_simulate_to_fit(tmp_path, capsys, monkeypat
         '[[indenter]]\nname = "#3 α-ball"\ndiameter_mm = 6\nmass_g = 0.876\nsurface = "talc"\n'
         "drop_heights_mm = [100, 200]\n",
     )
-    code, _, err = run_cli(["simulate", scene, "--out", tmp_path / "sim", "--no-progress"], capsys, monkeypatch)
+    code, _, err = run_rebound(["simulate", scene, "--out", tmp_path / "sim", "--no-progress"])
     assert code == 0, err
     camp = read_campaign(tmp_path / "sim" / "drops.csv")
     assert sorted(set(camp.drops.indenter)) == sorted({"#2 steel", "#3 α-ball"}) and len(camp.drops) == 5
@@ -273,9 +264,9 @@ def test_sharp_names_round_trip_from_simulate_to_fit(tmp_path, capsys, monkeypat
         ),
     ],
 )
-def test_unit_slips_warn_on_stderr_and_in_report_json(tmp_path, capsys, monkeypatch, csv, words):
+def test_unit_slips_warn_on_stderr_and_in_report_json(run_rebound, tmp_path, capsys, monkeypatch, csv, words):
     p = write(tmp_path, "d.csv", csv)
-    code, _, err = run_cli(["fit", p, "--out", tmp_path / "o", "--no-plots"], capsys, monkeypatch)
+    code, _, err = run_rebound(["fit", p, "--out", tmp_path / "o", "--no-plots"])
     assert code in (0, 1), err
     warned = [ln for ln in err.splitlines() if ln.startswith("warning: ")]
     assert len(warned) == 1 and all(w in warned[0] for w in words), err
@@ -285,17 +276,15 @@ def test_unit_slips_warn_on_stderr_and_in_report_json(tmp_path, capsys, monkeypa
         assert len(unit) == 1 and all(w in unit[0]["message"] for w in words)
 
 
-def test_young_modulus_flag_in_mpa_warns(tmp_path, capsys, monkeypatch):
+def test_young_modulus_flag_in_mpa_warns(run_rebound, tmp_path, capsys, monkeypatch):
     p = write(tmp_path, "d.csv", GOOD)
-    code, _, err = run_cli(
-        ["fit", p, "--out", tmp_path / "o", "--no-plots", "--young-modulus", "0.89"], capsys, monkeypatch
-    )
+    code, _, err = run_rebound(["fit", p, "--out", tmp_path / "o", "--no-plots", "--young-modulus", "0.89"])
     assert code == 0, err
     assert "warning: --young-modulus 0.89 Pa is below 10 kPa" in err and "MPa" in err
     rep = json.loads((tmp_path / "o" / "report.json").read_text())
     unit = [w for w in rep["warnings"] if isinstance(w, dict) and w["code"] == "unit_suspect"]
     assert len(unit) == 1 and unit[0]["message"].startswith("--young-modulus 0.89 Pa")
-    code, _, err = run_cli(["predict", "--ball", "3", "--young-modulus", "2e11"], capsys, monkeypatch)
+    code, _, err = run_rebound(["predict", "--ball", "3", "--young-modulus", "2e11"])
     assert code == 0 and "warning: --young-modulus 2e+11 Pa is above 10 GPa" in err
 
 

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import pytest
 
-from reboundfit.cli.app import main
 from reboundfit.diagnostics import InputError
 from reboundfit.simulation.effects import EFFECT_NAMES
 from reboundfit.simulation.scene import load_scene
@@ -37,14 +36,6 @@ def write(tmp_path, text, name="scene.toml"):
     p = tmp_path / name
     p.write_text(text, encoding="utf-8")
     return p
-
-
-def run_cli(args, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["rebound", *map(str, args)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 @pytest.mark.parametrize("path", sorted(SCENES.glob("*.toml")), ids=lambda p: p.name)
@@ -136,19 +127,19 @@ def test_bad_scene_is_refused_naming_the_cause(tmp_path, case):
 
 
 @pytest.mark.parametrize("case", ["unknown_effect", "missing_n", "adhesion_on_talc", "n_too_large", "malformed_toml"])
-def test_bad_scene_cli_one_line_exit_2(tmp_path, monkeypatch, capsys, case):
-    code, out, err = run_cli(["simulate", write(tmp_path, BAD[case][0])], monkeypatch, capsys)
+def test_bad_scene_cli_one_line_exit_2(run_rebound, tmp_path, monkeypatch, capsys, case):
+    code, out, err = run_rebound(["simulate", write(tmp_path, BAD[case][0])])
     assert code == 2
     assert out == ""
     assert len(err.strip().splitlines()) == 1 and err.startswith("error: ")
 
 
-def test_missing_and_binary_scene_files(tmp_path, monkeypatch, capsys):
-    code, _, err = run_cli(["simulate", tmp_path / "nope.toml"], monkeypatch, capsys)
+def test_missing_and_binary_scene_files(run_rebound, tmp_path, monkeypatch, capsys):
+    code, _, err = run_rebound(["simulate", tmp_path / "nope.toml"])
     assert code == 2 and "no such file" in err
     p = tmp_path / "garbage.toml"
     p.write_bytes(b"\x89PNG\r\n\x1a\n\x00\xff\xfe")
-    code, _, err = run_cli(["simulate", p], monkeypatch, capsys)
+    code, _, err = run_rebound(["simulate", p])
     assert code == 2 and len(err.strip().splitlines()) == 1
 
 
@@ -188,7 +179,7 @@ surface = "talc"
     ],
 )
 def test_a_scene_asking_for_too_many_drops_is_refused_before_allocation(
-    tmp_path, monkeypatch, capsys, indenter, bounces, fields
+    run_rebound, tmp_path, monkeypatch, capsys, indenter, bounces, fields
 ):
     import numpy as np
 
@@ -197,7 +188,7 @@ def test_a_scene_asking_for_too_many_drops_is_refused_before_allocation(
 
     monkeypatch.setattr(np, "geomspace", no_grid)
     monkeypatch.setattr(np, "linspace", no_grid)
-    code, _, err = run_cli(["simulate", _huge(tmp_path, indenter, bounces)], monkeypatch, capsys)
+    code, _, err = run_rebound(["simulate", _huge(tmp_path, indenter, bounces)])
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "more than the limit of 1,000,000" in err and fields in err and "repeats" in err
 
@@ -208,12 +199,14 @@ def test_a_scene_at_a_large_but_allowed_count_loads(tmp_path):
 
 
 @pytest.mark.parametrize("bad", ["a\rb", "a\nb", "a\u2028b", "a\u2029b", "a\u0085b", "a\x00b", "a\tb", "a\u202eb"])
-def test_simulate_refuses_names_with_control_characters_or_line_separators(tmp_path, monkeypatch, capsys, bad):
+def test_simulate_refuses_names_with_control_characters_or_line_separators(
+    run_rebound, tmp_path, monkeypatch, capsys, bad
+):
     import json
 
     toml_name = json.dumps(bad)  # a TOML basic string with escapes
     text = GOOD.replace('name = "ball3"', f"name = {toml_name}\ndiameter_mm = 4\nmass_g = 0.3")
-    code, _, err = run_cli(["simulate", write(tmp_path, text)], monkeypatch, capsys)
+    code, _, err = run_rebound(["simulate", write(tmp_path, text)])
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert repr(bad) in err and f"U+{ord(bad[1]):04X}" in err
 

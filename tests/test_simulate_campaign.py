@@ -1,7 +1,6 @@
 """Campaigns from scenes: the closed form, bounces, noise, critical heights, CSV schema, --out, --json."""
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +8,6 @@ import pytest
 
 from reboundfit.campaign.write import write_critical_csv, write_drops_csv
 from reboundfit.catalog import CATALOG
-from reboundfit.cli.app import main
 from reboundfit.equations import contact
 from reboundfit.equations import impact as energy
 from reboundfit.equations.heights import rebound_height
@@ -32,14 +30,6 @@ def scene(indenters, fidelity="energy-balance", effects=("bulk_loss", "adhesion"
     }
     data.update(extra)
     return parse_scene(data, "test-scene")
-
-
-def run_cli(args, monkeypatch, capsys):
-    monkeypatch.setattr(sys, "argv", ["rebound", *map(str, args)])
-    with pytest.raises(SystemExit) as exc:
-        main()
-    out = capsys.readouterr()
-    return exc.value.code, out.out, out.err
 
 
 @pytest.fixture(scope="module")
@@ -277,8 +267,8 @@ def test_parallel_sweep_equals_serial(monkeypatch):
     assert np.array_equal(serial.measured_rebound_height, pooled.measured_rebound_height)
 
 
-def test_cli_json_has_the_issue_keys(monkeypatch, capsys):
-    code, out, _ = run_cli(["simulate", SCENES / "hertz_elastic.toml", "--json"], monkeypatch, capsys)
+def test_cli_json_has_the_issue_keys(run_rebound, monkeypatch, capsys):
+    code, out, _ = run_rebound(["simulate", SCENES / "hertz_elastic.toml", "--json"])
     assert code == 0
     obj = json.loads(out)
     drop = obj["drops"][0]
@@ -304,11 +294,9 @@ def test_cli_json_has_the_issue_keys(monkeypatch, capsys):
     assert drop["rebound_height_m"] == pytest.approx(drop["drop_height_m"], rel=1e-8)
 
 
-def test_cli_out_single_drop_writes_time_series_and_plot(tmp_path, monkeypatch, capsys):
+def test_cli_out_single_drop_writes_time_series_and_plot(run_rebound, tmp_path, monkeypatch, capsys):
     out = tmp_path / "run"
-    code, text, err = run_cli(
-        ["simulate", SCENES / "single_drop_dynamics.toml", "--out", out, "--no-progress"], monkeypatch, capsys
-    )
+    code, text, err = run_rebound(["simulate", SCENES / "single_drop_dynamics.toml", "--out", out, "--no-progress"])
     assert code == 0, err
     names = {p.name for p in out.iterdir()}
     assert {"drops.csv", "timeseries.csv", "timeseries.png", "timeseries.svg", "scene.toml"} <= names
@@ -318,9 +306,9 @@ def test_cli_out_single_drop_writes_time_series_and_plot(tmp_path, monkeypatch, 
     assert phases == {"loading", "pinned", "receding"}
     assert "wrote" in text
     # A non-empty --out is refused without --force (before simulating), replaced with it.
-    code, _, err = run_cli(["simulate", SCENES / "hertz_elastic.toml", "--out", out], monkeypatch, capsys)
+    code, _, err = run_rebound(["simulate", SCENES / "hertz_elastic.toml", "--out", out])
     assert code == 2 and "--force" in err and len(err.strip().splitlines()) == 1
-    code, _, _ = run_cli(["simulate", SCENES / "hertz_elastic.toml", "--out", out, "--force"], monkeypatch, capsys)
+    code, _, _ = run_rebound(["simulate", SCENES / "hertz_elastic.toml", "--out", out, "--force"])
     assert code == 0 and not (out / "timeseries.csv").exists()
 
 
@@ -341,7 +329,7 @@ def test_simulation_json_is_columnar_and_round_trips(paper, tmp_path):
     assert [c["indenter"] for c in obj["critical_heights"]] == paper.critical.indenter
 
 
-def test_simulation_json_nan_is_null_and_sample_is_what_simulate_writes(tmp_path, monkeypatch, capsys):
+def test_simulation_json_nan_is_null_and_sample_is_what_simulate_writes(run_rebound, tmp_path, monkeypatch, capsys):
     s = scene([{"name": "ball3", "surface": "clean", "drop_heights_mm": [30, 300]}], fidelity="dynamics")
     from reboundfit.run.simulate import simulation_json
 
@@ -351,9 +339,7 @@ def test_simulation_json_nan_is_null_and_sample_is_what_simulate_writes(tmp_path
     sample = SCENES.parent / "synthetic_paper_campaign"
     out = tmp_path / "campaign"
     monkeypatch.chdir(SCENES.parents[1])
-    code, _, err = run_cli(
-        ["simulate", "sample_data/scenes/paper_campaign.toml", "--out", out, "--no-progress"], monkeypatch, capsys
-    )
+    code, _, err = run_rebound(["simulate", "sample_data/scenes/paper_campaign.toml", "--out", out, "--no-progress"])
     assert code == 0, err
     for name in ("drops.csv", "critical_heights.csv", "simulation.json"):
         assert (out / name).read_bytes() == (sample / name).read_bytes(), name
