@@ -22,7 +22,7 @@ lack of fit 2/200 on the paper-rubber control, 1/200 on case 4's null and 1/200 
 control and on case 3's null, 0 elsewhere; alpha0_inconsistent and unit_suspect 0 everywhere;
 stuck_and_bounced 0 on every real_like kind and 156/200 on the simulated scene (its sticking threshold
 scatters by 3 %, so pairs near h_c split: a fact of the data, not a false alarm).  The README's table
-"Replicates and adequacy" holds the same numbers; the small seeded subset is ``tests/test_replicates.py``.
+"Replicates and adequacy" holds the same numbers; the small seeded subset is ``tests/test_fitting_replicates.py``.
 """
 
 from __future__ import annotations

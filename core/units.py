@@ -3,7 +3,7 @@
 The single table of parameter names, symbols and SI units, and unit suffixes.
 
 Every model and every report in reboundfit names its parameters from
-:data:`PARAMETERS`; ``tests/test_parameter_table.py`` walks all of them and checks
+:data:`PARAMETERS`; ``tests/test_units.py`` walks all of them and checks
 them against this table (in the manner of nanite's model registry).
 """
 

@@ -8,7 +8,7 @@ models: the equations stay pure, this module binds them to
 Registry of the closed-form models: each declares its parameters and their units.
 
 In the manner of nanite's model registry: every model names the parameters it
-takes with their SI units, and ``tests/test_parameter_table.py`` checks each
+takes with their SI units, and ``tests/test_units.py`` checks each
 declaration against the single table :data:`reboundfit.units.PARAMETERS`.
 """
 

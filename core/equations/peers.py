@@ -21,7 +21,7 @@ Conventions (the thing to check when comparing with other codes)
   ``P_c = 1.5 π w R``) from the snap-in at δ = 0 down to the fixed-grip snap-off at
   ``a = a0/36^(1/3)`` gives the lost work ``W_s = 7.0922 (w⁵R⁴/E*²)^(1/3)`` -- Thornton & Ning's
   7.09 -- and ``(1/2) M v_s² = W_s`` with ``M = (4/3)πR³ρ`` gives ``(2·7.0922/(4π/3))^(1/2)
-  = 1.8401``, their 1.84.  ``tests/test_peers_viscoelastic.py`` repeats the integration.
+  = 1.8401``, their 1.84.  ``tests/test_equations_viscoelastic.py`` repeats the integration.
   With Γ = γ (half of w) both constants would be off by 2^(5/3) and 2^(5/6).
 * **E* = E/(1 − ν²).** Thornton & Ning's ``1/E* = (1 − ν1²)/E1 + (1 − ν2²)/E2``; the steel
   indenter is rigid beside rubber, so ``E* = E/(1 − ν²)`` (= 3K/4 with the paper's K).

@@ -41,7 +41,7 @@ exact series ``e = 1 + Σ h_k x^k``.  The [1/4] approximant implemented here,
 
 was NOT read in the paper's printed text (not reachable here): the coefficients are those of a
 public script (``getA.py``, computing A "according to a [1/4] pade approximant (see PRE 84
-021302 (2011))").  They are checked three ways, in ``tests/test_peers_viscoelastic.py``:
+021302 (2011))").  They are checked three ways, in ``tests/test_equations_viscoelastic.py``:
 their Taylor series is ``1 − b2 x² + (a1 b2 − b3) x³ + …`` with ``b2`` = C1 = 1.15344 of
 Schwager & Pöschel (1998) / Ramírez et al. (1999) (closed form :data:`C1`), a vanishing x³ term
 (0.577978 − 0.577977) and an x⁴ term 0.79827 = (3/5)C1² = C2; and the integrated equation of

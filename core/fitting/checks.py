@@ -455,7 +455,7 @@ def lack_of_fit(
     spread of the model within one group (heights within the resolution) is not counted as scatter.
     F = (SS_lof/(c − p))/(SS_pe/(N − c)) does not depend on the overall scale of σ (an estimated σ_abs,
     σ_rel are fine), only on the relative weights.  Measured on simulated correct-model campaigns of the
-    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_adequacy.py):
+    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_fitting_checks.py):
     p < 0.05 in 5.1 % of 2000, p < 10⁻³ in 0.1 %.
 
     Parameters

@@ -133,7 +133,7 @@ def test_hard_case_duplicate_rows():
     once = fit_joint(build(rows, crit), intervals="covariance", **MATERIAL)
     twice = fit_joint(build(rows + rows, crit), intervals="covariance", **MATERIAL)
     d = clean_dict(twice)
-    # Duplicates are the reader's to report (once, see test_report); the joint fit does not repeat it.
+    # Duplicates are the reader's to report (once, see test_report_documents); the joint fit does not repeat it.
     assert not any("duplicate" in w["message"] for w in d["warnings"])
     assert twice.value("alpha0") == pytest.approx(once.value("alpha0"), abs=3 * once.stderr("alpha0"))
     # the talc block is doubled, so alpha0 narrows by about sqrt(2)
