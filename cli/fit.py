@@ -36,7 +36,7 @@ def fit_folders(
     plots: bool,
     settings: FitSettings,
     show: bool = True,
-    formats: str | None = None,
+    formats: str = "png",
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
@@ -279,6 +279,7 @@ def fit_cmd(
     if notebook:
         from reboundfit.outputs import check_output_dir
 
+        assert out is not None  # --notebook needs --out (above)
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
@@ -295,6 +296,7 @@ def fit_cmd(
                 settings=settings,
             )
             if notebook:  # run_fit writes no notebook: the write step does (an output, not a fit setting)
+                assert out is not None
                 result.write(out, force=force, plots=not no_plots, formats=figures, stage=stages, notebook=True)
         except NothingFitted as exc:
             raise fail(str(exc), code=EXIT_NOTHING_FITTED) from None

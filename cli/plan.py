@@ -6,7 +6,9 @@
 from __future__ import annotations
 
 import time
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -252,7 +254,8 @@ def watch_cmd(
         local,
     )
     paths = [drops] + ([crit] if crit is not None else [])
-    rounds, seen, theta, shown = [], None, None, set()
+    rounds: list[Any] = []
+    seen, theta, shown = None, None, set()
     try:
         while True:
             stamp = tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in paths)
@@ -270,7 +273,7 @@ def watch_cmd(
                 theta, rounds = r.theta, [*rounds, r]
                 print_warnings(f"{w['code']}: {w['message']}" for w in r.warnings if w["code"] not in shown)
                 shown |= {w["code"] for w in r.warnings}
-                write_atomic(png, lambda tmp, c=campaign, rs=rounds: draw_watch(c, rs, tmp), force=True)
+                write_atomic(png, partial(draw_watch, campaign, rounds), force=True)
                 typer.echo(format_round(r, req.targets) + f"\n  (figure: {png})\n")
                 if r.done or once:
                     return

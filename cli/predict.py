@@ -57,7 +57,7 @@ def resolve_parameters(
     params_file: Path | None,
     young_modulus: float | None,
     poisson: float | None,
-    given: dict[str, float] | None = None,
+    given: dict[str, float | None] | None = None,
     assume_paper: bool = False,
 ):
     """Return the parameter set.
@@ -67,13 +67,13 @@ def resolve_parameters(
     """
     from reboundfit.params import PAPER, load_parameters_filled
 
-    given = {nm: x for nm, x in (given or {}).items() if x is not None}
+    known: dict[str, float] = {nm: x for nm, x in (given or {}).items() if x is not None}
     notes: list[str] = []
     if params_file is None:
-        params = PAPER.with_(**given) if given else PAPER
-        notes = [f"{nm} = {x:.4g} is given, in place of the paper's" for nm, x in given.items()]
+        params = PAPER.with_(**known) if known else PAPER
+        notes = [f"{nm} = {x:.4g} is given, in place of the paper's" for nm, x in known.items()]
     else:
-        params, notes = load_parameters_filled(params_file, given, assume_paper=assume_paper, how=FILL_HOW)
+        params, notes = load_parameters_filled(params_file, known, assume_paper=assume_paper, how=FILL_HOW)
     changes = {}
     if young_modulus is not None:
         changes["young_modulus"] = young_modulus

@@ -89,8 +89,9 @@ def fit(
     if progress is not None and not callable(progress):
         raise InputError(f"fit(): progress must be callable or None, got {type(progress).__name__}")
     sources = as_sources(_as_list(drops), "drops") + as_sources(_as_list(critical), "critical")
-    notes: list[Diagnostic | str] = []
-    campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density)
+    read_notes: list[Diagnostic] = []
+    campaign = read_campaign(sources, warnings=read_notes, ball_density=resolved.ball_density)
+    notes: list[Diagnostic | str] = list(read_notes)
     names = [s.name if isinstance(s, CsvText) else str(s) for s in sources]
     return run_fit(campaign, None, settings=resolved, progress=progress, warnings=notes, files=names)
 

@@ -81,7 +81,7 @@ def _table_number(what: str, number: object, top: int) -> int:
     if isinstance(number, bool) or type(number).__name__ in ("bool", "bool_"):
         raise DomainError(what, f"must be a number 1-{top}, got the boolean {number!r}")
     try:
-        k = operator.index(number)  # int, numpy integers; refuses floats and strings
+        k = operator.index(number)  # type: ignore[arg-type]  # int, numpy integers; refuses floats and strings
     except TypeError:
         raise DomainError(what, f"Table I has {what}s 1-{top}: give a whole number, got {number!r}") from None
     if not 1 <= k <= top:

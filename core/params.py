@@ -268,7 +268,8 @@ def report_gaps(data: Any) -> dict[str, str]:
     """
     if not isinstance(data, dict) or "joint_fit" not in data:
         return {}
-    reasons = data.get("null_reasons") if isinstance(data.get("null_reasons"), dict) else {}
+    raw = data.get("null_reasons")
+    reasons: dict[str, Any] = raw if isinstance(raw, dict) else {}
     return {nm: str(reasons.get(nm) or "not determined by the fit") for nm in FIT_DETERMINES if data.get(nm) is None}
 
 

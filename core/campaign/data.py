@@ -323,7 +323,7 @@ class ErrorModel:
         a, r = (self.talc_sigma_abs, self.talc_sigma_rel) if talc else (self.rebound_abs, self.rebound_rel)
         return np.sqrt(a * a + (r * h) ** 2)
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         """JSON-ready dict of the resolved standard deviations (SI)."""
         return {
             "rebound_abs_m": self.rebound_abs,

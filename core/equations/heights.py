@@ -51,7 +51,7 @@ def log_a_coefficient(
     nn = v.exponent_n(n)
     kwv = v.positive("kw", kw)
     c = v.positive("hertz_constant", hertz_constant)
-    return (
+    out: v.FloatArray = (
         nn * (np.log(2.0 / c) + 0.2 * np.log(225.0 / 256.0))
         + (2.0 - nn) / 5.0 * np.log(2.5)
         + (4.0 + 3.0 * nn) / 5.0 * np.log(r)
@@ -59,6 +59,7 @@ def log_a_coefficient(
         + np.log(np.pi)
         + np.log(kwv)
     )
+    return out
 
 
 def log_b_coefficient(
@@ -248,7 +249,7 @@ def gamma_from_critical_height(
     hc = v.positive("critical_height", critical_height)
     m = v.positive("mass", mass)
     a0 = v.resilience(alpha0)
-    b = np.asarray(beta_from_n(n))
+    b = np.asarray(beta_from_n(n), dtype=np.float64)
     return v.scalar_or_array(a0 * m * g * np.exp((1.0 - b) * np.log(hc)))
 
 
@@ -373,11 +374,11 @@ def rebound_height_gamma(
     gam = v.positive("gamma", gamma)
     a0 = v.resilience(alpha0)
     b = np.asarray(beta_from_n(n))
-    return v.scalar_or_array(_rebound_from_log_gamma(h, m, np.log(gam), a0, b, g))
+    return v.scalar_or_array(_rebound_from_log_gamma(h, m, np.asarray(np.log(gam), dtype=np.float64), a0, b, g))
 
 
 def _rebound_from_log_gamma(
-    h: v.FloatArray, m: v.FloatArray, log_gamma_: ArrayLike, a0: v.FloatArray, beta: ArrayLike, g: float
+    h: v.FloatArray, m: v.FloatArray, log_gamma_: v.FloatArray, a0: v.FloatArray, beta: v.FloatArray, g: float
 ) -> v.FloatArray:
     """H' [m] of Eqs 20/23 from ln Γ; arguments already validated, 0 where the ball sticks."""
     # h'/(α0 h) = 1 − Γ h^(β−1)/(α0 M g): evaluate the ratio in log space.
@@ -407,7 +408,7 @@ def alpha0_power_law(
     """
     h = v.positive("drop_height", drop_height)
     vr = float(v.positive("v_ref", v_ref))
-    return np.asarray(alpha0, dtype=float) * (np.sqrt(2.0 * g * h) / vr) ** float(m)
+    return np.asarray(np.asarray(alpha0, dtype=np.float64) * (np.sqrt(2.0 * g * h) / vr) ** float(m), dtype=np.float64)
 
 
 def critical_height_power_alpha0(

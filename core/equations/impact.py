@@ -35,7 +35,9 @@ def log_epsilon(
     k = v.positive("elastic_constant", elastic_constant)
     a0 = v.resilience(alpha0)
     gg = v.positive("g", g)
-    return 0.2 * (np.log(2.5) + np.log(m * gg) + 0.5 * np.log(a0) + 2.0 * np.log(r) - np.log(k))
+    return np.asarray(
+        0.2 * (np.log(2.5) + np.log(m * gg) + 0.5 * np.log(a0) + 2.0 * np.log(r) - np.log(k)), dtype=np.float64
+    )
 
 
 def epsilon(
@@ -77,10 +79,11 @@ def theta(alpha0: ArrayLike, hertz_constant: float = HERTZ_CONSTANT_PAPER) -> fl
 
 def log_theta(
     alpha0: ArrayLike,
-    hertz_constant: float,
+    hertz_constant: ArrayLike,
 ) -> v.FloatArray:
     """Natural log of θ (Eq 11); arguments already validated."""
-    return np.log(hertz_constant / 2.0) + 0.2 * np.log(256.0 / 225.0) - 0.2 * np.log(alpha0)
+    c = np.asarray(hertz_constant, dtype=np.float64)
+    return np.asarray(np.log(c / 2.0) + 0.2 * np.log(256.0 / 225.0) - 0.2 * np.log(alpha0), dtype=np.float64)
 
 
 def max_contact_radius(
@@ -154,7 +157,7 @@ def log_speed_coefficient(
     a0 = v.resilience(alpha0)
     c = v.positive("hertz_constant", hertz_constant)
     le = log_epsilon(mass, r, elastic_constant, a0, g)
-    return np.log(r) + 0.5 * np.log(2.0 * g) - le - log_theta(a0, c)
+    return np.asarray(np.log(r) + 0.5 * np.log(2.0 * g) - le - log_theta(a0, c), dtype=np.float64)
 
 
 def log_mean_crack_speed(
@@ -218,7 +221,7 @@ def log_gamma(
     kwv = v.positive("kw", kw)
     log_speed_coef = log_speed_coefficient(mass, radius, elastic_constant, alpha0, g, hertz_constant)
     le = log_epsilon(mass, radius, elastic_constant, alpha0, g)
-    return np.log(np.pi) + 2.0 * le + np.log(kwv) + nn * log_speed_coef
+    return np.asarray(np.log(np.pi) + 2.0 * le + np.log(kwv) + nn * log_speed_coef, dtype=np.float64)
 
 
 def drag_work(

@@ -155,4 +155,5 @@ def default_height_grid(critical: float, num: int = 25) -> v.FloatArray:
     hc = float(v.positive("critical_height", critical))
     grid = np.sort(np.append(np.geomspace(0.5 * hc, 30.0 * hc, num), hc))
     # np.unique would import numpy.ma (~7 ms of `rebound predict`); adjacent duplicates are all there can be.
-    return grid[np.r_[True, grid[1:] != grid[:-1]]]
+    out: v.FloatArray = grid[np.r_[True, grid[1:] != grid[:-1]]]
+    return out

@@ -236,10 +236,10 @@ def integrate_reduced(x2: float, rtol: float = 1e-10) -> Collision:
         return [du, -math.sqrt(max(u, 0.0)) * (u + xx * du)]
 
     def force_zero(_s: float, y: v.FloatArray) -> float:
-        return y[0] + xx * y[1]
+        return float(y[0] + xx * y[1])
 
     def turning(_s: float, y: v.FloatArray) -> float:
-        return y[1]
+        return float(y[1])
 
     force_zero.terminal = True  # type: ignore[attr-defined]
     force_zero.direction = -1  # type: ignore[attr-defined]

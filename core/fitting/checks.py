@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,7 +65,7 @@ class Untested:
     test: str
     reason: str
 
-    def __bool__(self) -> bool:
+    def __bool__(self) -> Literal[False]:
         return False
 
 
@@ -221,6 +222,9 @@ class PureError:
         Groups with ≥ 2 rows, and their rows.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     sigma_abs: float | None
     sigma_abs_stderr: float | None
     sigma_rel: float | None
@@ -245,7 +249,11 @@ def _within(g: IntArray, y: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
     mean = np.bincount(inv, weights=ys) / cnt
     ss = np.bincount(inv, weights=(ys - mean[inv]) ** 2)
     keep = cnt >= 2
-    return (cnt[keep] - 1).astype(float), mean[keep], ss[keep]
+    return (
+        (cnt[keep] - 1).astype(np.float64),
+        np.asarray(mean[keep], dtype=np.float64),
+        np.asarray(ss[keep], dtype=np.float64),
+    )
 
 
 def pure_error(
@@ -418,6 +426,9 @@ class LackOfFit:
         Rows tested, replicate groups among them.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     f: float
     p: float
     ss_lof: float
@@ -538,6 +549,9 @@ class RateTrend:
     n_rows, n_indenters
         Talc drops and indenters (intercepts) in the fit.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     slope: float
     stderr: float
@@ -676,6 +690,9 @@ class TalcConsistency:
     worst
         Indenter farthest from the common α0, in its own stderr.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     per_indenter: tuple[IndenterAlpha0, ...]
     alpha0: float

@@ -341,8 +341,8 @@ def data_warnings(c: Campaign, inv: Inventory, log: DiagnosticLog) -> None:
             "name (ball3, or a size such as d4mm)",
         )
     stuck_rows = rows_by_name(d.indenter, inv.stuck_only)
-    for nm, rows in zip(inv.stuck_only, stuck_rows, strict=True):
-        hmax = float(np.max(d.drop_height[rows][d.surface[rows] == "clean"]))
+    for nm, idx in zip(inv.stuck_only, stuck_rows, strict=True):
+        hmax = float(np.max(d.drop_height[idx][d.surface[idx] == "clean"]))
         log.add(
             "input_note",
             f"every clean drop of {nm} stuck: its data only say h_c > {hmax * 1e3:.4g} mm "
@@ -906,6 +906,7 @@ def sandwich_covariance(prob: Problem, theta: np.ndarray, est: np.ndarray) -> np
     was 1.37× the scatter of n, HC2's 0.81× (so the model-based stderr, 0.96×, is kept).
     """
     r, jac = prob.evaluate(theta[None, :])
+    assert jac is not None  # the Jacobian was asked for
     j = jac[0][:, est]
     r = r[0]
     if j.size == 0 or not np.all(np.isfinite(j)) or not np.all(np.isfinite(r)):
@@ -1126,11 +1127,13 @@ def _at_sigma(
             lm_conv = bool(pre.converged[0])
     est = None
     if estimating:
+        assert settings is not None  # estimating says so
         prob, theta, err, est = fit_errors(prob, theta, vary, lo, hi, settings, err, log, max_iter=max_iter)
         pre = solve(prob, theta[None, :], vary, lo, hi, max_iter=max_iter)
         ib = 0
         theta = pre.theta[0].copy()
         lm_conv = bool(pre.converged[0])
+    assert pre is not None  # a warm start is refitted by the reweighting or the σ estimate
     return _AtSigma(prob, theta, float(pre.objective[ib]), lm_conv, err, est)
 
 
@@ -1186,7 +1189,7 @@ def uncertainty(
         ee = sol.errors
         if cov is not None and ee is not None and ee.estimated.any():
             cov_t, cov_log = full_covariance(prob, theta, est, ee, nu)
-            if cov_t is None:
+            if cov_t is None or cov_log is None:
                 log.add(
                     "fit_note",
                     "the Hessian over the physics and the error model is not positive definite: the stderr "
@@ -1318,7 +1321,7 @@ def _profile_all(
             prob,
             u.theta,
             s_min,
-            j,
+            int(j),
             vary,
             lower,
             upper,
@@ -1633,7 +1636,7 @@ def per_indenter(
         if lhc is not None and nm in idx_of:
             i = idx_of[nm]
             hc = math.exp(lhc[i])
-            if eidx.size and np.all(np.isfinite(sub)):
+            if dlhc is not None and eidx.size and np.all(np.isfinite(sub)):
                 gvec = dlhc[i, eidx]
                 var = float(gvec @ sub @ gvec)
                 se_hc = hc * math.sqrt(var) if var >= 0 else None
@@ -2162,8 +2165,8 @@ def _screen_outliers(
         return None
     st = sol.student_t
     if st is not None and nu != SCREEN_NU:
+        theta = st.theta
         st = None
-        theta = sol.student_t.theta
     nu = SCREEN_NU
     if st is None:
         ee = sol.errors
@@ -2306,7 +2309,7 @@ def user_options(
         for nm in d:
             if nm not in FIT_PARAMETERS:
                 raise ReboundError(f"--{what} {nm}: unknown parameter (one of {', '.join(FIT_PARAMETERS)})")
-    hold = {nm: float(fix[nm]) for nm in ("alpha0", "n", "kw") if nm in fix}
+    hold: dict[str, float] = {nm: float(fix[nm]) for nm in ("alpha0", "n", "kw") if nm in fix}
     for nm, val in hold.items():
         j = THETA_NAMES.index(nm)
         x = math.log(val) if j == 2 and val > 0 else val

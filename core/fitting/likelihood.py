@@ -59,6 +59,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Literal, overload
 
 import numpy as np
 
@@ -256,7 +257,7 @@ class CompactJacobian:
             for blk in self.blocks:
                 jb = jac[:, blk.rows, :]
                 if blk.a is not None:
-                    np.multiply(blk.a[:, :, None], np.take(d_all, blk.ind, axis=1), out=jb)
+                    np.multiply(blk.a[:, :, None], np.take(d_all, _rows(blk.ind), axis=1), out=jb)
                 if blk.b is not None:
                     jb[:, :, 1] += blk.b
                 if blk.c is not None:
@@ -265,10 +266,20 @@ class CompactJacobian:
                     jb[:, :, 3] += blk.e
         return jac
 
+    @overload
+    def normal_equations(
+        self, r: np.ndarray, w: np.ndarray | None = None, *, structured: Literal[False] = False
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @overload
+    def normal_equations(
+        self, r: np.ndarray, w: np.ndarray | None = None, *, structured: Literal[True]
+    ) -> tuple[np.ndarray, ArrowMatrix]: ...
+
     def normal_equations(
         self, r: np.ndarray, w: np.ndarray | None = None, *, structured: bool = False
     ) -> tuple[np.ndarray, np.ndarray | ArrowMatrix]:
-        """Gradient ``Jᵀ W r`` ``(B, P)`` and Gauss-Newton matrix ``Jᵀ W J`` ``(B, P, P)``.
+        """Return the gradient ``Jᵀ W r`` ``(B, P)`` and Gauss-Newton matrix ``Jᵀ W J`` ``(B, P, P)``.
 
         ``w`` are per-residual weights ``(B, N)`` (None: 1).  Sums over the rows of each indenter are
         taken first (over slices where its rows are consecutive, else ``bincount``), then multiplied by ``D``,
@@ -294,7 +305,7 @@ class CompactJacobian:
                     wa = blk.a if ww is None else ww * blk.a
                     for key, other in (("ar", rr), ("aa", blk.a), ("ab", blk.b), ("ac", blk.c)):
                         if other is not None:
-                            sums[key] += _per_indenter(wa * other, blk.ind, m, blk.segments)
+                            sums[key] += _per_indenter(wa * other, _rows(blk.ind), m, blk.segments)
                 for col, x in ((1, blk.b), (0, blk.c)):
                     if x is not None:
                         wx = x if ww is None else ww * x
@@ -333,11 +344,11 @@ class CompactJacobian:
                 ww = None if w is None else w[:, blk.rows]
                 if blk.a is not None:
                     wa = blk.a if ww is None else ww * blk.a
-                    g[:, 2:] += _per_indenter(wa * rr, blk.ind, m, blk.segments)
-                    ll += _per_indenter(wa * blk.a, blk.ind, m, blk.segments)
+                    g[:, 2:] += _per_indenter(wa * rr, _rows(blk.ind), m, blk.segments)
+                    ll += _per_indenter(wa * blk.a, _rows(blk.ind), m, blk.segments)
                     for col, other in ((1, blk.b), (0, blk.c)):
                         if other is not None:
-                            gl[:, col, :] += _per_indenter(wa * other, blk.ind, m, blk.segments)
+                            gl[:, col, :] += _per_indenter(wa * other, _rows(blk.ind), m, blk.segments)
                 for col, x in ((1, blk.b), (0, blk.c)):
                     if x is not None:
                         wx = x if ww is None else ww * x
@@ -473,12 +484,19 @@ def _add_m_column(
                 hess[:, 3, col] += cross
                 hess[:, col, 3] += cross
         if blk.a is not None:
-            sums["ae"] += _per_indenter(we * blk.a, blk.ind, m, blk.segments)
+            sums["ae"] += _per_indenter(we * blk.a, _rows(blk.ind), m, blk.segments)
 
 
 def _row_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``Σ_i x[b, i] y[b, i]`` per row ``(B,)``, without the product array."""
     return np.einsum("bn,bn->b", x, y)
+
+
+def _rows(ind: np.ndarray | None) -> np.ndarray:
+    """Return a block's indenter index, which every block with an ``a`` factor has."""
+    if ind is None:
+        raise AssertionError("a block with an indenter factor has an indenter index")
+    return ind
 
 
 def _per_indenter(

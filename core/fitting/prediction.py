@@ -111,7 +111,7 @@ class Prediction:
         return "<pre>" + html.escape("\n".join(prediction_lines(self))) + "</pre>"
 
     @property
-    def stuck(self) -> v.FloatArray:
+    def stuck(self) -> np.ndarray:
         """Boolean array: True where the ball sticks (h <= h_c)."""
         return self.drop_heights <= self.critical_height
 
@@ -218,7 +218,7 @@ def _theta(params: ParameterSet, names: tuple[str, ...]) -> np.ndarray:
 
 
 def _with(params: ParameterSet, names: tuple[str, ...], x: np.ndarray) -> ParameterSet:
-    vals = {nm: (math.exp(val) if nm == "kw" else float(val)) for nm, val in zip(names, x, strict=True)}
+    vals: dict[str, Any] = {nm: (math.exp(val) if nm == "kw" else float(val)) for nm, val in zip(names, x, strict=True)}
     return replace(params, **vals)
 
 

@@ -401,10 +401,16 @@ def _kw(
     else:
         scatter = float(kws.std(ddof=1) / math.sqrt(kws.size)) if kws.size > 1 else None
         # α0 is common to every indenter: ln kw moves by (8−n)/10 · δα0/α0 (Eq 17's B), which the scatter misses.
-        from_a0 = None if alpha0.stderr is None else float(kws.mean()) * (8.0 - n0) / 10.0 * alpha0.stderr / a0
+        from_a0 = (
+            None if alpha0.stderr is None or a0 is None else float(kws.mean()) * (8.0 - n0) / 10.0 * alpha0.stderr / a0
+        )
         if brackets:
             # Each bracketed h_c is uncertain by its bracket: ln kw moves by (6−3n)/10 · δ ln h_c (Eq 17).
-            var = sum((kw_by[nm][2] * (6.0 - 3.0 * n0) / 10.0 * _bracket_sigma(*brackets[nm])) ** 2 for nm in brackets)
+            var = 0.0
+            for nm in brackets:
+                kw_nm = kw_by[nm][2]
+                if kw_nm is not None:
+                    var += (kw_nm * (6.0 - 3.0 * n0) / 10.0 * _bracket_sigma(*brackets[nm])) ** 2
             from_br = math.sqrt(var) / kws.size
             scatter = from_br if scatter is None else math.hypot(scatter, from_br)
         parts = [x for x in (scatter, from_a0) if x is not None]
@@ -518,7 +524,7 @@ def _beta(
             beta = Estimate(fit[0], se_beta)
             icpt = Estimate(math.exp(fit[2]), None if se_licpt is None else math.exp(fit[2]) * se_licpt)
             spread = math.hypot(icpt.stderr or 0.0, alpha0.stderr or 0.0)
-            if spread > 0:
+            if spread > 0 and a0 is not None and icpt.value is not None:
                 # Eq 25's intercept is α0 itself: a clear disagreement says the clean bounces and the talc
                 # runs do not follow one model (or one rubber).
                 gap = (icpt.value - a0) / spread

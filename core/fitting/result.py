@@ -483,12 +483,12 @@ def lmfit_parameters(fit: JointFit) -> Any:
             params[nm].stderr = fit.stderr(nm)
     if fit.correlation is not None:
         c = fit.correlation
-        for i, a in enumerate(c.names):
-            if a in params and params[a].stderr is not None:
-                params[a].correl = {
-                    b: float(c.matrix[i][k])
-                    for k, b in enumerate(c.names)
-                    if b != a and b in params and params[b].stderr is not None
+        for i, pa in enumerate(c.names):
+            if pa in params and params[pa].stderr is not None:
+                params[pa].correl = {
+                    pb: float(c.matrix[i][k])
+                    for k, pb in enumerate(c.names)
+                    if pb != pa and pb in params and params[pb].stderr is not None
                 }
     return params
 
@@ -600,13 +600,19 @@ class FitResult:
 
     def joint_parameter_set(self) -> ParameterSet | None:
         """Return the shared-model parameter set of the joint fit, if α0, n and ⟨k·w⟩ are all known."""
-        vals = {n: self.joint_parameter(n) for n in ("alpha0", "n", "kw")}
-        if any(x is None for x in vals.values()):
+        a0, n, kw = (self.joint_parameter(nm) for nm in ("alpha0", "n", "kw"))
+        if a0 is None or n is None or kw is None:
             return None
         try:
             return ParameterSet(
-                young_modulus=self.young_modulus, poisson=self.poisson, k=self.k, name="joint fit", **vals
-            )  # type: ignore[arg-type]
+                young_modulus=self.young_modulus,
+                poisson=self.poisson,
+                k=self.k,
+                name="joint fit",
+                alpha0=a0,
+                n=n,
+                kw=kw,
+            )
         except ReboundError:
             return None
 

@@ -94,6 +94,7 @@ def solve(
     if not vary.any() or r.shape[1] == 0:
         return SolveResult(theta, obj, np.isfinite(obj), 0)
     # The gradient and Gauss-Newton matrix of each row are kept, not its residuals and Jacobian.
+    assert cj is not None  # derivatives were asked for
     grad, gn = cj.normal_equations(r, wres_all, structured=True)
     eye = np.eye(npar)
     # A row whose state is not finite everywhere is "bad" (a masked column would carry its NaN).
@@ -151,6 +152,7 @@ def solve(
                 w = None if w is None else w[keep]
         r_new, cj_new = problem.evaluate_compact(trial)
         obj_new = weighted_ss(r_new, w)
+        assert cj_new is not None
         g_new, h_new = cj_new.normal_equations(r_new, w, structured=True)
         obj_new = np.where(np.isfinite(obj_new) & _finite_normal(g_new, h_new), obj_new, np.inf)
         del r_new, cj_new
@@ -199,6 +201,7 @@ def covariance(problem: Problem, theta: np.ndarray, vary: np.ndarray) -> tuple[n
     if not vary.any():
         return None, "no varied parameter"
     r, cj = problem.evaluate_compact(np.atleast_2d(theta))
+    assert cj is not None
     h = cj.normal_equations(r)[1][0][np.ix_(vary, vary)]
     if not np.all(np.isfinite(h)):
         return None, "the Jacobian is not finite"
@@ -229,6 +232,7 @@ def covariance_diagonal(problem: Problem, theta: np.ndarray, vary: np.ndarray) -
     if not vary.any():
         return None, "no varied parameter"
     r, cj = problem.evaluate_compact(np.atleast_2d(theta))
+    assert cj is not None
     arrow = cj.normal_equations(r, structured=True)[1]
     vg, vl = vary[:2], vary[2:]
     gg, gl, ll = arrow.gg[0][np.ix_(vg, vg)], arrow.gl[0][np.ix_(vg, vl)], arrow.ll[0][vl]

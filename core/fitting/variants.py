@@ -338,16 +338,16 @@ def _fit_one(
     ll = _log_likelihood(hp - mu, var)
     if log_param:
         value = math.exp(theta)
-        stderr, lo, hi = value * se, value * math.exp(-z * se), value * math.exp(z * se)
+        stderr, ci_lo, ci_hi = value * se, value * math.exp(-z * se), value * math.exp(z * se)
     else:
-        value, stderr, lo, hi = theta, se, theta - z * se, theta + z * se
+        value, stderr, ci_lo, ci_hi = theta, se, theta - z * se, theta + z * se
     at_bound = not (bounds[0] + 1e-9 < theta < bounds[1] - 1e-9)
     return ModelFit(
         name,
         value,
         stderr,
-        lo,
-        hi,
+        ci_lo,
+        ci_hi,
         math.exp(ln_sr),
         log_likelihood=ll,
         aic=2 * k - 2 * ll,

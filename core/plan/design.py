@@ -38,7 +38,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -494,7 +494,7 @@ def sensitivity(request: PlanRequest, design: Design, naive: Design) -> list[dic
 
 
 def _meets(se: dict[str, float | None], targets: dict[str, float]) -> bool:
-    return all(se[nm] is not None and se[nm] <= t for nm, t in targets.items())
+    return all((x := se[nm]) is not None and x <= t for nm, t in targets.items())
 
 
 def plan_campaign(
@@ -536,7 +536,7 @@ def plan_campaign(
             raise L.ReboundError(_singular_message(request))
         _refuse_undeterminable_n(request, se0, probe)
         # Information is additive: the errors scale like 1/sqrt(N) for a design of the same shape.
-        ratio = max((se0[nm] / t) ** 2 for nm, t in absolute.items())
+        ratio = max((cast(float, se0[nm]) / t) ** 2 for nm, t in absolute.items())  # all determinable (above)
         guess_n = max(MIN_DROPS, math.ceil(n0 * ratio))
         hi = min(guess_n, cap)
         design = optimise(request, hi, cand)
@@ -572,6 +572,7 @@ def plan_campaign(
         sensitivity=sensitivity(request, design, naive),
     )
     if absolute:
+        assert targets is not None  # the absolute targets came from them
         plan.target = {
             nm: {"value": targets[nm][0], "relative": targets[nm][1], "absolute": absolute[nm]} for nm in absolute
         }

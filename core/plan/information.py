@@ -241,8 +241,9 @@ def drop_information(
     theta = theta_of(params)[None, :]
     prob = build_problem(camp, params.elastic_constant, errors, "shared", names=order)
     prob = prob.reweighted(theta, errors)
-    _, jac = prob.evaluate(theta)
-    jac = jac[0]
+    _, jac_b = prob.evaluate(theta)
+    assert jac_b is not None  # the Jacobian was asked for
+    jac = jac_b[0]
     blocks = prob.residual_blocks()
     lhc, dlhc = prob.log_critical_heights(theta)
     lhc, dlhc = lhc[0], dlhc[0]

@@ -257,8 +257,8 @@ def _worst(expected: list[tuple[L.ParameterSet, np.ndarray]]) -> dict[str, float
     for p, info in expected:
         se = L.standard_errors(info, p)
         for nm in NAMES:
-            cur = out[nm]
-            out[nm] = None if se[nm] is None or cur is None else max(cur, se[nm])
+            cur, new = out[nm], se[nm]
+            out[nm] = None if new is None or cur is None else max(cur, new)
     return out
 
 
@@ -340,14 +340,14 @@ def next_drop(campaign: L.Campaign, request: NextRequest, start: np.ndarray | No
         )
     estimate = _estimate(fitted, request)
     stderr = {nm: fitted[nm][1] for nm in NAMES}
-    done = all(stderr[nm] is not None and stderr[nm] <= t for nm, t in request.targets.items())
+    done = all((x := stderr[nm]) is not None and x <= t for nm, t in request.targets.items())
     errors = _errors_of(fit, request)
     observed = _observed_info(fit, fitted)
     best, after, expected = choose(campaign, request, estimate, errors, observed, _shifts(fitted, estimate))
     exp_se = _worst(expected) if fit is not None else dict.fromkeys(NAMES)
     # done only when the fit's stderr and the expected (Fisher) one at the estimate both meet the
     # target: stopping on the fit's alone, whose probit information is noisy, undercovers (docstring)
-    done = done and all(exp_se[nm] is not None and exp_se[nm] <= t for nm, t in request.targets.items())
+    done = done and all((x := exp_se[nm]) is not None and x <= t for nm, t in request.targets.items())
     which, surface, height = candidate_grid(request)
     pred = L.standard_errors(after, estimate)
     if observed is None:  # not every parameter determined yet: no prediction for the undetermined
@@ -430,6 +430,7 @@ def run_loop(
         theta = r.theta
         if r.done or r.n_drops >= max_drops:
             return r, rounds
+        assert r.indenter is not None and r.surface is not None and r.drop_height is not None  # not done
         ind = table[r.indenter]
         rb = lab_round(truth, ind, r.surface, r.drop_height, lab_errors, seed * 1000 + r.n_drops)
         campaign = append_drop(campaign, ind, r.surface, r.drop_height, rb)
@@ -493,10 +494,11 @@ def format_round(r: NextDrop, targets: dict[str, float]) -> str:
         lines.append("done: every target is met; stop here")
     else:
         pred = ", ".join(f"{nm} {show(r.predicted_stderr[nm])}" for nm in targets)
-        short = [nm for nm, t in targets.items() if r.stderr[nm] is not None and r.stderr[nm] <= t]
+        short = [nm for nm, t in targets.items() if (x := r.stderr[nm]) is not None and x <= t]
         if short:
             exp = ", ".join(f"{nm} {show(r.expected_stderr[nm])}" for nm in short)
             lines.append(f"not done: the fit meets the target, the expected stderr of these drops does not ({exp})")
+        assert r.drop_height is not None  # a next drop unless done
         lines.append(f"next drop: {r.indenter} on {r.surface} from {r.drop_height * 1e3:.4g} mm")
         lines.append(f"  predicted stderr after it: {pred}")
     return "\n".join(lines)

@@ -149,6 +149,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             # null, not {"value": null}: load_parameters then falls back to the paper's value (and says so).
             out[name] = None
             continue
+        assert joint is not None  # p came from it
         out[name] = {
             "value": p.value,
             "stderr": p.stderr,
@@ -160,7 +161,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)
-        if p is not None:
+        if joint is not None and p is not None:
             out[name] = {**p.to_dict(), "source": "joint fit", "fitted": name in joint.fitted}
     out["null_reasons"] = null_reasons(joint)
     out["adhesion"] = None if joint is None or joint.adhesion is None else joint.adhesion.to_dict()
@@ -204,7 +205,7 @@ def null_reasons(joint: JointFit | None) -> dict[str, str]:
 
 def _joint_dict(joint: JointFit) -> dict[str, Any]:
     """Return the joint fit's dict, its residual list replaced by a pointer to ``residuals.csv``."""
-    out = replace(joint, residuals=[]).to_dict()
+    out = replace(joint, residuals=[]).to_dict()  # type: ignore[arg-type]  # to_dict only iterates it
     out["residuals"] = residuals_pointer(joint)
     return out
 

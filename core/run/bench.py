@@ -27,6 +27,7 @@ import statistics
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -70,7 +71,7 @@ def uncertainty_rows(quick: bool = False) -> list[dict[str, Any]]:
         and ``intervals`` are in SI (``kw`` in J m^-(2+n) s^n, ``w`` in J m^-2).
     """
     campaign = sample_like_campaign(seed=BENCH_SEED)
-    kwargs = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
+    kwargs: dict[str, Any] = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
     fit_joint(campaign, intervals="covariance", **kwargs)  # warm-up: lmfit and scipy imports
     repeats = 1 if quick else 5
     rows: list[dict[str, Any]] = []
@@ -246,9 +247,7 @@ def drop_rows(
         if progress:
             progress(f"{label}: closed form")
         batch = np.full(CLOSED_FORM_BATCH, h)
-        t_batch, out = _median_time(
-            lambda batch=batch: closed_form_rebound(b.params, b.indenter, batch), max(3, reps // 3)
-        )
+        t_batch, out = _median_time(partial(closed_form_rebound, b.params, b.indenter, batch), max(3, reps // 3))
         cf = float(out[0])
         add(
             _row(

@@ -235,7 +235,7 @@ def run_fit(
     warnings: Sequence[Diagnostic | str] = (),
     files: Sequence[str] | None = None,
     **options: Any,
-) -> FitResult:
+) -> FitReport:
     """Read, analyse and write a ``rebound fit`` report.
 
     Parameters
@@ -371,7 +371,10 @@ def _read(
     if isinstance(paths, Campaign):
         campaign, names = paths, list(files or [])
     else:
-        campaign, names = read_campaign(list(paths), warnings=notes, ball_density=ball_density), [str(p) for p in paths]
+        read_notes: list[Diagnostic] = []
+        campaign = read_campaign(list(paths), warnings=read_notes, ball_density=ball_density)
+        names = [str(p) for p in paths]
+        notes += read_notes
     notes += [d for d in (young_modulus_diagnostic(E),) if d is not None]
     return campaign, names, notes
 
@@ -412,7 +415,7 @@ def _procedure(
             n_assumed = float(n_assumed)
         except ValueError:
             raise ReboundError(f"--procedure-n must be a number or 'auto', got {n_assumed!r}") from None
-    first = paper_procedure(campaign, young_modulus=E, poisson=nu, k=k, n_assumed=PAPER_N if auto else n_assumed)
+    first = paper_procedure(campaign, young_modulus=E, poisson=nu, k=k, n_assumed=PAPER_N if auto else float(n_assumed))
     if not auto:
         return first
     n_psi = first.n_from_psi.value

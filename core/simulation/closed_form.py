@@ -124,6 +124,8 @@ def eq17_critical_height(scene: Scene, run: Run, hertz_constant: float | None = 
     if a is None or not run.adhesive:
         raise DomainError("h_c", f"{run.indenter.name}: no critical height without adhesion")
     a0 = scene.rubber.alpha0 if "bulk_loss" in run.effects else 1.0
+    if a0 is None:
+        raise DomainError("alpha0", f"{run.indenter.name}: bulk_loss needs the rubber's alpha0")
     c = scene.hertz_constant if hertz_constant is None else hertz_constant
     b = viscoelastic_beta(scene, run)
     if b > 0.0:
@@ -206,9 +208,9 @@ def energy_balance_drops(
     h = np.asarray(drop_height, dtype=float)
     drag_on = None if vt2 is None else np.isfinite(vt2)  # vt2 = inf: this drop has no air drag
     h_eff = h
-    if drag_on is not None and drag_on.any():
+    if vt2 is not None and drag_on is not None and drag_on.any():
         h_eff = h.copy()
-        h_eff[drag_on] = np.asarray(fall_speed(h[drag_on], g, vt2[drag_on]), dtype=float) ** 2 / (2.0 * g)
+        h_eff[drag_on] = np.asarray(fall_speed(h[drag_on], g, vt2[drag_on]), dtype=np.float64) ** 2 / (2.0 * g)
     ke_in = mass * g * h_eff
     visc = None
     if beta is not None:
@@ -239,10 +241,10 @@ def energy_balance_drops(
     crack = np.where(stuck, 0.0, motor - ke_out)
     rebound_contact = ke_out / (mass * g)
     rebound = rebound_contact
-    if drag_on is not None and drag_on.any():
+    if vt2 is not None and drag_on is not None and drag_on.any():
         rebound = rebound_contact.copy()
         up = drag_on & (ke_out > 0)
-        rebound[up] = np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact[up]), g, vt2[up]), dtype=float)
+        rebound[up] = np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact[up]), g, vt2[up]), dtype=np.float64)
     energy = {
         "kinetic_in_J": ke_in,
         "kinetic_out_J": ke_out,
@@ -355,9 +357,9 @@ def synthetic_campaign(
     indenters: Sequence[str | Indenter] = tuple(CATALOG),
     *,
     clean_factors: Sequence[float] = DEFAULT_CLEAN_FACTORS,
-    clean_heights: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
+    clean_heights: Sequence[float] | np.ndarray | Mapping[str, Sequence[float]] | None = None,
     talc_indenters: Sequence[str | Indenter] = ("ball3", "ball6"),
-    talc_heights: Sequence[float] = DEFAULT_TALC_HEIGHTS,
+    talc_heights: Sequence[float] | np.ndarray = DEFAULT_TALC_HEIGHTS,
     measured_critical: bool | Sequence[str] = True,
     max_height: float = 2.0,
     repeats: int = 1,
@@ -417,6 +419,7 @@ def synthetic_campaign(
     crit_values: list[float] = []
     for i in ind:
         hc = indenter_critical_height(i, params)
+        given: Sequence[float] | np.ndarray | None
         if isinstance(clean_heights, Mapping):
             given = clean_heights.get(i.name)
         else:
