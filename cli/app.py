@@ -15,6 +15,7 @@ import shlex
 import sys
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -68,7 +69,7 @@ def sample_data_cmd(
     Example:
       rebound sample-data demo
       rebound fit demo/synthetic_paper_campaign/*.csv --out demo/report
-    """
+    """  # noqa: D301 (Click's \b is the backspace character)
     from reboundfit.sample import CAMPAIGN, copy_sample_data
 
     result = copy_sample_data(folder, force=force)
@@ -79,7 +80,7 @@ def sample_data_cmd(
 
 
 # Typer may vendor click; reach its exception classes through typer's public ones.
-_ClickException = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+_ClickException: Any = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 _UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
 
 app = typer.Typer(
@@ -154,7 +155,7 @@ def _root(
 
 
 def command_of(argv: list[str]) -> str | None:
-    """The command a command line names: its first argument that is not an option (``None``: none)."""
+    """Return the command a command line names: its first argument that is not an option (``None``: none)."""
     for arg in argv:
         if arg == "--":
             return None

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,7 +65,7 @@ class Untested:
     test: str
     reason: str
 
-    def __bool__(self) -> bool:
+    def __bool__(self) -> Literal[False]:
         return False
 
 
@@ -221,6 +222,9 @@ class PureError:
         Groups with ≥ 2 rows, and their rows.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     sigma_abs: float | None
     sigma_abs_stderr: float | None
     sigma_rel: float | None
@@ -245,7 +249,11 @@ def _within(g: IntArray, y: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
     mean = np.bincount(inv, weights=ys) / cnt
     ss = np.bincount(inv, weights=(ys - mean[inv]) ** 2)
     keep = cnt >= 2
-    return (cnt[keep] - 1).astype(float), mean[keep], ss[keep]
+    return (
+        (cnt[keep] - 1).astype(np.float64),
+        np.asarray(mean[keep], dtype=np.float64),
+        np.asarray(ss[keep], dtype=np.float64),
+    )
 
 
 def pure_error(
@@ -418,6 +426,9 @@ class LackOfFit:
         Rows tested, replicate groups among them.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     f: float
     p: float
     ss_lof: float
@@ -455,7 +466,7 @@ def lack_of_fit(
     spread of the model within one group (heights within the resolution) is not counted as scatter.
     F = (SS_lof/(c − p))/(SS_pe/(N − c)) does not depend on the overall scale of σ (an estimated σ_abs,
     σ_rel are fine), only on the relative weights.  Measured on simulated correct-model campaigns of the
-    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_adequacy.py):
+    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_fitting_checks.py):
     p < 0.05 in 5.1 % of 2000, p < 10⁻³ in 0.1 %.
 
     Parameters
@@ -538,6 +549,9 @@ class RateTrend:
     n_rows, n_indenters
         Talc drops and indenters (intercepts) in the fit.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     slope: float
     stderr: float
@@ -676,6 +690,9 @@ class TalcConsistency:
     worst
         Indenter farthest from the common α0, in its own stderr.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     per_indenter: tuple[IndenterAlpha0, ...]
     alpha0: float
@@ -1122,7 +1139,7 @@ CONFLICT_SIGMAS = 3.0
 
 
 def alpha0_conflict(procedure: ProcedureResult, joint: JointFit | None) -> Diagnostic | None:
-    """The joint fit's α0 against the talc runs' α0, more than 3σ apart.
+    """Return the joint fit's α0 against the talc runs' α0, more than 3σ apart.
 
     The combined σ is the root-sum-square of the two stderr: the joint fit also sees the talc
     drops, so the two are positively correlated and this σ is conservative (fewer false alarms).

@@ -111,7 +111,7 @@ class Prediction:
         return "<pre>" + html.escape("\n".join(prediction_lines(self))) + "</pre>"
 
     @property
-    def stuck(self) -> v.FloatArray:
+    def stuck(self) -> np.ndarray:
         """Boolean array: True where the ball sticks (h <= h_c)."""
         return self.drop_heights <= self.critical_height
 
@@ -136,8 +136,10 @@ class Prediction:
         )
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``--json`` object: SI units throughout; ``peers`` holds Thornton & Ning's threshold (the interval
-        is ``null`` without a covariance)."""
+        """Return the ``--json`` object: SI units throughout.
+
+        ``peers`` holds Thornton & Ning's threshold (the interval is ``null`` without a covariance).
+        """
         tn = self.thornton_ning
         return {
             "critical_height_m": self.critical_height,
@@ -180,7 +182,7 @@ class ParameterCovariance:
 
     @classmethod
     def from_report(cls, data: dict[str, Any], source: str = "<report>") -> ParameterCovariance | None:
-        """The ``"covariance"`` of a fit's ``report.json`` dict, or None when it has none."""
+        """Return the ``"covariance"`` of a fit's ``report.json`` dict, or None when it has none."""
         from reboundfit.diagnostics import InputError
 
         entry = data.get("covariance") if isinstance(data, dict) else None
@@ -203,7 +205,7 @@ class ParameterCovariance:
 
 
 def load_covariance(path) -> ParameterCovariance | None:
-    """The covariance of a fit's ``report.json`` (None for a parameter file without one)."""
+    """Return the covariance of a fit's ``report.json`` (None for a parameter file without one)."""
     from reboundfit.inputs import JSON_LIMIT, read_input_text
     from reboundfit.params import parse_json_text
 
@@ -216,7 +218,7 @@ def _theta(params: ParameterSet, names: tuple[str, ...]) -> np.ndarray:
 
 
 def _with(params: ParameterSet, names: tuple[str, ...], x: np.ndarray) -> ParameterSet:
-    vals = {nm: (math.exp(val) if nm == "kw" else float(val)) for nm, val in zip(names, x, strict=True)}
+    vals: dict[str, Any] = {nm: (math.exp(val) if nm == "kw" else float(val)) for nm, val in zip(names, x, strict=True)}
     return replace(params, **vals)
 
 
