@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import typer
@@ -122,7 +123,7 @@ def track_cmd(
         from reboundfit.report.figures.simulation import track_figure
 
         fig = track_figure(result, f"{track_file.name}: {ind.name} on {surface}, release {release}")
-        write_atomic(path, lambda tmp, fig=fig: save_figure(fig, tmp), force=force)
+        write_atomic(path, partial(save_figure, fig), force=force)
     print_warnings(result.log)
     if json_out:
         print_json({**result.to_dict(), "out": str(out), "figures": [str(p) for p, _ in figures]})

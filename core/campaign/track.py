@@ -318,8 +318,10 @@ def _rest_start(h: np.ndarray, sigma: float) -> int | None:
 
 
 def segment(t: np.ndarray, h: np.ndarray, sigma: float, guard: int) -> tuple[list[int], int | None, list[str], int]:
-    """Find the impact frames (lowest frame of each impact; the rest's first frame last if the ball comes to
-    rest), the rest's first frame, notes on what was cut, and the end of the frames to fit (exclusive).
+    """Find the impact frames, the rest's first frame, notes on what was cut, and the end of the frames to fit.
+
+    The impact frames are each impact's lowest frame, with the rest's first frame last if the ball comes to
+    rest; the end of the frames to fit is exclusive.
 
     Raises
     ------
@@ -474,8 +476,10 @@ def fit_track(t: np.ndarray, h: np.ndarray, lay: _Layout) -> tuple[np.ndarray, n
 
 
 def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Fit each flight's own curvature ``q_k`` [units/s²] and standard error (noise σ pooled), and the p-value
-    of their agreement (χ² of the ``q_k`` about their weighted mean, K − 1 degrees of freedom; 1 for one).
+    """Fit each flight's own curvature ``q_k`` [units/s²] and standard error, and the p-value of their agreement.
+
+    The noise σ is pooled. The agreement is the χ² of the ``q_k`` about their weighted mean, with K − 1
+    degrees of freedom (1 for one flight).
 
     A free parabola per flight; flights of fewer than 6 frames are left out (NaN).
     """

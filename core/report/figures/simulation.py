@@ -1,5 +1,8 @@
-"""Time-series figures: a single drop's contact history (``rebound simulate --out`` of a one-drop
-scene) and a video track with its fitted flights (``rebound track --png/--svg``)."""
+"""Time-series figures: a single drop's contact history, and a video track with its fitted flights.
+
+The contact history is that of ``rebound simulate --out`` on a one-drop scene; the track is that of
+``rebound track --png/--svg``.
+"""
 
 from __future__ import annotations
 
