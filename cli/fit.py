@@ -206,6 +206,12 @@ def fit_cmd(
     bound: list[str] = typer.Option(
         [], "--bound", metavar="NAME=LO:HI", help="Bound a fitted parameter; LO or HI may be empty (repeatable)."
     ),
+    condition: list[str] = typer.Option(
+        [],
+        "--condition",
+        metavar="KEY=VALUE",
+        help="A test condition for the reports, e.g. temperature_c=23, operator=AB (repeatable; as [conditions]).",
+    ),
     config: Path | None = typer.Option(
         None, "--config", help="A fit file (TOML) with these options; flags override it (report.json 'config')."
     ),
@@ -265,7 +271,7 @@ def fit_cmd(
         "ball_density": ball_density,
     }
     layers = [read_settings(config)] if config is not None else []
-    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))
+    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
@@ -311,5 +317,5 @@ def fit_cmd(
         more += ", report.ipynb, fit.toml" if notebook else ""
         typer.echo(
             f"\nreport written to {out}/ (report.md, report.html, report.json, parameters.csv, parameters.tex, "
-            f"indenters.csv{more})"
+            f"indenters.csv, heights.csv{more})"
         )

@@ -23,6 +23,13 @@ The TOML grammar (units as the CLI flags name them, converted to SI on reading):
     adhesion_level = 0.01         # p of the test against h' = alpha0 h
     ball_density = 7800.0         # kg/m^3, balls the CSV does not describe (optional)
 
+    [conditions]                  # the test conditions, carried into the reports (not fit settings)
+    temperature_c = 23.0          # [°C], in (-273.15, 1000)
+    humidity_percent = 50.0       # [%], in [0, 100]
+    thickness_mm = 12.5           # [mm], > 0
+    hardness = "40 IRHD"          # a string or a number; so are conditioning, instrument, operator, notes
+    lot = "B-17"                  # any other key (letters, digits, _) kept as given, a string or a number
+
     [parameters.n]                # alpha0, n, kw (SI), sigma_abs_mm [mm], sigma_rel [1]
     value = 0.55
     vary = false                  # held at value
@@ -66,6 +73,23 @@ PARAMETERS: dict[str, tuple[str, float]] = {
 _EDGE_PARAMETERS = {edge: (si, f) for si, (edge, f) in PARAMETERS.items()}
 #: Keys of a ``[parameters.NAME]`` table.
 PARAMETER_KEYS = ("value", "vary", "min", "max")
+#: The test conditions the standards ask for (ISO 4662, ASTM D7121); other keys are kept as given.
+CONDITION_KEYS = (
+    "temperature_c",
+    "humidity_percent",
+    "thickness_mm",
+    "hardness",
+    "conditioning",
+    "instrument",
+    "operator",
+    "notes",
+)
+#: The numeric conditions: name -> (low, high, low included, high included, what), the unit in the name.
+NUMERIC_CONDITIONS: dict[str, tuple[float, float, bool, bool, str]] = {
+    "temperature_c": (-273.15, 1000.0, False, False, "a temperature in °C"),
+    "humidity_percent": (0.0, 100.0, True, True, "a relative humidity in %"),
+    "thickness_mm": (0.0, math.inf, False, False, "a thickness in mm"),
+}
 
 
 class SettingsError(InputError):
@@ -161,6 +185,38 @@ def _optional_positive(where: str, x: Any) -> float | None:
     return None if x is None else _positive(where, x)
 
 
+def _condition(where: str, key: Any, x: Any) -> str | float | int:
+    """One test condition: a known numeric key in its domain (a float), any other a string or a number."""
+    import re
+
+    if not isinstance(key, str) or not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,63}", key):
+        raise SettingsError(f"{where}: a condition's name is letters, digits and _ (it names a column)")
+    if key in NUMERIC_CONDITIONS:
+        lo, hi, lo_in, hi_in, what = NUMERIC_CONDITIONS[key]
+        value = _number(where, x)
+        if not ((lo <= value if lo_in else lo < value) and (value <= hi if hi_in else value < hi)):
+            span = f"{'[' if lo_in else '('}{lo:g}, {hi:g}{']' if hi_in else ')'}"
+            raise SettingsError(f"{where}: must be {what} in {span}, got {x!r}")
+        return value
+    if isinstance(x, str):
+        if len(x) > 1000:
+            raise SettingsError(f"{where}: at most 1000 characters, got {len(x)}")
+        return x
+    if isinstance(x, int) and not isinstance(x, bool):
+        return x
+    if isinstance(x, float):
+        return _number(where, x)
+    raise SettingsError(f"{where}: must be a string or a number, got {x!r}")
+
+
+def _conditions(where: str, x: Any) -> dict[str, str | float | int]:
+    """The ``[conditions]`` table, checked (:func:`_condition` per key)."""
+    if not isinstance(x, Mapping):
+        raise SettingsError(f"{where}: must be a table of KEY = value, got {type(x).__name__}")
+    sep = " " if where.startswith("--") else "."  # --condition temperature_c, fit.toml: conditions.temperature_c
+    return {k: _condition(f"{where}{sep}{k}", k, v) for k, v in x.items()}
+
+
 @dataclass(frozen=True)
 class Key:
     """One top-level setting: its check (edge value -> SI value) and its help text (with the unit)."""
@@ -220,6 +276,9 @@ class FitSettings:
         p below which the likelihood-ratio test against h' = α0·h declares adhesion [1].
     ball_density
         Mean density of balls the CSV does not describe [kg m^-3] (for the unit checks), or None.
+    conditions
+        The test conditions ``{key: value}`` (:data:`CONDITION_KEYS` and any other), carried into the reports;
+        not fit settings.  The unit is in the key (``temperature_c`` [°C], ``thickness_mm`` [mm]).
     fix
         Held parameters ``{name: value}``: ``alpha0`` [1], ``n`` [1], ``kw`` [J m^-2 (m/s)^-n],
         ``sigma_abs`` [m], ``sigma_rel`` [1].
@@ -244,6 +303,7 @@ class FitSettings:
     ball_density: float | None = None
     fix: Mapping[str, float] = field(default_factory=dict)
     bounds: Mapping[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    conditions: Mapping[str, str | float | int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in KEYS:
@@ -259,21 +319,24 @@ class FitSettings:
                 )
         object.__setattr__(self, "fix", fix)
         object.__setattr__(self, "bounds", bounds)
+        object.__setattr__(self, "conditions", _conditions("conditions", self.conditions))
 
     @classmethod
     def layered(cls, *layers: Mapping[str, Any]) -> FitSettings:
         """Settings from checked partial layers (of :func:`parse_settings`), later ones winning.
 
-        ``fix`` and ``bounds`` merge parameter by parameter.
+        ``fix`` and ``bounds`` merge parameter by parameter, ``conditions`` key by key.
         """
         top: dict[str, Any] = {}
         fix: dict[str, float] = {}
         bounds: dict[str, tuple[float | None, float | None]] = {}
+        conditions: dict[str, str | float | int] = {}
         for layer in layers:
-            top |= {k: v for k, v in layer.items() if k not in ("fix", "bounds")}
+            top |= {k: v for k, v in layer.items() if k not in ("fix", "bounds", "conditions")}
             fix |= layer.get("fix", {})
             bounds |= layer.get("bounds", {})
-        return cls(**top, fix=fix, bounds=bounds)
+            conditions |= layer.get("conditions", {})
+        return cls(**top, fix=fix, bounds=bounds, conditions=conditions)
 
     @classmethod
     def read(cls, path: str | Path) -> FitSettings:
@@ -303,7 +366,8 @@ class FitSettings:
                     entry["max"] = _edge(name, hi)
             if entry:
                 params[edge] = entry
-        return {name: getattr(self, name) for name in KEYS} | {"parameters": params}
+        conditions = {"conditions": dict(self.conditions)} if self.conditions else {}
+        return {name: getattr(self, name) for name in KEYS} | {"parameters": params} | conditions
 
     def to_toml(self) -> str:
         """A fit file that reproduces these settings."""
@@ -358,6 +422,7 @@ def parse_settings(data: Mapping[str, Any], source: str, *, edge: bool = True, f
         Top-level keys of :data:`KEYS`; ``parameters`` (``{NAME: {value, vary, min, max}}``, the TOML
         form) and, in SI form, ``fix`` / ``bounds`` (``{name: value}``, ``{name: (low, high)}``),
         ``sigma_abs`` [m] and ``sigma_rel`` [1] (held σ).  Edge names use ``sigma_abs_mm`` [mm].
+        ``conditions`` (``{key: value}``, the ``[conditions]`` table) is the same everywhere.
     source
         Where the layer comes from, for messages (a file name, ``"command line"``, ``"fit()"``).
     edge
@@ -368,7 +433,8 @@ def parse_settings(data: Mapping[str, Any], source: str, *, edge: bool = True, f
     Returns
     -------
     dict
-        ``{key: SI value}`` for the keys given, plus ``fix`` and ``bounds`` (possibly empty).
+        ``{key: SI value}`` for the keys given, plus ``fix`` and ``bounds`` (possibly empty), and
+        ``conditions`` when given.
 
     Raises
     ------
@@ -382,6 +448,8 @@ def parse_settings(data: Mapping[str, Any], source: str, *, edge: bool = True, f
         where = "--" + key.replace("_", "-") if flags else f"{source}: {key}"
         if key == "parameters":
             _parameters_table(source, value, edge, fix, bounds)
+        elif key == "conditions":
+            out["conditions"] = _conditions("--condition" if flags else f"{source}: conditions", value)
         elif key in ("fix", "bounds") and not edge:
             if not isinstance(value, Mapping):
                 raise SettingsError(f"{where}: must be a dict {{name: value}}, got {type(value).__name__}")
@@ -402,6 +470,7 @@ def parse_settings(data: Mapping[str, Any], source: str, *, edge: bool = True, f
             out[key] = KEYS[key].check(where, value)
         else:
             known = [*KEYS, "parameters"] if edge else [*KEYS, "fix", "bounds", "sigma_abs", "sigma_rel"]
+            known.append("conditions")
             raise SettingsError(f"{where}: unknown setting (one of {', '.join(known)})")
     return out | {"fix": fix, "bounds": bounds}
 
@@ -462,11 +531,14 @@ def _toml_value(value: Any) -> str:
 
 
 def to_toml(config: Mapping[str, Any]) -> str:
-    """A fit file from a configuration in the TOML grammar (flat keys and ``[parameters.NAME]`` tables)."""
+    """A fit file from a configuration in the TOML grammar (flat keys, ``[parameters.NAME]`` and ``[conditions]``)."""
     # TOML has no null: a setting that is None (not given) is left out, which reads back as None.
+    tables = ("parameters", "conditions")
     lines = [
-        f"{key} = {_toml_value(value)}" for key, value in config.items() if key != "parameters" and value is not None
+        f"{key} = {_toml_value(value)}" for key, value in config.items() if key not in tables and value is not None
     ]
+    if config.get("conditions"):
+        lines += ["", "[conditions]"] + [f"{k} = {_toml_value(v)}" for k, v in config["conditions"].items()]
     for name, table in (config.get("parameters") or {}).items():
         lines += ["", f"[parameters.{name}]"] + [f"{k} = {_toml_value(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
@@ -483,13 +555,24 @@ def _flag_number(flag: str, text: str) -> float:
 
 
 def flag_layer(
-    flags: Mapping[str, Any], fix_items: list[str] | tuple[str, ...] = (), bound_items: list[str] | tuple[str, ...] = ()
+    flags: Mapping[str, Any],
+    fix_items: list[str] | tuple[str, ...] = (),
+    bound_items: list[str] | tuple[str, ...] = (),
+    condition_items: list[str] | tuple[str, ...] = (),
 ) -> dict[str, Any]:
     """One checked layer from command-line flags (``None``: not given).
 
     ``flags`` are top-level :data:`KEYS` and ``sigma_abs_mm`` / ``sigma_rel``; ``--fix NAME=VALUE`` and
-    ``--bound NAME=LO:HI`` items name parameters as the TOML does (``sigma_abs_mm`` in mm).
+    ``--bound NAME=LO:HI`` items name parameters as the TOML does (``sigma_abs_mm`` in mm);
+    ``--condition KEY=VALUE`` items are test conditions (a number for :data:`NUMERIC_CONDITIONS`, else text).
     """
+    conditions: dict[str, Any] = {}
+    for item in condition_items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SettingsError(f"--condition {item}: expected KEY=VALUE")
+        key = key.strip()
+        conditions[key] = _flag_number(f"--condition {key}", value) if key in NUMERIC_CONDITIONS else value.strip()
     parameters: dict[str, dict[str, Any]] = {}
     for item in fix_items:
         name, sep, value = item.partition("=")
@@ -511,7 +594,8 @@ def flag_layer(
         if hi.strip():
             entry["max"] = _flag_number(f"--bound {name}", hi)
     given = {k: v for k, v in flags.items() if v is not None}
-    return parse_settings(given | ({"parameters": parameters} if parameters else {}), "command line", flags=True)
+    given |= ({"parameters": parameters} if parameters else {}) | ({"conditions": conditions} if conditions else {})
+    return parse_settings(given, "command line", flags=True)
 
 
 def keyword_layer(options: Mapping[str, Any], source: str = "fit()") -> dict[str, Any]:

@@ -31,6 +31,8 @@ PARAMETERS: dict[str, ParameterInfo] = {
     p.name: p
     for p in (
         ParameterInfo("alpha0", "α0", "1", "bulk resilience h'/h on a non-adhesive (talc) surface"),
+        ParameterInfo("resilience_percent", "R", "%", "rebound resilience 100·α0 of ISO 4662 (Eqs 18, 22)"),
+        ParameterInfo("restitution", "e0", "1", "coefficient of restitution √α0 on talc (Eqs 18, 22)"),
         ParameterInfo("h_c", "h_c", "m", "critical drop height below which the ball sticks (Eq 17)"),
         ParameterInfo("kw", "⟨k·w⟩", KW_UNIT, "crack-drag prefactor times Dupré energy (Eq 17)"),
         ParameterInfo("w", "w", "J m^-2", "Dupré (thermodynamic) work of adhesion"),

@@ -183,6 +183,7 @@ def test_two_concurrent_runs_to_one_out_exactly_one_writes(tmp_path):
     assert len(err.strip().splitlines()) == 1 and err.startswith("error: ") and "Traceback" not in err
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [
         MANIFEST_NAME,
+        "heights.csv",
         "indenters.csv",
         "parameters.csv",
         "parameters.tex",

@@ -238,7 +238,7 @@ def test_parameters_tex_is_a_booktabs_table_rounded_as_report_md(report):
     body = tex[tex.index(r"\begin{tabular}{llll}") : tex.index(r"\end{tabular}")]
     assert body.count(r"\toprule") == body.count(r"\midrule") == body.count(r"\bottomrule") == 1
     rows = [ln for ln in body.splitlines() if ln.startswith("$")]
-    assert len(rows) == 6
+    assert len(rows) == len(JOINT_NAMES)  # α0, n, ⟨k·w⟩, w, β, ψ, R, e0
     for name, row in zip(JOINT_NAMES, rows, strict=True):
         b = rep[name]
         cells = [c.strip() for c in row.removesuffix("\\\\").split("&")]
@@ -267,7 +267,7 @@ def test_parameters_tex_marks_null_and_held_values(report):
     assert r"$0.5500$\textsuperscript{b}" in rows["$n$"] or r"$0.55$\textsuperscript{b}" in rows["$n$"]
     assert r"\textsuperscript{a}not determined by the data" in tex and r"\textsuperscript{b}held" in tex
     none = parameters_tex(replace(result, joint=None, joint_error="joint fit: 100% of h_c & more"))
-    assert none.count(r"---\textsuperscript{a}") == 6 and r"100\% of h\_c \& more" in none
+    assert none.count(r"---\textsuperscript{a}") == len(JOINT_NAMES) and r"100\% of h\_c \& more" in none
 
 
 # --- uvars -----------------------------------------------------------------------------------------------

@@ -182,3 +182,65 @@ def test_the_report_config_written_back_reproduces_the_settings(tmp_path):
     path.write_text(s.to_toml(), encoding="utf-8")
     assert FitSettings.read(path) == s
     assert read_settings(path)["fix"] == {"sigma_abs": pytest.approx(1.5e-3)}
+
+
+#: the test conditions: TOML, CLI, library keyword, expected
+CONDITION_CASE = (
+    '[conditions]\ntemperature_c = 23\nhumidity_percent = 45.5\nthickness_mm = 12.5\noperator = "A B"\nlot = 17',
+    [
+        "--condition",
+        "temperature_c=23",
+        "--condition",
+        "humidity_percent=45.5",
+        "--condition",
+        "thickness_mm=12.5",
+        "--condition",
+        "operator=A B",
+        "--condition",
+        "lot=17",
+    ],
+    {"conditions": {"temperature_c": 23, "humidity_percent": 45.5, "thickness_mm": 12.5, "operator": "A B", "lot": 17}},
+    {"temperature_c": 23.0, "humidity_percent": 45.5, "thickness_mm": 12.5, "operator": "A B"},
+)
+
+
+def test_conditions_through_every_entry_point(tmp_path, seen):
+    toml, cli, keywords, expected = CONDITION_CASE
+    for i, s in enumerate(_through_all_four(tmp_path, seen, toml, cli, keywords)):
+        assert {k: v for k, v in s.conditions.items() if k != "lot"} == expected
+        assert isinstance(s.conditions["temperature_c"], float)
+        assert s.conditions["lot"] == ("17" if i == 2 else 17)  # the command line gives text for other keys
+        assert s.fix == {} and all(getattr(s, k) == getattr(FitSettings(), k) for k in KEYS)
+
+
+@pytest.mark.parametrize(
+    ("toml", "cli", "words"),
+    [
+        ("[conditions]\ntemperature_c = -300", ["--condition", "temperature_c=-300"], "temperature_c: must be a temp"),
+        ("[conditions]\nhumidity_percent = 101", ["--condition", "humidity_percent=101"], "in \\[0, 100\\]"),
+        ("[conditions]\nthickness_mm = 0", ["--condition", "thickness_mm=0"], "thickness_mm: must be a thickness"),
+        ('[conditions]\ntemperature_c = "warm"', ["--condition", "temperature_c=warm"], "temperature_c"),
+        ("[conditions]\nx = [1, 2]", ["--condition", "x"], "x"),
+        ('[conditions]\n"bad key" = 1', ["--condition", "bad key=1"], "letters, digits and _"),
+    ],
+)
+def test_a_bad_condition_is_refused_everywhere(tmp_path, seen, toml, cli, words):
+    from reboundfit.cli.app import app, register_commands
+
+    register_commands(["fit"])
+    cfg = tmp_path / "fit.toml"
+    cfg.write_text(toml + "\n", encoding="utf-8")
+    with pytest.raises(SettingsError, match=words):
+        FitSettings.read(cfg)
+    r = CliRunner().invoke(app, ["fit", *SAMPLE, "--json", "--no-plots", *cli])
+    assert r.exit_code == 2 and "Traceback" not in r.output and "--condition" in r.output, r.output
+    assert not seen
+
+
+def test_conditions_layer_key_by_key_and_write_back(tmp_path):
+    a = FitSettings().replace(conditions={"temperature_c": 20.0, "operator": "AB"})
+    b = FitSettings.layered(a.as_layer(), {"conditions": {"temperature_c": 25.0}})
+    assert b.conditions == {"temperature_c": 25.0, "operator": "AB"}
+    path = tmp_path / "again.toml"
+    path.write_text(b.to_toml(), encoding="utf-8")
+    assert FitSettings.read(path) == b

@@ -19,6 +19,7 @@ from reboundfit.fitting.procedure import ProcedureResult
 from reboundfit.outputs import json_safe
 from reboundfit.params import ParameterSet
 from reboundfit.settings import FitSettings
+from reboundfit.units import PARAMETERS
 
 if TYPE_CHECKING:
     import lmfit
@@ -29,6 +30,8 @@ if TYPE_CHECKING:
 THETA_NAMES = ("alpha0", "n", "kw")
 #: Parameters reported by the joint fit, in report order.
 REPORTED = ("alpha0", "n", "kw", "w", "beta", "psi")
+#: The testers' numbers derived from α0 (ISO 4662, ASTM D7121): rebound resilience 100·α0 [%] and e0 = √α0 [1].
+TESTER_NAMES = ("resilience_percent", "restitution")
 
 
 @dataclass(frozen=True)
@@ -299,6 +302,45 @@ class BootstrapSummary:
     time_s: float
 
 
+def tester_parameters(alpha0: JointParameter) -> dict[str, JointParameter]:
+    """Derive the testers' resilience R = 100·α0 [%] and restitution e0 = √α0 [1] from α0.
+
+    Parameters
+    ----------
+    alpha0
+        The fitted bulk resilience α0 = h'/h on talc [1] (Eqs 18, 22).
+
+    Returns
+    -------
+    dict
+        ``{"resilience_percent", "restitution"}`` as :class:`JointParameter`: stderr by the delta method
+        (σ_R = 100·σ_α0, σ_e = σ_α0 / (2√α0)), the 95 % interval mapped from α0's (both maps increase);
+        None with α0's reason when α0 has no value, an interval end None where √ is undefined (α0 end < 0).
+    """
+    unit_r, unit_e = (PARAMETERS[nm].unit for nm in TESTER_NAMES)
+    a0 = alpha0.value
+    if a0 is None or not math.isfinite(a0) or a0 <= 0:
+        why = alpha0.reason or "underdetermined: α0 has no positive value"
+        return {
+            "resilience_percent": JointParameter(None, None, None, None, unit_r, why),
+            "restitution": JointParameter(None, None, None, None, unit_e, why),
+        }
+    se, lo, hi = alpha0.stderr, alpha0.ci_low, alpha0.ci_high
+
+    def root(x: float | None) -> float | None:
+        return None if x is None or not x >= 0 else math.sqrt(x)
+
+    def pct(x: float | None) -> float | None:
+        return None if x is None else 100.0 * x
+
+    return {
+        "resilience_percent": JointParameter(100.0 * a0, pct(se), pct(lo), pct(hi), unit_r),
+        "restitution": JointParameter(
+            math.sqrt(a0), None if se is None else se / (2.0 * math.sqrt(a0)), root(lo), root(hi), unit_e
+        ),
+    }
+
+
 @dataclass
 class JointFit:
     """Result of :func:`~reboundfit.fitting.joint.fit_joint` (SI).
@@ -376,6 +418,8 @@ class JointFit:
     def __post_init__(self) -> None:
         if not isinstance(self.residuals, Residuals):  # a list of Residual, as before the columns
             self.residuals = Residuals.from_rows(self.residuals)
+        if "alpha0" in self.parameters:
+            self.parameters = {**self.parameters, **tester_parameters(self.parameters["alpha0"])}
 
     def value(self, name: str) -> float | None:
         """Fitted value of ``name`` (alpha0, n, kw, w, beta, psi), or None."""

@@ -35,12 +35,18 @@ SUMMARY_COLUMNS: tuple[str, ...] = (
     "kw_stderr",
     "w",
     "w_stderr",
+    "resilience_percent",
+    "resilience_percent_stderr",
+    "restitution",
+    "restitution_stderr",
     "beta",
     "psi",
     "warnings",
     "error",
 )
-_WITH_STDERR = ("alpha0", "n", "kw", "w")
+_WITH_STDERR = ("alpha0", "n", "kw", "w", "resilience_percent", "restitution")
+#: Prefix of the columns of the test conditions (``[conditions]`` of each sample's fit.toml, ``--condition``).
+CONDITION_PREFIX = "condition_"
 
 
 def summary_row(sample: str, result: FitResult | None, error: str | None = None) -> dict[str, Any]:
@@ -57,21 +63,31 @@ def summary_row(sample: str, result: FitResult | None, error: str | None = None)
     for name in ("beta", "psi"):
         row[name] = params[name]["value"]
     row["warnings"] = len(all_warnings(result))
+    row |= {CONDITION_PREFIX + k: v for k, v in result.settings.conditions.items()}
     return row
 
 
+def summary_columns(rows: Sequence[dict[str, Any]]) -> tuple[str, ...]:
+    """:data:`SUMMARY_COLUMNS`, then every sample's ``condition_<key>`` in order of first appearance."""
+    extra = dict.fromkeys(k for r in rows for k in r if k.startswith(CONDITION_PREFIX))
+    return (*SUMMARY_COLUMNS, *extra)
+
+
 def write_summary_csv(rows: Sequence[dict[str, Any]], path: Path) -> Path:
-    """``summary.csv``: :data:`SUMMARY_COLUMNS`, one row per sample, floats at full precision."""
+    """``summary.csv``: :func:`summary_columns`, one row per sample, floats at full precision (empty: not
+    estimated, or a condition the sample does not give)."""
+    columns = summary_columns(rows)
     with Path(path).open("w", encoding="utf-8", newline="") as fh:
         w = csv.writer(fh, lineterminator="\n")
-        w.writerow(SUMMARY_COLUMNS)
-        w.writerows([csv_cell(r[c]) for c in SUMMARY_COLUMNS] for r in rows)
+        w.writerow(columns)
+        w.writerows([csv_cell(r.get(c)) for c in columns] for r in rows)
     return Path(path)
 
 
 def render_summary_md(rows: Sequence[dict[str, Any]], figure: str | None = None) -> str:
     """``summary.md``: the table for a person (names literal, links to each sample's report.md)."""
     failed = [r for r in rows if r["error"]]
+    conds = summary_columns(rows)[len(SUMMARY_COLUMNS) :]
     L = [
         "# Rebound batch summary",
         "",
@@ -79,19 +95,22 @@ def render_summary_md(rows: Sequence[dict[str, Any]], figure: str | None = None)
         + (f", {len(failed)} failed (see below)." if failed else ".")
         + " Values: the joint fit of each sample (SI); the full reports are in the sample folders.",
         "",
-        "| sample | α0 | n | ⟨k·w⟩ [J m^-(2+n) s^n] | w [J m^-2] | β | ψ | warnings |",
-        "|---|---|---|---|---|---|---|---:|",
+        "| sample | α0 | n | ⟨k·w⟩ [J m^-(2+n) s^n] | w [J m^-2] | R [%] | e0 | β | ψ | warnings |"
+        + "".join(f" {md_text(c)} |" for c in conds),
+        "|---|---|---|---|---|---|---|---|---|---:|" + "---|" * len(conds),
     ]
     for r in rows:
         name = md_text(r["sample"])
         if r["error"]:
-            L.append(f"| {name} | failed | | | | | | |")
+            L.append(f"| {name} | failed | | | | | | | | |" + " |" * len(conds))
             continue
         link = f"[{name}](<{r['sample']}/report.md>)" if "<" not in r["sample"] and ">" not in r["sample"] else name
         L.append(
             f"| {link} | {format_pm(r['alpha0'], r['alpha0_stderr'])} | {format_pm(r['n'], r['n_stderr'])} | "
-            f"{format_pm(r['kw'], r['kw_stderr'])} | {format_pm(r['w'], r['w_stderr'])} | {fmt_g(r['beta'])} | "
-            f"{fmt_g(r['psi'])} | {r['warnings']} |"
+            f"{format_pm(r['kw'], r['kw_stderr'])} | {format_pm(r['w'], r['w_stderr'])} | "
+            f"{format_pm(r.get('resilience_percent'), r.get('resilience_percent_stderr'))} | "
+            f"{format_pm(r.get('restitution'), r.get('restitution_stderr'))} | {fmt_g(r['beta'])} | "
+            f"{fmt_g(r['psi'])} | {r['warnings']} |" + "".join(f" {md_text(_cell(r.get(c)))} |" for c in conds)
         )
     if failed:
         L += ["", "## Failed samples", ""]
@@ -109,11 +128,18 @@ def render_summary_md(rows: Sequence[dict[str, Any]], figure: str | None = None)
         "",
         "## Files",
         "",
-        "- `summary.csv`: this table for a pipeline (" + ", ".join(SUMMARY_COLUMNS) + "; SI, empty = not estimated).",
+        "- `summary.csv`: this table for a pipeline ("
+        + ", ".join(summary_columns(rows))
+        + "; SI, R in %, a condition's unit in its name; empty = not estimated or not given).",
         "- `<sample>/`: each sample's report folder (report.md, report.json, parameters.csv, indenters.csv, figures/).",
         "",
     ]
     return "\n".join(L)
+
+
+def _cell(value: Any) -> str:
+    """A condition's value in a table cell (empty when the sample does not give it)."""
+    return "" if value is None else fmt_g(value) if isinstance(value, float) else str(value)
 
 
 def format_summary_table(rows: Sequence[dict[str, Any]]) -> str:

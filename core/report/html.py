@@ -36,7 +36,16 @@ from reboundfit.units import PARAMETERS
 REPORT_HTML = "report.html"
 SUMMARY_HTML = "summary.html"
 
-_SYMBOL = {"alpha0": "α<sub>0</sub>", "n": "n", "kw": "⟨k·w⟩", "w": "w", "beta": "β", "psi": "ψ"}
+_SYMBOL = {
+    "alpha0": "α<sub>0</sub>",
+    "n": "n",
+    "kw": "⟨k·w⟩",
+    "w": "w",
+    "beta": "β",
+    "psi": "ψ",
+    "resilience_percent": "R",
+    "restitution": "e<sub>0</sub>",
+}
 _EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
 _MIME = {".png": "image/png", ".svg": "image/svg+xml"}
 
@@ -165,6 +174,7 @@ def render_html(result: FitResult, folder: str | Path, rep: Mapping[str, Any] | 
         '<a href="#figures">Figures</a><a href="#warnings">Warnings</a><a href="#conditions">Conditions</a>'
         '<a href="#provenance">Provenance</a></nav>',
     ]
+    body += test_conditions(rep)
     body += _parameters(result, rep)
     body += _joint(result, rep)
     body += _indenters(result, rep)
@@ -355,6 +365,15 @@ def _flat(config: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     return out
 
 
+def test_conditions(rep: Mapping[str, Any]) -> list[str]:
+    """The test conditions (``[conditions]``, ``--condition``) as a small table; nothing when none were given."""
+    cond = rep.get("conditions") or {}
+    if not cond:
+        return []
+    rows = [[f"<code>{esc(k)}</code>", esc(v)] for k, v in cond.items()]
+    return ['<h2 id="test-conditions">Test conditions</h2>', table(["condition", "value"], rows)]
+
+
 def _conditions(rep: Mapping[str, Any]) -> list[str]:
     cfg = rep.get("config") or {}
     out = ['<h2 id="conditions">Conditions of the run</h2>']
@@ -397,7 +416,7 @@ def render_summary_html(rows: Sequence[Mapping[str, Any]], figure: Path | None =
     trs = []
     for r in rows:
         if r["error"]:
-            trs.append([esc(r["sample"]), "failed", "", "", "", "", "", ""])
+            trs.append([esc(r["sample"]), "failed", "", "", "", "", "", "", "", ""])
             continue
         trs.append(
             [
@@ -406,13 +425,15 @@ def render_summary_html(rows: Sequence[Mapping[str, Any]], figure: Path | None =
                 esc(format_pm(r["n"], r["n_stderr"])),
                 esc(format_pm(r["kw"], r["kw_stderr"])),
                 esc(format_pm(r["w"], r["w_stderr"])),
+                esc(format_pm(r.get("resilience_percent"), r.get("resilience_percent_stderr"))),
+                esc(format_pm(r.get("restitution"), r.get("restitution_stderr"))),
                 fmt_g(r["beta"]),
                 fmt_g(r["psi"]),
                 str(r["warnings"]),
             ]
         )
     head = ["sample", "α<sub>0</sub>", "n", "⟨k·w⟩ [J m<sup>−(2+n)</sup> s<sup>n</sup>]", "w [J m<sup>−2</sup>]"]
-    body.append(table([*head, "β", "ψ", "warnings"], trs, range(1, 8)))
+    body.append(table([*head, "R [%]", "e<sub>0</sub>", "β", "ψ", "warnings"], trs, range(1, 10)))
     if failed:
         items = "".join(f"<li><b>{esc(r['sample'])}</b>: {esc(r['error'])}</li>" for r in failed)
         body += ["<h2>Failed samples</h2>", f'<ul class="warn">{items}</ul>']

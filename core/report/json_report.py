@@ -42,7 +42,7 @@ from reboundfit.diagnostics import Diagnostic, DiagnosticLog
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.prediction import thornton_ning
 from reboundfit.fitting.procedure import geometric_mean
-from reboundfit.fitting.result import FitResult
+from reboundfit.fitting.result import TESTER_NAMES, FitResult
 from reboundfit.outputs import finite_or_none, json_safe
 from reboundfit.provenance import version
 from reboundfit.report.format import indenter_order, short_float
@@ -122,7 +122,7 @@ def residuals_pointer(joint: JointFit) -> dict[str, object]:
 
 
 #: Parameters reported at the top level from the joint fit.
-JOINT_NAMES: tuple[str, ...] = ("alpha0", "n", "kw", "w", "beta", "psi")
+JOINT_NAMES: tuple[str, ...] = ("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution")
 
 
 #: Version of the layout of report.json: a pipeline checks it; it grows when a key changes meaning or goes.
@@ -138,6 +138,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
         "name": f"rebound fit of {', '.join(Path(f).name for f in result.files)}",
         "generator": f"reboundfit {version()} (rebound fit)",
         "files": list(result.files),
+        "conditions": dict(result.settings.conditions),
         "young_modulus": {"value": result.young_modulus, "unit": PARAMETERS["young_modulus"].unit},
         "poisson": {"value": result.poisson, "unit": PARAMETERS["poisson"].unit},
         "k": {"value": result.k, "unit": PARAMETERS["k"].unit},
@@ -154,8 +155,8 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             "ci_low": p.ci_low,
             "ci_high": p.ci_high,
             "unit": PARAMETERS[name].unit,
-            "source": "joint fit",
-            "fitted": name in joint.fitted,
+            "source": "joint fit" if name not in TESTER_NAMES else "joint fit (from alpha0)",
+            "fitted": (name if name not in TESTER_NAMES else "alpha0") in joint.fitted,
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)

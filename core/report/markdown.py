@@ -19,7 +19,16 @@ from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
 _EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
-_SYMBOL = {"alpha0": "α0", "n": "n", "kw": "⟨k·w⟩", "w": "w", "beta": "β", "psi": "ψ"}
+_SYMBOL = {
+    "alpha0": "α0",
+    "n": "n",
+    "kw": "⟨k·w⟩",
+    "w": "w",
+    "beta": "β",
+    "psi": "ψ",
+    "resilience_percent": "R",
+    "restitution": "e0",
+}
 
 
 def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str:
@@ -31,9 +40,19 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
         f"Rubber: E = {result.young_modulus / 1e6:.4g} MPa, ν = {result.poisson:.4g}; "
         f"k = {result.k:.4g} m^-n s^n (w = ⟨k·w⟩/k). All values SI unless a unit says otherwise."
     )
-    for section in (_data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
+    for section in (_conditions, _data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
         L += section(result, rep)
     return "\n".join(L)
+
+
+def _conditions(result: FitResult, rep: dict[str, Any]) -> list[str]:
+    """The test conditions (``[conditions]``, ``--condition``): temperature, thickness, hardness, ..."""
+    cond = rep.get("conditions") or {}
+    if not cond:
+        return []
+    L = ["", "## Test conditions", "", "| condition | value |", "|---|---|"]
+    L += [f"| {md_text(k)} | {md_text(str(v))} |" for k, v in cond.items()]
+    return L
 
 
 def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
@@ -375,6 +394,8 @@ def _warnings_and_files(result: FitResult, rep: dict[str, Any]) -> list[str]:
         "- `parameters.csv`: one row per parameter (name, value, stderr, ci_low, ci_high, unit, fitted; SI, "
         "empty = not estimated).",
         "- `indenters.csv`: one row per indenter (size, mass, counts, critical heights [m] measured and fitted).",
+        "- `heights.csv`: one row per indenter, surface and drop height (impact speed, drops, stuck, median and "
+        "spread of the rebounds [mm], median h'/h and e = √(h'/h)).",
     ]
     if result.joint is not None:
         L += ["- `residuals.csv`: the joint fit's residual of every observation, one row each (SI)."]

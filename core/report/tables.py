@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from reboundfit.fitting.result import FitResult
+from reboundfit.fitting.result import TESTER_NAMES, FitResult
 from reboundfit.outputs import finite_or_none
 from reboundfit.report.format import short_float
 from reboundfit.report.json_report import JOINT_NAMES, indenter_rows
@@ -48,8 +48,23 @@ INDENTER_COLUMNS: tuple[str, ...] = (
 )
 
 
+#: Columns of ``heights.csv``: one row per indenter, surface and drop height (the replicate groups).
+HEIGHT_COLUMNS: tuple[str, ...] = (
+    "indenter",
+    "surface",
+    "drop_height_mm",
+    "impact_speed_m_s",
+    "n_drops",
+    "n_stuck",
+    "rebound_median_mm",
+    "rebound_sd_mm",
+    "ratio_median",
+    "restitution_median",
+)
+
+
 def side_by_side(result: FitResult) -> list[tuple[str, tuple[Any, Any], str]]:
-    """``(name, (value, stderr) of the paper's procedure, note)`` for α0, n, ⟨k·w⟩, w, β, ψ."""
+    """``(name, (value, stderr) of the paper's procedure, note)`` for α0, n, ⟨k·w⟩, w, β, ψ, R, e0."""
     p = result.procedure
     n_kw = sum(x[2] is not None for x in p.kw_by_indenter.values())
     return [
@@ -63,7 +78,17 @@ def side_by_side(result: FitResult) -> list[tuple[str, tuple[Any, Any], str]]:
             (p.psi.value, p.psi.stderr),
             f" (Eq 19, {len(p.psi_indenters)} balls)" if p.psi.value is not None else "",
         ),
+        *tester_rows(p.alpha0.value, p.alpha0.stderr),
     ]
+
+
+def tester_rows(a0: float | None, se: float | None) -> list[tuple[str, tuple[Any, Any], str]]:
+    """Rows of :func:`side_by_side` for R = 100·α0 [%] and e0 = √α0 [1] (delta-method stderr)."""
+    ok = a0 is not None and np.isfinite(a0) and a0 > 0
+    r = (100.0 * a0, None if se is None else 100.0 * se) if ok else (None, None)
+    e = (float(np.sqrt(a0)), None if se is None else se / (2.0 * np.sqrt(a0))) if ok else (None, None)
+    note = " (from α0)" if ok else ""
+    return [("resilience_percent", r, note), ("restitution", e, note)]
 
 
 def parameter_records(result: FitResult) -> list[dict[str, Any]]:
@@ -80,7 +105,7 @@ def parameter_records(result: FitResult) -> list[dict[str, Any]]:
                 "ci_low": None if p is None else p.ci_low,
                 "ci_high": None if p is None else p.ci_high,
                 "unit": PARAMETERS[name].unit,
-                "fitted": joint is not None and name in joint.fitted,
+                "fitted": joint is not None and (name if name not in TESTER_NAMES else "alpha0") in joint.fitted,
                 "reason": None if p is None or p.value is not None else p.reason,
             }
         )
@@ -160,15 +185,62 @@ def csv_cell(x: Any) -> str:
     return str(x)
 
 
+def height_records(result: FitResult) -> list[dict[str, Any]]:
+    """One record per indenter, surface and drop height: the testers' per-height table (``heights.csv``).
+
+    Drops are grouped as :func:`~reboundfit.fitting.checks.replicate_groups` groups replicates (same
+    indenter and surface, drop heights within its resolution, 0.5 % or 0.5 mm); a drop without a replicate
+    is a row of its own.  ``drop_height_mm`` is the group's mean h, ``impact_speed_m_s`` = √(2 g h) (free fall,
+    Eq 8).  The rebound statistics are over the drops that bounced (h' > 0); ``n_stuck`` counts the others,
+    and they are empty when none bounced (``rebound_sd_mm`` also with one bounce: no spread from one drop).
+    ``ratio_median`` is the median h'/h, ``restitution_median`` the median e = √(h'/h) [1].
+    """
+    from reboundfit.fitting.checks import replicate_groups
+    from reboundfit.units import STANDARD_GRAVITY
+
+    d = result.campaign.drops
+    if d.drop_height.size == 0:
+        return []
+    groups = replicate_groups(d.indenter, d.surface, d.drop_height).copy()
+    single = groups < 0
+    groups[single] = groups.max(initial=-1) + 1 + np.arange(int(single.sum()))
+    order = {name: i for i, name in enumerate(r["indenter"] for r in indenter_rows(result))}
+    rows = []
+    for g in np.unique(groups):
+        idx = np.flatnonzero(groups == g)
+        h, hr = d.drop_height[idx], d.rebound_height[idx]
+        up = hr[hr > 0]
+        ratio = up / h[hr > 0]
+        mean_h = float(np.mean(h))
+        rows.append(
+            {
+                "indenter": str(d.indenter[idx[0]]),
+                "surface": str(d.surface[idx[0]]),
+                "drop_height_mm": mean_h * 1e3,
+                "impact_speed_m_s": float(np.sqrt(2.0 * STANDARD_GRAVITY * mean_h)),
+                "n_drops": int(idx.size),
+                "n_stuck": int(idx.size - up.size),
+                "rebound_median_mm": float(np.median(up)) * 1e3 if up.size else None,
+                "rebound_sd_mm": float(np.std(up, ddof=1)) * 1e3 if up.size > 1 else None,
+                "ratio_median": float(np.median(ratio)) if up.size else None,
+                "restitution_median": float(np.median(np.sqrt(ratio))) if up.size else None,
+            }
+        )
+    surf = {"talc": 0, "clean": 1}
+    return sorted(rows, key=lambda r: (order.get(r["indenter"], len(order)), surf[r["surface"]], r["drop_height_mm"]))
+
+
 def write_tables(result: FitResult, folder: Path) -> dict[str, Path]:
-    """Write ``parameters.csv`` and ``indenters.csv`` (the rows of :attr:`FitResult.parameters` and
-    :attr:`FitResult.indenters`, SI, comma-separated, empty cell = not estimated); return their paths."""
+    """Write ``parameters.csv``, ``indenters.csv`` and ``heights.csv`` (the rows of :attr:`FitResult.parameters`,
+    :attr:`FitResult.indenters` and :func:`height_records`, SI unless the column names a unit, comma-separated,
+    empty cell = not estimated); return their paths."""
     import csv
 
     out = {}
     for key, records, columns in (
         ("parameters", parameter_records(result), ("name", *_COLUMNS)),
         ("indenters", indenter_records(result), INDENTER_COLUMNS),
+        ("heights", height_records(result), HEIGHT_COLUMNS),
     ):
         path = Path(folder) / f"{key}.csv"
         with path.open("w", encoding="utf-8", newline="") as fh:
@@ -187,11 +259,14 @@ TEX_SYMBOLS: dict[str, str] = {
     "w": r"$w$",
     "beta": r"$\beta$",
     "psi": r"$\psi$",
+    "resilience_percent": r"$R$",
+    "restitution": r"$e_0$",
 }
 TEX_UNITS: dict[str, str] = {
     "1": "1",
     "J m^-(2+n) s^n": r"J\,m$^{-(2+n)}$\,s$^{n}$",
     "J m^-2": r"J\,m$^{-2}$",
+    "%": r"\%",
 }
 #: The file's name in a report folder.
 PARAMETERS_TEX = "parameters.tex"
@@ -241,7 +316,7 @@ def parameters_tex(result: FitResult) -> str:
         else:
             cell = f"${tex_number(format_pm(value, se))}$"
             if se is None:
-                held = joint is not None and name in joint.fixed
+                held = joint is not None and ("alpha0" if name in TESTER_NAMES else name) in joint.fixed
                 key = "b" if held else "c"
                 notes.setdefault(key, "held at the value given, not fitted" if held else "no standard error")
                 cell += rf"\textsuperscript{{{key}}}"

@@ -16,7 +16,16 @@ from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
 _EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
-_SYMBOL = {"alpha0": "α0", "n": "n", "kw": "⟨k·w⟩", "w": "w", "beta": "β", "psi": "ψ"}
+_SYMBOL = {
+    "alpha0": "α0",
+    "n": "n",
+    "kw": "⟨k·w⟩",
+    "w": "w",
+    "beta": "β",
+    "psi": "ψ",
+    "resilience_percent": "R",
+    "restitution": "e0",
+}
 
 
 def format_summary(result: FitResult) -> str:
