@@ -50,7 +50,9 @@ def test_the_documented_library_example_runs(tmp_path, monkeypatch):
 def test_a_dataframe_gives_the_same_fit_as_the_files(result):
     files = run_fit(sorted(SAMPLE.glob("*.csv")), None)
     p = result.parameters
-    assert list(p.index) == ["alpha0", "n", "kw", "w", "beta", "psi", "n_from_psi", "n_from_beta"]
+    assert list(p.index) == [
+        *("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution", "n_from_psi", "n_from_beta")
+    ]
     assert list(p.columns) == ["value", "stderr", "ci_low", "ci_high", "unit", "fitted", "reason"]
     for name in ("alpha0", "n", "kw", "w", "beta", "psi"):
         assert p.loc[name, "value"] == files.joint.value(name)

@@ -111,6 +111,7 @@ def test_existing_folder_is_refused_without_force_and_replaced_with_it(tmp_path)
     assert r.returncode == 0, r.stderr
     assert sorted(p.name for p in mine.iterdir()) == [
         ".rebound-manifest.json",
+        "heights.csv",
         "indenters.csv",
         "parameters.csv",
         "parameters.tex",

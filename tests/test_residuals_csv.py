@@ -56,6 +56,7 @@ def test_without_a_joint_fit_there_is_no_residuals_file(tmp_path):
     r.write(tmp_path / "out", plots=False)
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
         ".rebound-manifest.json",
+        "heights.csv",
         "indenters.csv",
         "parameters.csv",
         "parameters.tex",

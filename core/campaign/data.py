@@ -8,15 +8,17 @@ The columns of the campaign CSV files and their unit kinds (pure Python: the CLI
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import repeat
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from reboundfit import validate as v
 from reboundfit.catalog import Indenter
-from reboundfit.diagnostics import DomainError, ReboundError
+from reboundfit.diagnostics import DomainError, InputError, ReboundError
+from reboundfit.units import STANDARD_GRAVITY
 
 #: Column stems of each kind of file, and the kind of unit each takes.
 DROP_COLUMNS: dict[str, str] = {
@@ -54,6 +56,127 @@ STATUSES: tuple[str, ...] = ("stuck", "bounced", "not_measured")
 
 
 SURFACES = ("clean", "talc")
+
+#: Columns of a drops file that measure the rebound in place of the heights (issue 19), and their kinds:
+#: ``restitution`` e = √(h'/h) [1] beside ``drop_height``, or ``impact_speed`` and ``rebound_speed`` in
+#: place of both heights (h = v²/2g).
+FORM_COLUMNS: dict[str, str] = {"restitution": "ratio", "impact_speed": "speed", "rebound_speed": "speed"}
+#: Units of a speed column, to m s^-1 (``impact_speed_m_s``).
+SPEED_SUFFIXES: dict[str, float] = {"m_s": 1.0, "cm_s": 1e-2, "mm_s": 1e-3}
+#: The forms of a drops file: name -> (the column of the drop, the column of the rebound).
+DROP_FORMS: dict[str, tuple[str, str]] = {
+    "heights": ("drop_height", "rebound_height"),
+    "restitution": ("drop_height", "restitution"),
+    "speeds": ("impact_speed", "rebound_speed"),
+}
+_FORM_STEMS = frozenset(c for pair in DROP_FORMS.values() for c in pair)
+#: How a message shows a missing column of a form (with an example unit).
+_SHOWN = {"drop_height": "drop_height_mm", "rebound_height": "rebound_height_mm", "impact_speed": "impact_speed_m_s"}
+_SHOWN |= {"rebound_speed": "rebound_speed_m_s", "restitution": "restitution"}
+
+
+def drop_form(stems: Iterable[str], path: str | None = None) -> str:
+    """Name the form of a drops file (a key of :data:`DROP_FORMS`) from its column stems.
+
+    Raises
+    ------
+    InputError
+        Neither form, or two at once (naming the file and the column missing or in the way).
+    """
+    given = set(stems) & _FORM_STEMS
+    for form, pair in DROP_FORMS.items():
+        if given == set(pair):
+            return form
+    forms = "; ".join(f"{f}: {' + '.join(p)}" for f, p in DROP_FORMS.items())
+    rebound = [c for c in ("rebound_height", "restitution", "rebound_speed") if c in given]
+    if len(rebound) > 1 or ("drop_height" in given and "impact_speed" in given):
+        two = rebound if len(rebound) > 1 else ["drop_height", "impact_speed"]
+        msg = f"{two[0]} and {two[1]} measure the same thing: give one form ({forms})"
+        raise InputError(msg, file=path, column=two[1])
+    missing = next(
+        (c for pair in DROP_FORMS.values() if set(pair) & given for c in pair if c not in given), "rebound_height"
+    )
+    raise InputError(
+        f"missing required column in the header (drops file; the forms are {forms})", file=path, column=_SHOWN[missing]
+    )
+
+
+@dataclass(frozen=True)
+class FormHeights:
+    """The heights of a drops file's rows, whatever the form they were measured in (SI).
+
+    Attributes
+    ----------
+    form
+        The form read (a key of :data:`DROP_FORMS`).
+    drop_height
+        h [m], > 0.
+    rebound_height
+        h' [m], >= 0 (0: stuck), NaN where the rebound was not read (an empty cell).
+    """
+
+    form: str
+    drop_height: np.ndarray
+    rebound_height: np.ndarray
+
+
+def heights_from_forms(
+    columns: Mapping[str, ArrayLike],
+    *,
+    path: str | None = None,
+    rows: ArrayLike | None = None,
+    headers: Mapping[str, str] | None = None,
+) -> FormHeights:
+    """Convert the parsed columns of a drops file, in any of its forms, to drop and rebound heights [m].
+
+    Parameters
+    ----------
+    columns
+        Column stem -> values in SI (a dict of arrays or a DataFrame): ``drop_height`` [m] with
+        ``rebound_height`` [m] or ``restitution`` e [1]; or ``impact_speed`` and ``rebound_speed``
+        [m s^-1].  NaN in the rebound column: not read; 0: stuck.  Other columns are ignored.
+    path, rows, headers
+        For messages: the file, each value's data row, and the header of each stem as written.
+
+    Returns
+    -------
+    FormHeights
+        h' = e²·h for a restitution (e = √(h'/h), Eq 18's α0 = e² on talc), h = v²/(2g) and
+        h' = v'²/(2g) for speeds (free fall, Eq 8, g = :data:`~reboundfit.units.STANDARD_GRAVITY`).
+
+    Raises
+    ------
+    InputError
+        Naming file, row and column: an empty or non-positive drop (h, v), a negative rebound, or a
+        rebound above its drop (e > 1, v' > v, h' > h: a ball cannot rise above its release).
+    """
+    form = drop_form(columns.keys(), path)
+    first, second = DROP_FORMS[form]
+    a = np.asarray(columns[first], dtype=float).reshape(-1)
+    b = np.asarray(columns[second], dtype=float).reshape(-1)
+    at = np.arange(1, a.size + 1) if rows is None else np.asarray(rows).reshape(-1)
+    names = dict(headers or {})
+
+    def fail(i: int, stem: str, msg: str) -> InputError:
+        return InputError(msg, file=path, row=int(at[i]), column=names.get(stem, stem))
+
+    bad = np.flatnonzero(~(a > 0))
+    if bad.size:
+        i = int(bad[0])
+        raise fail(i, first, "empty cell (a value is required)" if np.isnan(a[i]) else f"must be > 0, got {a[i]:g}")
+    bad = np.flatnonzero(~np.isnan(b) & ~(np.isfinite(b) & (b >= 0)))
+    if bad.size:
+        raise fail(int(bad[0]), second, f"must be >= 0 (0 = stuck), got {b[bad[0]]:g}")
+    over = np.flatnonzero(b > (1.0 if form == "restitution" else a))
+    if over.size:
+        i = int(over[0])
+        what = "restitution above 1" if form == "restitution" else f"rebound above its drop ({b[i]:g} > {a[i]:g})"
+        raise fail(i, second, f"{what}: a ball cannot rise above its release; is the column the right one?")
+    if form == "heights":
+        return FormHeights(form, a, b)
+    if form == "restitution":
+        return FormHeights(form, a, b * b * a)
+    return FormHeights(form, a * a / (2.0 * STANDARD_GRAVITY), b * b / (2.0 * STANDARD_GRAVITY))
 
 
 @dataclass(frozen=True)

@@ -72,14 +72,19 @@ from reboundfit.campaign.data import (
     CRITICAL_COLUMNS,
     DENSITY_SUFFIXES,
     DROP_COLUMNS,
+    DROP_FORMS,
     DROP_OPTIONAL_COLUMNS,
+    FORM_COLUMNS,
     OPTIONAL_COLUMNS,
+    SPEED_SUFFIXES,
     STATUSES,
     SURFACES,
     Campaign,
     CriticalHeights,
     Drops,
     Unread,
+    drop_form,
+    heights_from_forms,
 )
 from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import Diagnostic, InputError
@@ -575,7 +580,7 @@ def _fast_numbers(cells: Sequence[str], decimal_comma: bool, *, optional: bool) 
 CATALOG_RTOL: float = 0.01
 
 _SUFFIXES = {"length": LENGTH_SUFFIXES, "mass": MASS_SUFFIXES}
-_UNIT_TABLES = {**_SUFFIXES, "density": DENSITY_SUFFIXES}
+_UNIT_TABLES = {**_SUFFIXES, "density": DENSITY_SUFFIXES, "speed": SPEED_SUFFIXES}
 #: Cells of a ``hollow`` column (any case): yes or no.
 _HOLLOW = {"yes": True, "y": True, "true": True, "1": True, "no": False, "n": False, "false": False, "0": False}
 _EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
@@ -692,7 +697,7 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
     body = lines[start + 1 :]
     # A quoted field anywhere below the header is for the row reader (the fast path splits at delimiters).
     quoted = text.count('"') != sum(line.count('"') for line in lines[: start + 1])
-    plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)  # the fast path reads the six columns only
+    plain = not set(columns) & {*DROP_OPTIONAL_COLUMNS, *FORM_COLUMNS}  # the fast path reads the six columns only
     fast = kind == "drops" and plain and "\x00" not in text and not quoted
     if fast and fast_drops(body, delimiter, ncols, columns, path, col):
         return
@@ -736,7 +741,8 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
             path=path,
         )
         col.drops.append(block)
-        col.heights.setdefault((path, columns["drop_height"].header), []).append(block.drop_height)
+        if "drop_height" in columns:  # the unit checks of a height column (a speeds file has none)
+            col.heights.setdefault((path, columns["drop_height"].header), []).append(block.drop_height)
 
 
 def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
@@ -807,8 +813,9 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
     if "critical_height" in parsed:
         ball = {k: u for k, u in DROP_OPTIONAL_COLUMNS.items() if k != "status"}  # what the ball is made of
         kind, wanted = "critical", {**CRITICAL_COLUMNS, **ball}
-    elif {"surface", "drop_height", "rebound_height"} & set(parsed):
-        kind, wanted = "drops", {**DROP_COLUMNS, **DROP_OPTIONAL_COLUMNS}
+    elif {"surface", "drop_height", "rebound_height", *FORM_COLUMNS} & set(parsed):
+        kind, wanted = "drops", {**DROP_COLUMNS, **DROP_OPTIONAL_COLUMNS, **FORM_COLUMNS}
+        drop_form(parsed, path)  # heights, restitution or speeds: one of them, whole
     else:
         raise InputError(
             "cannot tell the kind of file from its header: a drops file needs indenter, surface, "
@@ -816,7 +823,8 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
             file=path,
         )
     for stem, unit_kind in wanted.items():
-        if stem not in parsed and stem not in OPTIONAL_COLUMNS and stem not in DROP_OPTIONAL_COLUMNS:
+        optional = (*OPTIONAL_COLUMNS, *DROP_OPTIONAL_COLUMNS, *FORM_COLUMNS, "drop_height", "rebound_height")
+        if stem not in parsed and stem not in optional:  # the drops' form was checked above
             shown = stem if unit_kind in ("name", "text") else f"{stem}_{_EXAMPLE_UNIT[unit_kind]}"
             raise InputError(f"missing required column in the header ({kind} file)", file=path, column=shown)
     extra = [c.header for s, c in parsed.items() if s not in wanted]
@@ -831,8 +839,11 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
 
 def _split(name: str) -> tuple[str | None, str | None]:
     """Column stem and unit kind of a lower-cased header name."""
-    if name in ("indenter", "surface", "status", "hollow"):
+    if name in ("indenter", "surface", "status", "hollow", "restitution"):
         return name, None
+    for stem in ("impact_speed", "rebound_speed"):  # the suffix m_s holds a "_"
+        if name.startswith(stem + "_"):
+            return stem, "speed"
     if name.startswith("density_"):
         return "density", "density"
     stem, sep, _suffix = name.rpartition("_")
@@ -968,6 +979,8 @@ def _drop_row(cells, columns, path, row, decimal_comma, col: Collected) -> tuple
     if surface not in SURFACES:
         shown = cells[sc.index].strip() or "(empty)"
         raise InputError(f"unknown surface '{shown}' (expected clean or talc)", file=path, row=row, column=sc.header)
+    if "rebound_height" not in columns:  # restitution or speeds (issue 19), converted to heights
+        return name, surface, *_form_heights(cells, columns, path, row, decimal_comma)
     h = _required(cells, columns, "drop_height", path, row, decimal_comma)
     hcol, hpcol = columns["drop_height"].header, columns["rebound_height"].header
     status = _status(cells, columns, path, row)
@@ -1017,6 +1030,30 @@ def _drop_row(cells, columns, path, row, decimal_comma, col: Collected) -> tuple
             column=hpcol,
         )
     return name, surface, h, hp, status
+
+
+def _form_heights(cells, columns, path: str, row: int, decimal_comma: bool) -> tuple[float, float | None, str]:
+    """(h [m], h' [m] or None when not read, status) of a row of a restitution or speeds file."""
+    first, second = DROP_FORMS[drop_form(columns, path)]
+    values = {}
+    for stem in (first, second):
+        x = _number(cells[columns[stem].index], path, row, columns[stem].header, decimal_comma)
+        values[stem] = np.array([np.nan if x is None else x * columns[stem].factor])
+    headers = {stem: c.header for stem, c in columns.items()}
+    got = heights_from_forms(values, path=path, rows=[row], headers=headers)
+    h, hp = float(got.drop_height[0]), float(got.rebound_height[0])
+    status, where = _status(cells, columns, path, row), columns["status"].header if "status" in columns else None
+    if math.isnan(hp):
+        return (h, 0.0, status) if status == "stuck" else (h, None, status or "not_measured")
+    if status == "not_measured" or (status == "stuck" and hp != 0) or (status == "bounced" and hp == 0):
+        shown = cells[columns[second].index].strip()
+        raise InputError(
+            f"status {status} but {columns[second].header} is {shown} (0 = stuck, empty = not read)",
+            file=path,
+            row=row,
+            column=where,
+        )
+    return h, hp, status
 
 
 def _critical_row(cells, columns, path, row, decimal_comma, col: Collected) -> None:
