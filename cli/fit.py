@@ -136,6 +136,8 @@ def columns_help() -> str:
         f"  unit suffixes:    lengths {suffixes(LENGTH_SUFFIXES)}; masses {suffixes(MASS_SUFFIXES)}\n"
         "  [bracketed] columns may be left out (or empty) for the Table I names ball1-ball6,\n"
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
+        "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
+        "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"

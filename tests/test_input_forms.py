@@ -108,3 +108,18 @@ def test_the_form_names():
     assert drop_form(["indenter", "drop_height", "rebound_height"]) == "heights"
     assert drop_form(["drop_height", "restitution"]) == "restitution"
     assert drop_form(["impact_speed", "rebound_speed", "surface"]) == "speeds"
+
+
+def test_the_templates_of_the_docs_read_as_the_same_drops():
+    from reboundfit.campaign.read import CsvText
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "inputs.md").read_text(encoding="utf-8")
+    import re
+
+    blocks = dict(re.findall(r"<!-- template: (\w+) -->\n```\n(.+?)```", text, re.S))
+    assert set(blocks) == {"heights", "restitution", "speeds"}
+    got = {form: read_campaign([CsvText(f"{form}.csv", csv)]).drops for form, csv in blocks.items()}
+    for form in ("restitution", "speeds"):  # the templates are rounded to 3-4 digits
+        np.testing.assert_allclose(got[form].drop_height, got["heights"].drop_height, rtol=2e-3)
+        np.testing.assert_allclose(got[form].rebound_height, got["heights"].rebound_height, rtol=2e-3)
+        assert got[form].stuck.tolist() == got["heights"].stuck.tolist()
