@@ -207,7 +207,7 @@ from IPython.display import JSON
 
 new = result.to_dict()
 KEYS = ("value", "stderr", "ci_low", "ci_high")
-PARAMETERS = ("alpha0", "n", "kw", "w", "beta", "psi", "n_from_psi", "n_from_beta")
+PARAMETERS = ("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution", "n_from_psi", "n_from_beta")
 numbers = {name: {k: (new.get(name) or {}).get(k) for k in KEYS} for name in PARAMETERS}
 numbers["critical_height_m"] = {r["indenter"]: r["critical_height_m"] for r in new["indenters"]}
 numbers["procedure"] = new["procedure"]
