@@ -123,3 +123,14 @@ def test_the_templates_of_the_docs_read_as_the_same_drops():
         np.testing.assert_allclose(got[form].drop_height, got["heights"].drop_height, rtol=2e-3)
         np.testing.assert_allclose(got[form].rebound_height, got["heights"].rebound_height, rtol=2e-3)
         assert got[form].stuck.tolist() == got["heights"].stuck.tolist()
+
+
+@pytest.mark.parametrize("make", [restitution_csv, speeds_csv])
+def test_the_fast_and_the_row_reader_record_the_same_values(tmp_path, make):
+    text = make()
+    head, body = text.split("\n", 1)
+    quoted = head + "\n" + body.replace("ball3", '"ball3"')  # a quote sends the file to the row reader
+    fast = read_campaign(write(tmp_path, "fast.csv", text)).drops
+    rows = read_campaign(write(tmp_path, "rows.csv", quoted)).drops
+    assert fast.drop_height.tolist() == rows.drop_height.tolist()
+    assert fast.rebound_height.tolist() == rows.rebound_height.tolist()

@@ -415,11 +415,17 @@ def fast_drops(
         return False
     labels, code = names
 
-    hcol, hpcol = columns["drop_height"], columns["rebound_height"]
+    hcol, hpcol = (columns[stem] for stem in DROP_FORMS[drop_form(columns, path)])
     xh, xhp = _heights(table, hcol, decimal_comma), _heights(table, hpcol, decimal_comma)
     if xh is None or xhp is None:
         return False
     h, hp = xh * hcol.factor, xhp * hpcol.factor
+    if hcol.stem != "drop_height" or hpcol.stem != "rebound_height":  # restitution or speeds (issue 19)
+        try:
+            got = heights_from_forms({hcol.stem: h, hpcol.stem: hp}, path=path)
+        except InputError:
+            return False  # the row reader names the row
+        h, hp = got.drop_height, got.rebound_height
     if np.any(h <= 0) or np.any(hp < 0) or np.any(hp > h):
         return False
 
@@ -463,14 +469,16 @@ def fast_drops(
                 setattr(info, stem, given[(name, stem)])
     block = DropBlock(labels, code, surfaces[0], surfaces[1], h, hp, rows, path)
     col.drops.append(block)
-    col.heights.setdefault((path, hcol.header), []).append(h)
+    if hcol.stem == "drop_height":  # the unit checks of a height column (a speeds file has none)
+        col.heights.setdefault((path, hcol.header), []).append(h)
     return True
 
 
 def _load(lines: list[str], delimiter: str, ncols: int, columns: dict[str, Column]) -> np.ndarray | None:
     """The lines as a record array (fields ``f0``, ``f1``, ...; the heights as floats but in a ``;``
     file, the rest as str), or None if numpy refuses them (a field count, an empty or bad height)."""
-    as_float = set() if delimiter == ";" else {columns["drop_height"].index, columns["rebound_height"].index}
+    pair = DROP_FORMS[drop_form(columns)]
+    as_float = set() if delimiter == ";" else {columns[pair[0]].index, columns[pair[1]].index}
     dtype = np.dtype([(f"f{i}", np.float64 if i in as_float else object) for i in range(ncols)])
     if not lines:
         return np.zeros(0, dtype=dtype)
@@ -697,7 +705,7 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
     body = lines[start + 1 :]
     # A quoted field anywhere below the header is for the row reader (the fast path splits at delimiters).
     quoted = text.count('"') != sum(line.count('"') for line in lines[: start + 1])
-    plain = not set(columns) & {*DROP_OPTIONAL_COLUMNS, *FORM_COLUMNS}  # the fast path reads the six columns only
+    plain = not set(columns) & set(DROP_OPTIONAL_COLUMNS)  # the fast path reads the six columns (any form) only
     fast = kind == "drops" and plain and "\x00" not in text and not quoted
     if fast and fast_drops(body, delimiter, ncols, columns, path, col):
         return
