@@ -174,7 +174,7 @@ def render_html(result: FitResult, folder: str | Path, rep: Mapping[str, Any] | 
         '<a href="#figures">Figures</a><a href="#warnings">Warnings</a><a href="#conditions">Conditions</a>'
         '<a href="#provenance">Provenance</a></nav>',
     ]
-    body += test_conditions(rep)
+    body += conditions_table(rep)
     body += _parameters(result, rep)
     body += _joint(result, rep)
     body += _indenters(result, rep)
@@ -365,7 +365,7 @@ def _flat(config: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
     return out
 
 
-def test_conditions(rep: Mapping[str, Any]) -> list[str]:
+def conditions_table(rep: Mapping[str, Any]) -> list[str]:
     """The test conditions (``[conditions]``, ``--condition``) as a small table; nothing when none were given."""
     cond = rep.get("conditions") or {}
     if not cond:
