@@ -99,6 +99,84 @@ def _cell(kind: str, source: str, k: int, tags: Sequence[str] = ()) -> dict[str,
     return cell
 
 
+#: The notebook's cells after the inputs: refit through the public API, show every number and figure,
+#: compare with report.json. None holds anything of the run: those cells come first (:func:`notebook_json`).
+_REFIT_CELLS: tuple[tuple[str, str], ...] = (
+    (
+        "code",
+        """settings = FitSettings.read(HERE / "fit.toml")  # the run's settings
+print(settings.to_toml())
+result = reboundfit.fit(files, settings=settings)
+result""",
+    ),
+    (
+        "code",
+        """from reboundfit.report.format import fmt_g, format_pm
+
+print(result.method)
+for name, row in result.parameters.iterrows():
+    interval = "—" if row.ci_low != row.ci_low else f"[{fmt_g(row.ci_low)}, {fmt_g(row.ci_high)}]"  # NaN: none
+    print(f"{name:12} = {format_pm(row.value, row.stderr):>22}  95 % {interval:>22}  {row.unit}")
+result.parameters""",
+    ),
+    ("code", "result.indenters"),
+    (
+        "code",
+        """from reboundfit.report.markdown import error_model_text
+
+if result.joint is not None:
+    print(result.fit_report(min_correl=0.1))
+    print()
+    print(error_model_text(result.joint.error_model).replace("**", ""))
+for w in result.to_dict()["warnings"]:
+    print(f"[{w['code']}] {w['message']}")""",
+    ),
+    (
+        "code",
+        """# Correlated values (the `uncertainties` package): any expression of them carries the covariance.
+u = result.uvars
+print(u)
+if "kw" in u:
+    print("w = kw / k =", u["kw"] / result.k, "J m^-2")
+if "n" in u:
+    print("beta = (4 + 3n)/10 =", (4 + 3 * u["n"]) / 10)""",
+    ),
+    (
+        "code",
+        """import io
+
+from IPython.display import Image, Markdown, display
+
+from reboundfit.report.format import FIGURE_CAPTIONS, MODEL_FIGURE_CAPTIONS
+
+# Each figure is a matplotlib Figure: restyle it, or save it in any format (fig.savefig("x.pdf")).
+for name, fig in result.figures().items():
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    caption = FIGURE_CAPTIONS.get(name) or MODEL_FIGURE_CAPTIONS.get(name, "")
+    display(Markdown(f"**{name}**: {caption}"), Image(buf.getvalue()))""",
+    ),
+    (
+        "code",
+        """# The numbers again, compared with report.json (equal: the same inputs, settings and versions).
+from IPython.display import JSON
+
+new = result.to_dict()
+KEYS = ("value", "stderr", "ci_low", "ci_high")
+PARAMETERS = ("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution", "n_from_psi", "n_from_beta")
+numbers = {name: {k: (new.get(name) or {}).get(k) for k in KEYS} for name in PARAMETERS}
+numbers["critical_height_m"] = {r["indenter"]: r["critical_height_m"] for r in new["indenters"]}
+numbers["procedure"] = new["procedure"]
+for key in ("chi2", "aic", "bic", "ndata"):
+    numbers[key] = (new["joint_fit"] or {}).get(key)
+differ = [n for n in PARAMETERS if numbers[n] != {k: (REPORT.get(n) or {}).get(k) for k in KEYS}]
+differ += [] if numbers["procedure"] == REPORT["procedure"] else ["procedure"]
+print("every parameter equals report.json's" if not differ else f"differs from report.json: {differ}")
+display(JSON(numbers))""",
+    ),
+)
+
+
 def notebook_json(result: FitResult, final: Path) -> dict[str, object]:
     """Return the notebook (nbformat 4.5) that rebuilds the report that will live in the folder ``final``."""
     final = Path(final).resolve()
@@ -149,78 +227,7 @@ for rel, absolute, digest in INPUTS:
     print(path, "(the file the report read)" if same else "(CHANGED since the report: sha256 differs)")
     files.append(str(path))""",
         ),
-        (
-            "code",
-            """settings = FitSettings.read(HERE / "fit.toml")  # the run's settings
-print(settings.to_toml())
-result = reboundfit.fit(files, settings=settings)
-result""",
-        ),
-        (
-            "code",
-            """from reboundfit.report.format import fmt_g, format_pm
-
-print(result.method)
-for name, row in result.parameters.iterrows():
-    interval = "—" if row.ci_low != row.ci_low else f"[{fmt_g(row.ci_low)}, {fmt_g(row.ci_high)}]"  # NaN: none
-    print(f"{name:12} = {format_pm(row.value, row.stderr):>22}  95 % {interval:>22}  {row.unit}")
-result.parameters""",
-        ),
-        ("code", "result.indenters"),
-        (
-            "code",
-            """from reboundfit.report.markdown import error_model_text
-
-if result.joint is not None:
-    print(result.fit_report(min_correl=0.1))
-    print()
-    print(error_model_text(result.joint.error_model).replace("**", ""))
-for w in result.to_dict()["warnings"]:
-    print(f"[{w['code']}] {w['message']}")""",
-        ),
-        (
-            "code",
-            """# Correlated values (the `uncertainties` package): any expression of them carries the covariance.
-u = result.uvars
-print(u)
-if "kw" in u:
-    print("w = kw / k =", u["kw"] / result.k, "J m^-2")
-if "n" in u:
-    print("beta = (4 + 3n)/10 =", (4 + 3 * u["n"]) / 10)""",
-        ),
-        (
-            "code",
-            """import io
-
-from IPython.display import Image, Markdown, display
-
-from reboundfit.report.format import FIGURE_CAPTIONS, MODEL_FIGURE_CAPTIONS
-
-# Each figure is a matplotlib Figure: restyle it, or save it in any format (fig.savefig("x.pdf")).
-for name, fig in result.figures().items():
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    caption = FIGURE_CAPTIONS.get(name) or MODEL_FIGURE_CAPTIONS.get(name, "")
-    display(Markdown(f"**{name}**: {caption}"), Image(buf.getvalue()))""",
-        ),
-        (
-            "code",
-            """# The numbers again, compared with report.json (equal: the same inputs, settings and versions).
-from IPython.display import JSON
-
-new = result.to_dict()
-KEYS = ("value", "stderr", "ci_low", "ci_high")
-PARAMETERS = ("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution", "n_from_psi", "n_from_beta")
-numbers = {name: {k: (new.get(name) or {}).get(k) for k in KEYS} for name in PARAMETERS}
-numbers["critical_height_m"] = {r["indenter"]: r["critical_height_m"] for r in new["indenters"]}
-numbers["procedure"] = new["procedure"]
-for key in ("chi2", "aic", "bic", "ndata"):
-    numbers[key] = (new["joint_fit"] or {}).get(key)
-differ = [n for n in PARAMETERS if numbers[n] != {k: (REPORT.get(n) or {}).get(k) for k in KEYS}]
-differ += [] if numbers["procedure"] == REPORT["procedure"] else ["procedure"]
-print("every parameter equals report.json's" if not differ else f"differs from report.json: {differ}")
-display(JSON(numbers))""",
-        ),
+        *_REFIT_CELLS,
     ]
     tags = {len(cells) - 1: ["numbers"]}
     return {
