@@ -44,6 +44,85 @@ class SolveResult:
     gradient: np.ndarray | None = None
 
 
+@dataclass
+class _State:
+    """The per-row state of :func:`solve`, updated in place by :func:`_accept`."""
+
+    theta: np.ndarray
+    grad: np.ndarray
+    gn: np.ndarray | ArrowMatrix
+    obj: np.ndarray
+    nonfinite: np.ndarray
+    lam: np.ndarray
+    converged: np.ndarray
+    done: np.ndarray
+
+
+def _damped_step(
+    hess: np.ndarray | ArrowMatrix, g: np.ndarray, free: np.ndarray, bad: np.ndarray, lam: np.ndarray, eye: np.ndarray
+) -> tuple[np.ndarray, np.ndarray | ArrowMatrix]:
+    """Return the Levenberg-Marquardt step of the active rows, and their Gauss-Newton matrix masked to ``free``.
+
+    The damping is ``λ·max(diag, floor)``; fixed or bound parameters get a unit diagonal and no step, and a
+    row that is not finite (``bad``) a zero step.
+    """
+    gfin = np.where(np.isfinite(g), g, 0.0)
+    if isinstance(hess, ArrowMatrix):
+        hess = hess.masked(free)
+        diag = hess.diagonal()
+        floor = 1e-12 * np.maximum(diag.max(axis=1, keepdims=True), 1e-300)
+        dscale = np.maximum(diag, floor)
+        a = hess.plus_diagonal(lam[:, None] * dscale + ~free).finite_or_zero()
+        step = -a.plus_diagonal(np.broadcast_to(bad[:, None], free.shape).astype(float)).solve(gfin)
+    else:
+        hess = hess * free[:, :, None] * free[:, None, :]
+        diag = np.einsum("bpp->bp", hess)
+        floor = 1e-12 * np.maximum(diag.max(axis=1, keepdims=True), 1e-300)
+        dscale = np.maximum(diag, floor)
+        a = hess + (lam[:, None] * dscale)[:, :, None] * eye[None]
+        a = a + (~free)[:, :, None] * eye[None]
+        a = np.where(np.isfinite(a), a, 0.0) + bad[:, None, None] * eye[None]
+        try:
+            step = -np.linalg.solve(a, gfin[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            step = -np.einsum("bpq,bq->bp", np.linalg.pinv(a), g)
+    return np.where(free, step, 0.0), hess
+
+
+def _accept(
+    st: _State,
+    act: np.ndarray,
+    th: np.ndarray,
+    g: np.ndarray,
+    trial: np.ndarray,
+    obj_new: np.ndarray,
+    g_new: np.ndarray,
+    h_new: np.ndarray | ArrowMatrix,
+    ftol: float,
+    xtol: float,
+) -> None:
+    """Keep the trial points that lower the objective, adapt λ, and mark the rows that converged or stalled."""
+    better = obj_new <= st.obj[act]
+    gain = st.obj[act] - obj_new
+    small_step = np.all(np.abs(trial - th) <= xtol * (np.abs(th) + xtol), axis=1)
+    # Converged when the step changes the objective by less than ftol either way: at the minimum a
+    # trial is as often a hair worse (rounding), and raising λ until the step vanishes would waste evaluations.
+    conv = (np.isfinite(obj_new) & (np.abs(gain) <= ftol * (1.0 + obj_new))) | small_step
+    acc = act[better]
+    st.theta[acc] = trial[better]
+    st.grad[acc] = g_new[better]
+    st.gn[acc] = h_new[better]
+    st.obj[acc] = obj_new[better]
+    st.nonfinite[acc] = ~np.isfinite(obj_new[better])  # a finite objective had finite residuals and derivatives
+    st.lam[act] = np.where(better, np.maximum(st.lam[act] / 3.0, 1e-12), st.lam[act] * 4.0)
+    stalled = st.lam[act] > 1e12
+    st.converged[act[conv]] = True
+    # A stall at the bounds with a zero projected gradient is a converged constrained optimum.
+    gnorm = np.max(np.abs(g), axis=1)
+    st.converged[act[stalled & (gnorm <= 1e-8 * (1.0 + st.obj[act]))]] = True
+    st.done[act[conv | stalled]] = True
+
+
 def solve(
     problem: Problem,
     theta0: np.ndarray,
@@ -115,27 +194,7 @@ def solve(
         bad = ~_finite_normal(g, hess) | nonfinite[act]
         # Columns of fixed parameters were not masked when summed: ``free`` (a subset of ``vary``) zeroes them.
         g = np.where(free, g, 0.0)
-        gfin = np.where(np.isfinite(g), g, 0.0)
-        if isinstance(hess, ArrowMatrix):
-            hess = hess.masked(free)
-            diag = hess.diagonal()
-            floor = 1e-12 * np.maximum(diag.max(axis=1, keepdims=True), 1e-300)
-            dscale = np.maximum(diag, floor)
-            a = hess.plus_diagonal(lam[act, None] * dscale + ~free).finite_or_zero()
-            step = -a.plus_diagonal(np.broadcast_to(bad[:, None], free.shape).astype(float)).solve(gfin)
-        else:
-            hess = hess * free[:, :, None] * free[:, None, :]
-            diag = np.einsum("bpp->bp", hess)
-            floor = 1e-12 * np.maximum(diag.max(axis=1, keepdims=True), 1e-300)
-            dscale = np.maximum(diag, floor)
-            a = hess + (lam[act, None] * dscale)[:, :, None] * eye[None]
-            a = a + (~free)[:, :, None] * eye[None]
-            a = np.where(np.isfinite(a), a, 0.0) + bad[:, None, None] * eye[None]
-            try:
-                step = -np.linalg.solve(a, gfin[:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError:
-                step = -np.einsum("bpq,bq->bp", np.linalg.pinv(a), g)
-        step = np.where(free, step, 0.0)
+        step, hess = _damped_step(hess, g, free, bad, lam[act], eye)
         trial = np.clip(th + step, lower, upper)
         if stop_on_prediction:
             d = trial - th
@@ -156,26 +215,8 @@ def solve(
         g_new, h_new = cj_new.normal_equations(r_new, w, structured=True)
         obj_new = np.where(np.isfinite(obj_new) & _finite_normal(g_new, h_new), obj_new, np.inf)
         del r_new, cj_new
-        better = obj_new <= obj[act]
-        gain = obj[act] - obj_new
-        small_step = np.all(np.abs(trial - th) <= xtol * (np.abs(th) + xtol), axis=1)
-        # Converged when the step changes the objective by less than ftol either way: at the minimum a
-        # trial is as often a hair worse (rounding), and raising λ until the step vanishes would waste evaluations.
-        conv = (np.isfinite(obj_new) & (np.abs(gain) <= ftol * (1.0 + obj_new))) | small_step
-        acc = act[better]
-        theta[acc] = trial[better]
-        grad[acc] = g_new[better]
-        gn[acc] = h_new[better]
-        obj[acc] = obj_new[better]
-        nonfinite[acc] = ~np.isfinite(obj_new[better])  # a finite objective had finite residuals and derivatives
-        lam[act] = np.where(better, np.maximum(lam[act] / 3.0, 1e-12), lam[act] * 4.0)
-        stalled = lam[act] > 1e12
-        finished = conv | stalled
-        converged[act[conv]] = True
-        # A stall at the bounds with a zero projected gradient is a converged constrained optimum.
-        gnorm = np.max(np.abs(g), axis=1)
-        converged[act[stalled & (gnorm <= 1e-8 * (1.0 + obj[act]))]] = True
-        done[act[finished]] = True
+        state = _State(theta, grad, gn, obj, nonfinite, lam, converged, done)
+        _accept(state, act, th, g, trial, obj_new, g_new, h_new, ftol, xtol)
     return SolveResult(theta, obj, converged & np.isfinite(obj), it, grad)
 
 
