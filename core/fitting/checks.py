@@ -16,6 +16,7 @@ The error model is the project's: σ(h')² = σ_abs² + (σ_rel·h')² for a reb
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -287,8 +288,6 @@ def pure_error(
     PureError or Untested
         ``Untested`` when no group has two rows or the replicates show no scatter at all.
     """
-    from scipy.optimize import minimize_scalar
-
     y = v.non_negative("rebound", rebound).ravel()
     g = _groups(groups, y.size)
     if np.any((g >= 0) & (y <= 0)):
@@ -308,24 +307,7 @@ def pure_error(
         s = float(np.sum(ss / w)) / dof
         return dof * math.log(s) + float(np.sum(d * np.log(w))), s
 
-    # φ = σ_rel²h_ref² / (σ_abs² + σ_rel²h_ref²), searched as logit t: a grid, then Brent's method in the
-    # best cell; φ = 0 (σ_rel at its bound) and φ = 1 (σ_abs at its bound) are compared exactly.
-    def at(t: float) -> float:
-        return profiled(1.0 / (1.0 + math.exp(-t)))[0]
-
-    u = np.linspace(-14.0, 14.0, 57)
-    j = int(np.argmin([at(float(t)) for t in u]))
-    lo_t = float(u[j - 1]) if j > 0 else -30.0
-    hi_t = float(u[j + 1]) if j < u.size - 1 else 30.0
-    r = minimize_scalar(at, bounds=(lo_t, hi_t), method="bounded", options={"xatol": 1e-10})
-    phi, best = 1.0 / (1.0 + math.exp(-float(r.x))), float(r.fun)
-    if at(float(u[j])) < best:
-        phi, best = 1.0 / (1.0 + math.exp(-float(u[j]))), at(float(u[j]))
-    tol = 1e-10 * max(1.0, abs(best))
-    for edge in (0.0, 1.0):
-        f_edge = profiled(edge)[0]
-        if f_edge <= best + tol:
-            phi, best = edge, f_edge
+    phi = _best_mixing(lambda p: profiled(p)[0])
     s = profiled(phi)[1]
     a_bound, r_bound = phi == 1.0, phi == 0.0
     a, rr = 1.0 - phi, phi  # σ_abs², σ_rel²·h_ref² in units of s
@@ -374,6 +356,33 @@ def pure_error(
         n_groups=int(d.size),
         n_rows=int(d.sum() + d.size),
     )
+
+
+def _best_mixing(objective: Callable[[float], float]) -> float:
+    """Return the mixing φ in [0, 1] that minimises ``objective`` (:func:`pure_error`'s profiled −2 ln L).
+
+    φ = σ_rel²h_ref² / (σ_abs² + σ_rel²h_ref²), searched as logit t: a grid, then Brent's method in the
+    best cell; φ = 0 (σ_rel at its bound) and φ = 1 (σ_abs at its bound) are compared exactly.
+    """
+    from scipy.optimize import minimize_scalar
+
+    def at(t: float) -> float:
+        return objective(1.0 / (1.0 + math.exp(-t)))
+
+    u = np.linspace(-14.0, 14.0, 57)
+    j = int(np.argmin([at(float(t)) for t in u]))
+    lo_t = float(u[j - 1]) if j > 0 else -30.0
+    hi_t = float(u[j + 1]) if j < u.size - 1 else 30.0
+    r = minimize_scalar(at, bounds=(lo_t, hi_t), method="bounded", options={"xatol": 1e-10})
+    phi, best = 1.0 / (1.0 + math.exp(-float(r.x))), float(r.fun)
+    if at(float(u[j])) < best:
+        phi, best = 1.0 / (1.0 + math.exp(-float(u[j]))), at(float(u[j]))
+    tol = 1e-10 * max(1.0, abs(best))
+    for edge in (0.0, 1.0):
+        f_edge = objective(edge)
+        if f_edge <= best + tol:
+            phi, best = edge, f_edge
+    return phi
 
 
 def _upper95(d: FloatArray, ss: FloatArray, q: FloatArray, est: tuple[float, float], j: int) -> float | None:
