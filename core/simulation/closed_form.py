@@ -157,6 +157,36 @@ def eq17_critical_height(scene: Scene, run: Run, hertz_constant: float | None = 
     )
 
 
+def _crack_drag(
+    h_eff: np.ndarray,
+    mass: np.ndarray,
+    radius: np.ndarray,
+    elastic_constant: float,
+    alpha0: np.ndarray,
+    adhesive: np.ndarray,
+    n: float,
+    kw: float,
+    g: float,
+    hertz_constant: float,
+) -> np.ndarray:
+    """Return the crack's drag work [J] of each drop (Eq 16), 0 where the drop is not adhesive."""
+    drag = np.zeros_like(h_eff)
+    if np.any(adhesive):
+        idx = np.flatnonzero(adhesive)
+        drag[idx] = drag_work(
+            h_eff[idx],
+            mass=mass[idx],
+            radius=radius[idx],
+            elastic_constant=elastic_constant,
+            alpha0=alpha0[idx],
+            n=n,
+            kw=kw,
+            g=g,
+            hertz_constant=hertz_constant,
+        )
+    return drag
+
+
 def energy_balance_drops(
     drop_height: np.ndarray,
     mass: np.ndarray,
@@ -219,20 +249,7 @@ def energy_balance_drops(
             alpha0 = np.array(alpha0, dtype=float, copy=True)
             alpha0[visc] = viscoelastic_resilience(np.sqrt(2.0 * g * h_eff[visc]), np.asarray(beta)[visc])
     motor = alpha0 * ke_in  # Eq 13
-    drag = np.zeros_like(h)
-    if np.any(adhesive):
-        idx = np.flatnonzero(adhesive)
-        drag[idx] = drag_work(
-            h_eff[idx],
-            mass=mass[idx],
-            radius=radius[idx],
-            elastic_constant=elastic_constant,
-            alpha0=alpha0[idx],
-            n=n,
-            kw=kw,
-            g=g,
-            hertz_constant=hertz_constant,
-        )  # Eq 16
+    drag = _crack_drag(h_eff, mass, radius, elastic_constant, alpha0, adhesive, n, kw, g, hertz_constant)
     if threshold is None:
         stuck = adhesive & (drag >= motor)
     else:
