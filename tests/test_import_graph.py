@@ -132,3 +132,31 @@ def test_architecture_names_every_module_and_the_house_stays_small():
     assert len(mods) <= 80, f"{len(mods)} modules in core/ and cli/"
     missing = sorted(str(p.relative_to(ROOT)) for p in mods.values() if f"`{p.stem}`" not in text)
     assert not missing, missing
+
+
+#: Functions still longer than 100 lines (with their docstrings and decorators): a debt, listed so that
+#: no new one appears and so that a fixed one leaves the list (the test fails until it is removed).
+LONG_FUNCTIONS = {
+    "reboundfit.fitting.joint.fit_joint",
+    "reboundfit.fitting.joint._screen_outliers",
+    "reboundfit.fitting.variants.fit_dynamics",
+    "reboundfit.run.fit.run_fit",
+    "reboundfit.cli.fit.fit_cmd",
+}
+
+
+def long_functions(limit: int = 100) -> set[str]:
+    out = set()
+    for name, path in modules().items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                start = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                if (node.end_lineno or node.lineno) - start + 1 > limit:
+                    out.add(f"{name}.{node.name}")
+    return out
+
+
+def test_functions_fit_in_100_lines_but_the_listed_debts():
+    found = long_functions()
+    assert found - LONG_FUNCTIONS == set(), f"new functions over 100 lines: {sorted(found - LONG_FUNCTIONS)}"
+    assert LONG_FUNCTIONS - found == set(), f"no longer over 100 lines, remove from the list: {LONG_FUNCTIONS - found}"
