@@ -66,8 +66,23 @@ def descendants(pid: int | None = None) -> list[int]:
 
 
 def stop_children(grace: float = 1.0) -> None:
-    """SIGTERM every descendant process, reap them, and SIGKILL those still there after ``grace`` seconds."""
-    kids = descendants()
+    """SIGTERM every descendant process, reap them, and SIGKILL those still there after ``grace`` seconds.
+
+    The workers of a multiprocessing pool (``--jobs``) are stopped through their ``Process`` objects, so
+    that the pool learns they are gone (reaped behind its back it would wait for them forever); its
+    resource tracker is spared: it ends by itself with this process, after releasing the pool's semaphores.
+    """
+    import sys
+
+    mp = sys.modules.get("multiprocessing")
+    managed = mp.active_children() if mp is not None else []
+    tracker = getattr(
+        getattr(sys.modules.get("multiprocessing.resource_tracker"), "_resource_tracker", None), "_pid", None
+    )
+    for proc in managed:
+        proc.terminate()
+    spared = {tracker, *(proc.pid for proc in managed)}
+    kids = [p for p in descendants() if p not in spared]
     for sig in (signal.SIGTERM, getattr(signal, "SIGKILL", signal.SIGTERM)):
         for pid in kids:
             try:
@@ -80,7 +95,12 @@ def stop_children(grace: float = 1.0) -> None:
             if kids:
                 time.sleep(0.01)
         if not kids:
-            return
+            break
+    for proc in managed:
+        proc.join(grace)
+        if proc.is_alive():
+            proc.kill()
+            proc.join()
 
 
 def _still_there(pid: int) -> bool:

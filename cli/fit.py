@@ -37,13 +37,15 @@ def fit_folders(
     settings: FitSettings,
     show: bool = True,
     formats: str | None = None,
+    jobs: int | None = None,
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
+    ``jobs`` worker processes (default: the usable cores; 1: in this process) fit the samples.
     Exit code 2 if any sample failed (the others are fitted and written, the summary says why).
     """
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.run.batch import run_batch
+    from reboundfit.run.batch import process_pool, run_batch, usable_cores
 
     files = [str(f) for f in folders if not f.is_dir()]
     if files:
@@ -57,7 +59,18 @@ def fit_folders(
         if tty:
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
 
-    batch = run_batch(folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings)
+    workers = min(usable_cores() if jobs is None else jobs, len(folders))
+    pool = process_pool(workers) if workers > 1 else None
+    try:
+        batch = run_batch(
+            folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
+        )
+    except BaseException:
+        if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown()
     for res in batch.failed:
         typer.echo(f"error: sample {res.sample.name}: {res.error}", err=True)
     if json_out:
@@ -235,6 +248,9 @@ def fit_cmd(
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
+    ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
@@ -269,8 +285,10 @@ def fit_cmd(
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
+        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs)
         return
+    if jobs is not None:
+        raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
     if out is None and not json_out:
         out = DEFAULT_OUT
     if notebook and (out is None or any(str(f) == "-" for f in files)):

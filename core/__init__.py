@@ -5,8 +5,9 @@ seconds, pascals and joules. Units appear only at the edges (CSV column
 suffixes, CLI flags, reports).
 
 Notebook use: :func:`reboundfit.fit` (DataFrames or CSV paths → a :class:`FitResult` with pandas
-tables and figures), :func:`reboundfit.predict` and :func:`reboundfit.simulate`; they live in
-:mod:`reboundfit.api`, imported on first use.
+tables and figures), :func:`reboundfit.fit_batch` (several samples, on any executor),
+:func:`reboundfit.predict` and :func:`reboundfit.simulate`; they live in :mod:`reboundfit.api`,
+imported on first use.
 
 The physics follows Barquins & Charmet's energy-balance theory of the rebound of
 a rigid ball on a rubber surface (the "seed paper"). Heavy dependencies
@@ -17,7 +18,7 @@ need them, so ``import reboundfit`` stays light.
 from reboundfit.diagnostics import DomainError, InputError, ReboundError
 
 #: Names of the notebook API, imported from reboundfit.api on first use (numpy and the fit code load then).
-_API = ("fit", "predict", "simulate", "FitResult", "FitReport")
+_API = ("fit", "fit_batch", "predict", "simulate", "FitResult", "FitReport", "BatchRun")
 
 
 def __getattr__(name: str) -> object:
@@ -38,6 +39,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "BatchRun",
     "DomainError",
     "FitReport",
     "FitResult",
@@ -45,6 +47,7 @@ __all__ = [
     "ReboundError",
     "__version__",
     "fit",
+    "fit_batch",
     "predict",
     "simulate",
 ]

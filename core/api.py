@@ -1,4 +1,5 @@
-"""The notebook API: :func:`fit`, :func:`predict` and :func:`simulate`, exposed as ``reboundfit.fit`` etc.
+"""The notebook API: :func:`fit`, :func:`fit_batch`, :func:`predict` and :func:`simulate`, exposed as
+``reboundfit.fit`` etc.
 
 Thin wrappers over the jobs the CLI runs (:func:`reboundfit.run.fit.run_fit`,
 :func:`reboundfit.fitting.prediction.predict`, the simulation's ``load_scene``/``parse_scene``/
@@ -9,6 +10,7 @@ pandas tables.  ``import reboundfit`` does not import this module until one of t
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -20,6 +22,7 @@ from reboundfit.fitting.prediction import Prediction
 from reboundfit.fitting.prediction import predict as _predict
 from reboundfit.fitting.result import FitResult
 from reboundfit.params import PAPER, ParameterSet, load_parameters_filled
+from reboundfit.run.batch import BatchResult, Sample, SampleResult, find_samples, map_samples
 from reboundfit.run.fit import FitReport, resolve_settings, run_fit
 from reboundfit.settings import FitSettings
 from reboundfit.simulation.runner import SimulationResult, simulate_scene
@@ -28,7 +31,17 @@ from reboundfit.simulation.scene import Scene, load_scene, parse_scene
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["FitReport", "FitResult", "Prediction", "SimulationRun", "fit", "predict", "simulate"]
+__all__ = [
+    "BatchRun",
+    "FitReport",
+    "FitResult",
+    "Prediction",
+    "SimulationRun",
+    "fit",
+    "fit_batch",
+    "predict",
+    "simulate",
+]
 
 
 def _as_list(x: Any) -> list[Any]:
@@ -93,6 +106,119 @@ def fit(
     campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density)
     names = [s.name if isinstance(s, CsvText) else str(s) for s in sources]
     return run_fit(campaign, None, settings=resolved, progress=progress, warnings=notes, files=names)
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """The result of :func:`fit_batch`: one fit per sample, in the order given, and their summary table."""
+
+    batch: BatchResult
+
+    @property
+    def samples(self) -> list[SampleResult]:
+        """One result per sample (``.result`` its :class:`FitReport`, or ``.error``), in the order given."""
+        return self.batch.samples
+
+    @property
+    def results(self) -> dict[str, FitReport | None]:
+        """Each sample's fit by name (``None`` for a sample that failed)."""
+        return {s.sample.name: s.result for s in self.batch.samples}
+
+    @property
+    def failed(self) -> list[SampleResult]:
+        """The samples that failed, each with its ``.error``."""
+        return self.batch.failed
+
+    @property
+    def summary(self) -> pd.DataFrame:
+        """The rows of a batch's ``summary.csv``, indexed by sample (SI; NaN where not estimated)."""
+        import pandas as pd
+
+        from reboundfit.report.batch_summary import SUMMARY_COLUMNS
+
+        return pd.DataFrame.from_records(self.batch.summary, columns=list(SUMMARY_COLUMNS)).set_index("sample")
+
+    def __repr__(self) -> str:
+        ok = len(self.samples) - len(self.failed)
+        lines = [f"BatchRun: {ok} of {len(self.samples)} samples fitted"]
+        lines += [f"  {s.sample.name}: {s.error}" for s in self.failed]
+        return "\n".join(lines)
+
+
+def _batch_samples(samples: Any) -> list[Sample]:
+    """Samples from folder paths, DataFrames of drops, or (drops, critical) pairs; a mapping names them."""
+    items = list(samples.items()) if isinstance(samples, Mapping) else [(None, x) for x in _as_list(samples)]
+    out: list[Sample] = []
+    for i, (name, item) in enumerate(items):
+        if isinstance(item, str | Path):
+            sample = find_samples([item])[0]
+            out.append(sample if name is None else Sample(str(name), sample.folder, sample.files, sample.config))
+            continue
+        label = f"sample {i + 1}" if name is None else str(name)
+        drops, critical = (item, None) if is_frame(item) or not isinstance(item, tuple | list) else (*item, None)[:2]
+        if len(item if isinstance(item, tuple | list) else ()) > 2:
+            raise InputError(f"fit_batch(): {label}: expected (drops, critical), got {len(item)} items")
+        sources = as_sources(_as_list(drops), f"{label}: drops") + as_sources(_as_list(critical), f"{label}: critical")
+        out.append(Sample(label, Path(f"<{label}>"), list(sources), None))
+    names = [s.name for s in out]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"fit_batch(): two samples named {twice[0]!r}: name them with a dict")
+    if not out:
+        raise InputError("fit_batch(): no sample given")
+    return out
+
+
+def fit_batch(
+    samples: Any,
+    executor: Executor | None = None,
+    *,
+    settings: FitSettings | None = None,
+    config: str | Path | Mapping[str, Any] | None = None,
+    progress: Callable[[int, int, SampleResult], None] | None = None,
+    **options: Any,
+) -> BatchRun:
+    """Fit several samples, each on its own, on any executor; in memory, like :func:`fit`.
+
+    Parameters
+    ----------
+    samples
+        Sample folders (as ``rebound fit A/ B/``: their CSV files and ``fit.toml``), DataFrames of drops,
+        or ``(drops, critical)`` pairs; a list (named after the folder, or ``sample 1``, ``sample 2``, …)
+        or a dict name → sample.
+    executor
+        Any :class:`concurrent.futures.Executor`: a ``ProcessPoolExecutor``, or a cluster's, e.g.
+        ``dask.distributed.Client(...).get_executor()``; ``None``: one after another in this process.
+        One task per sample (:func:`reboundfit.run.batch.fit_sample`); the results do not depend on it.
+    settings, config, **options
+        The settings of every sample, as for :func:`fit`; a folder's ``fit.toml`` is layered over them.
+    progress
+        Called as ``progress(done, total, sample_result)`` as each sample finishes.
+
+    Returns
+    -------
+    BatchRun
+        ``.summary`` (a DataFrame, one row per sample), ``.results`` (name → :class:`FitReport`),
+        ``.failed`` (each with its error: a failing sample does not stop the others).
+
+    Raises
+    ------
+    InputError
+        A bad sample argument or setting (before any fit).
+    """
+    resolved = resolve_settings(settings, config, options)
+    if executor is not None and not isinstance(executor, Executor):
+        raise InputError(f"fit_batch(): executor must be a concurrent.futures.Executor, got {type(executor).__name__}")
+    items = _batch_samples(samples)
+    slots: list[SampleResult | None] = [None] * len(items)
+
+    def done(i: int, outcome: Any) -> None:
+        slots[i] = outcome.result
+        if progress is not None:
+            progress(sum(r is not None for r in slots), len(items), outcome.result)
+
+    map_samples(items, resolved, executor, done)
+    return BatchRun(BatchResult(None, [r for r in slots if r is not None]))
 
 
 def _parameters(params: Any) -> ParameterSet:

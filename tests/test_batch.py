@@ -6,8 +6,10 @@ import csv
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
 from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
@@ -224,3 +226,101 @@ def test_when_every_sample_fails_nothing_is_written(tmp_path):
     with pytest.raises(InputError, match=r"no sample could be fitted: e1: .*no CSV files.*; e2: "):
         run_batch([tmp_path / "e1", tmp_path / "e2"], tmp_path / "cmp")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["e1", "e2"]
+
+
+# --- issue 24: batches on every core, any executor ------------------------------------------------
+
+
+def test_jobs_2_writes_the_same_batch_in_the_order_given(batch, samples, tmp_path):
+    # Two spawned workers: the same summary.csv byte for byte, the same report numbers, the failed
+    # sample reported beside the others, and no private temporary folder left anywhere.
+    from reboundfit.run.batch import process_pool
+
+    serial, _ = batch
+    seen = []
+    with process_pool(2) as pool:
+        res = run_batch(
+            [samples / "A", samples / "B", samples / "broken $x$"],
+            tmp_path / "cmp",
+            progress=lambda done, total, r: seen.append((done, total, r.sample.name)),
+            formats=("png",),
+            executor=pool,
+        )
+    assert [(s.sample.name, s.ok) for s in res.samples] == [("A", True), ("B", True), ("broken $x$", False)]
+    assert [d for d, _, _ in seen] == [1, 2, 3] and sorted(n for _, _, n in seen) == ["A", "B", "broken $x$"]
+    assert (tmp_path / "cmp" / "summary.csv").read_bytes() == (samples / "cmp" / "summary.csv").read_bytes()
+    assert res.failed[0].error == serial.failed[0].error
+    for name in ("A", "B"):
+        a = json.loads((samples / "cmp" / name / "report.json").read_text())
+        b = json.loads((tmp_path / "cmp" / name / "report.json").read_text())
+        for rep in (a, b):  # what may differ between two runs: when, and how long each step took
+            del rep["provenance"], rep["joint_fit"]["timing_s"]
+        assert a == b
+        assert read_manifest(tmp_path / "cmp" / name) is not None  # each sample folder still a report folder
+    manifest = read_manifest(tmp_path / "cmp")
+    assert set(manifest["files"]) == set(read_manifest(samples / "cmp")["files"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cmp"]
+    assert (tmp_path / "cmp" / "comparison.png").is_file() and (tmp_path / "cmp" / "A" / "figures").is_dir()
+
+
+def test_jobs_flag_only_with_sample_folders(samples, tmp_path):
+    r = rebound("fit", str(samples / "A" / "drops.csv"), "--jobs", "2", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and r.stderr.startswith("error: --jobs fits the samples of a batch in parallel")
+    r = rebound("fit", str(samples / "A"), "--jobs", "0", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_usable_cores_follow_the_affinity():
+    from reboundfit.run.batch import usable_cores
+
+    assert usable_cores() == len(os.sched_getaffinity(0)) >= 1
+
+
+def gone(pid: int) -> bool:
+    """Whether process ``pid`` has ended (a zombie left to an init that does not reap counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            return f.read().rpartition(b")")[2].split()[0] == b"Z"
+    except OSError:
+        return True
+
+
+def test_ctrl_c_with_jobs_2_stops_every_worker_and_leaves_nothing(samples, tmp_path):
+    # Ctrl-C reaches the whole process group while the workers fit: exit 130, one line, every worker
+    # gone, no output folder, no temporary folder beside it nor in TMPDIR (the workers' own).
+    from reboundfit.cli.common import descendants
+
+    for i in range(4):
+        write_sample(tmp_path / f"s{i}", kw=35.0, seed=10 + i)
+    tmpdir = tmp_path / "tmpdir"
+    tmpdir.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmpdir)}
+    args = [*(str(tmp_path / f"s{i}") for i in range(4)), "--jobs", "2", "--out", str(tmp_path / "o")]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "reboundfit", "fit", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        env=env,
+    )
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while time.monotonic() < deadline and proc.poll() is None:
+        workers = descendants(proc.pid)
+        if len(workers) >= 2 and any(tmp_path.glob(".o.rebound-tmp-*")):
+            break
+        time.sleep(0.05)
+    time.sleep(1.0)  # the workers are importing or fitting
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip() == "error: stopped by SIGINT"
+    assert len(workers) >= 2
+    deadline = time.monotonic() + 10  # multiprocessing's resource tracker ends by itself, just after the parent
+    while time.monotonic() < deadline and not all(map(gone, workers)):
+        time.sleep(0.05)
+    assert all(map(gone, workers)), [pid for pid in workers if not gone(pid)]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s0", "s1", "s2", "s3", "tmpdir"]
+    assert list(tmpdir.iterdir()) == []

@@ -16,16 +16,32 @@ A sample that fails (unreadable CSV, nothing fitted, a bad ``fit.toml``) does no
 if every sample fails, nothing is written and the errors are raised together.
 The whole folder is built in a temporary folder and moved into place at the end
 (:func:`reboundfit.outputs.atomic_output_dir`): all of it, or nothing.
+
+Samples run on any :class:`concurrent.futures.Executor` (``executor=None``: one after another in this
+process): one picklable task per sample, :func:`fit_sample`, which fits the sample and, for a batch
+folder, writes its report into a private temporary folder of its own and returns the files as bytes.
+Only this (the parent) process writes into the batch's temporary folder, so the workers need no shared
+file system (a cluster's do not) and an interrupted run leaves nothing behind; results are gathered in
+the order the samples were given, whatever order they finish in, and a sample's result does not depend
+on which worker fitted it (its seed is its settings' seed).  :func:`process_pool` is the pool of the
+CLI's ``--jobs``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+import os
+import shutil
+import signal
+import tempfile
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor, Future
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from reboundfit.diagnostics import InputError, ReboundError
+from reboundfit.campaign.read import CsvText, read_campaign
+from reboundfit.diagnostics import Diagnostic, InputError, ReboundError
 from reboundfit.outputs import atomic_output_dir, check_output_dir
 from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
 from reboundfit.report.figures import figure_formats
@@ -39,11 +55,11 @@ RESERVED = frozenset({"summary.csv", "summary.md", "summary.html", *(f"compariso
 
 @dataclass
 class Sample:
-    """One sample folder: its name (the folder's), CSV files and config file (or ``None``)."""
+    """One sample: its name (the folder's), CSV files (or CSV text of DataFrames) and config file (or ``None``)."""
 
     name: str
     folder: Path
-    files: list[Path]
+    files: list[Path | CsvText]
     config: Path | None
 
 
@@ -66,7 +82,7 @@ class SampleResult:
 class BatchResult:
     """Everything a batch wrote: the output folder and one :class:`SampleResult` per sample, in order."""
 
-    out: Path
+    out: Path | None
     samples: list[SampleResult]
     files: list[str] = field(default_factory=list)
 
@@ -118,6 +134,7 @@ def run_batch(
     plots: bool = True,
     formats: str | Sequence[str] = FIGURE_FORMATS,
     settings: FitSettings | None = None,
+    executor: Executor | None = None,
 ) -> BatchResult:
     """Fit every sample folder and write the reports, the summary and the comparison figure into ``out``.
 
@@ -136,6 +153,9 @@ def run_batch(
     settings
         The settings of every sample (:class:`~reboundfit.settings.FitSettings`; default: the defaults);
         a sample's ``fit.toml`` is layered over them.
+    executor
+        Where the samples are fitted (any :class:`concurrent.futures.Executor`, e.g. :func:`process_pool`);
+        ``None``: one after another in this process.  The results do not depend on it.
 
     Returns
     -------
@@ -153,13 +173,16 @@ def run_batch(
     samples = find_samples(folders)
     inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else []))]
     check_output_dir(out, force, inputs=inputs)  # refuse before fitting anything
-    results: list[SampleResult] = []
+    slots: list[SampleResult | None] = [None] * len(samples)
     with atomic_output_dir(out, force, inputs=inputs, command="fit") as tmp:
-        for i, sample in enumerate(samples):
-            res = _one(sample, tmp, settings or FitSettings(), plots, formats)
-            results.append(res)
+
+        def done(i: int, outcome: SampleOutcome) -> None:
+            slots[i] = res = _place(outcome, tmp)
             if progress is not None:
-                progress(i + 1, len(samples), res)
+                progress(sum(r is not None for r in slots), len(samples), res)
+
+        map_samples(samples, settings or FitSettings(), executor, done, plots=plots, formats=formats, write=True)
+        results = [r for r in slots if r is not None]
         if not any(r.ok for r in results):  # nothing to compare: write nothing, like any bad input
             raise InputError("no sample could be fitted: " + "; ".join(f"{r.sample.name}: {r.error}" for r in results))
         rows = [r.summary for r in results]
@@ -186,18 +209,170 @@ def sample_settings(sample: Sample, settings: FitSettings) -> FitSettings:
     return FitSettings.layered(settings.as_layer(), read_settings(sample.config))
 
 
-def _one(sample: Sample, tmp: Path, settings: FitSettings, plots: bool, formats: Sequence[str]) -> SampleResult:
-    """Fit one sample into ``tmp/<name>``; a ReboundError becomes the sample's error."""
+@dataclass
+class SampleOutcome:
+    """What :func:`fit_sample` sends back: the sample's result and its report folder's files (path → bytes)."""
+
+    result: SampleResult
+    files: dict[str, bytes] = field(default_factory=dict)
+
+
+#: The private temporary folder a worker is writing (removed if the worker is stopped: :func:`_worker_init`).
+_WRITING: list[Path] = []
+
+
+def fit_sample(
+    sample: Sample, settings: FitSettings, plots: bool = False, formats: Sequence[str] = (), write: bool = False
+) -> SampleOutcome:
+    """Fit one sample, in any process: the task each worker of a batch runs (top level, so it pickles).
+
+    Parameters
+    ----------
+    sample
+        The sample (CSV paths, or the CSV text of DataFrames); its ``fit.toml`` is layered over ``settings``.
+    settings
+        The batch's settings.  The seed is theirs, so the result does not depend on the worker.
+    plots, formats
+        Draw the figures, in these formats (only with ``write``).
+    write
+        Write the report into a private temporary folder and return its files (relative POSIX path →
+        bytes); the folder is removed before returning.
+
+    Returns
+    -------
+    SampleOutcome
+        The result; a :class:`~reboundfit.diagnostics.ReboundError` becomes the sample's error.
+    """
     try:
         if not sample.files:
             raise InputError("no CSV files in the sample folder", file=str(sample.folder))
         settings = sample_settings(sample, settings)
-        result = run_fit([str(f) for f in sample.files], None, settings=settings, plots=plots, formats=formats)
-        result.write(tmp / sample.name, plots=plots, formats=formats)
+        if any(isinstance(f, CsvText) for f in sample.files):  # DataFrames: read as reboundfit.fit does
+            notes: list[Diagnostic | str] = []
+            campaign = read_campaign(list(sample.files), warnings=notes, ball_density=settings.ball_density)
+            names = [f.name if isinstance(f, CsvText) else str(f) for f in sample.files]
+            result = run_fit(campaign, None, settings=settings, warnings=notes, files=names)
+        else:
+            result = run_fit([str(f) for f in sample.files], None, settings=settings, plots=plots, formats=formats)
+        files = _written(result, sample.name, plots, formats) if write else {}
     except ReboundError as exc:
         error = " ".join(str(exc).split())
-        return SampleResult(sample, None, error, summary_row(sample.name, None, error))
-    return SampleResult(sample, result, None, summary_row(sample.name, result))
+        return SampleOutcome(SampleResult(sample, None, error, summary_row(sample.name, None, error)))
+    return SampleOutcome(SampleResult(sample, result, None, summary_row(sample.name, result)), files)
+
+
+def _written(result: FitResult, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
+    """Write ``result``'s report into a private temporary folder; its files as bytes (the folder removed)."""
+    private = Path(tempfile.mkdtemp(prefix="rebound-sample-"))
+    _WRITING.append(private)
+    try:
+        folder = result.write(private / name, plots=plots, formats=formats)
+        return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    finally:
+        shutil.rmtree(private, ignore_errors=True)
+        _WRITING.remove(private)
+
+
+def _place(outcome: SampleOutcome, tmp: Path) -> SampleResult:
+    """Write a sample's report files into the batch's temporary folder ``tmp/<name>``."""
+    for rel, data in outcome.files.items():
+        target = tmp / outcome.result.sample.name / rel
+        target.parent.mkdir(parents=True, exist_ok=True)
+        target.write_bytes(data)
+    return outcome.result
+
+
+def map_samples(
+    samples: Sequence[Sample],
+    settings: FitSettings,
+    executor: Executor | None,
+    done: Callable[[int, SampleOutcome], None],
+    **task: Any,
+) -> None:
+    """Run :func:`fit_sample` on each sample, calling ``done(index, outcome)`` as each finishes.
+
+    ``executor=None`` runs them here, in order; otherwise one task per sample is submitted at once.  An
+    exception (Ctrl-C included) cancels the tasks not started and is raised; nothing waits for the others.
+    The wait wakes every 0.2 s: a signal can land on one of the executor's threads, and the main thread
+    runs the Python handler (Ctrl-C) only once it is awake.
+    """
+    if executor is None:
+        for i, sample in enumerate(samples):
+            done(i, fit_sample(sample, settings, **task))
+        return
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    futures: dict[Future[SampleOutcome], int] = {}
+    try:
+        with _sigint_held():  # what the executor starts now (threads, workers) inherits SIGINT blocked
+            for i, sample in enumerate(samples):
+                futures[executor.submit(fit_sample, sample, settings, **task)] = i
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=futures.__getitem__):
+                done(futures[fut], fut.result())
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
+
+
+@contextmanager
+def _sigint_held() -> Iterator[None]:
+    """Block SIGINT in this thread while the executor starts its threads and workers, which inherit the mask.
+
+    So Ctrl-C is the main thread's alone (the parent decides and stops the workers), and a worker still
+    importing, before :func:`_worker_init` ignores SIGINT, prints no KeyboardInterrupt; a Ctrl-C in between
+    is delivered when the mask is restored.
+    """
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (``sched_getaffinity`` where there is one, else ``cpu_count``)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def process_pool(jobs: int) -> Executor:
+    """A pool of ``jobs`` worker processes, started by ``spawn`` (the pool of ``--jobs``).
+
+    ``spawn``, not ``fork``: a forked child inherits the parent's threads' locks (the executor's own
+    thread, BLAS, matplotlib) in whatever state they were, which can deadlock; a spawned worker is a
+    fresh interpreter (its imports cost about a second, once per worker).  Workers ignore SIGINT (a
+    terminal's Ctrl-C reaches the whole process group: the parent alone decides, and stops them) and, on
+    SIGTERM or SIGHUP, remove the report they were writing and exit.
+    """
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+
+
+def _worker_init() -> None:
+    """Signals in a worker of :func:`process_pool`: SIGINT ignored; SIGTERM/SIGHUP clean up and exit."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (_sigint_held)
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), _worker_stop)
+
+
+def _worker_stop(signum: int, _frame: Any) -> None:
+    for folder in list(_WRITING):
+        shutil.rmtree(folder, ignore_errors=True)
+    os._exit(128 + signum)
 
 
 def _comparison(rows: list[dict[str, Any]], tmp: Path, formats: Sequence[str]) -> list[str]:
