@@ -324,3 +324,60 @@ def test_ctrl_c_with_jobs_2_stops_every_worker_and_leaves_nothing(samples, tmp_p
     assert all(map(gone, workers)), [pid for pid in workers if not gone(pid)]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s0", "s1", "s2", "s3", "tmpdir"]
     assert list(tmpdir.iterdir()) == []
+
+
+def frames_of(folder: Path):
+    import pandas as pd
+
+    return pd.read_csv(folder / "drops.csv"), pd.read_csv(folder / "critical_heights.csv")
+
+
+def test_fit_batch_takes_folders_frames_and_any_executor(samples, batch):
+    # The notebook API: a folder (its fit.toml applies), a (drops, critical) pair of DataFrames and a
+    # broken folder; serial and on a thread pool: the same table, in the order given, the failure named.
+    from concurrent.futures import ThreadPoolExecutor
+
+    import reboundfit
+
+    assert {"fit_batch", "BatchRun"} <= set(dir(reboundfit))
+    items = {"A": samples / "A", "B frames": frames_of(samples / "B"), "broken": samples / "broken $x$"}
+    serial = reboundfit.fit_batch(items, young_modulus=1.5e6)
+    with ThreadPoolExecutor(2) as pool:
+        threaded = reboundfit.fit_batch(items, pool, young_modulus=1.5e6)
+    for run in (serial, threaded):
+        assert list(run.summary.index) == ["A", "B frames", "broken"]
+        assert [s.sample.name for s in run.failed] == ["broken"] and "drop_height_mm" in run.failed[0].error
+        assert run.results["broken"] is None and run.results["A"].young_modulus == 1.5e6
+    assert serial.summary.equals(threaded.summary)
+    # B as DataFrames with E = 1.5 MPa gives B's folder fit (its fit.toml sets the same E)
+    b = batch[0].samples[1].summary
+    assert serial.summary.loc["B frames", "kw"] == pytest.approx(b["kw"], rel=1e-9)
+    assert "2 of 3 samples fitted" in repr(serial)
+
+
+def test_fit_batch_refuses_bad_arguments(samples):
+    import reboundfit
+
+    with pytest.raises(InputError, match=r"executor must be a concurrent\.futures\.Executor"):
+        reboundfit.fit_batch([samples / "A"], executor=4)
+    with pytest.raises(InputError, match="two samples named 'A'"):
+        reboundfit.fit_batch([samples / "A", samples / "A"])
+    with pytest.raises(InputError, match="no sample given"):
+        reboundfit.fit_batch([])
+    with pytest.raises(InputError, match="young_modulos"):
+        reboundfit.fit_batch([samples / "A"], young_modulos=1e6)
+
+
+def test_fit_batch_on_a_dask_local_cluster(samples, batch):
+    # dask.distributed's executor, as docs/api.md shows: the same numbers as the serial batch.
+    distributed = pytest.importorskip("distributed")
+    import reboundfit
+
+    with distributed.LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            run = reboundfit.fit_batch([samples / "A", samples / "B"], client.get_executor())
+    assert list(run.summary.index) == ["A", "B"] and not run.failed
+    for name, row in zip(("A", "B"), batch[0].summary[:2], strict=True):
+        assert run.summary.loc[name, "kw"] == row["kw"] and run.summary.loc[name, "n"] == row["n"]
