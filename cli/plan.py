@@ -31,6 +31,25 @@ def register(app: typer.Typer) -> None:
     )(watch_cmd)
 
 
+def check_in_parallel(plan, check: int, seed: int, jobs: int | None, show: bool) -> None:
+    """``--check K --jobs N``: the K campaigns on N worker processes, a progress counter on a terminal."""
+    from reboundfit.cli.console import ProgressCounter
+    from reboundfit.plan.design import CHECK_CHUNK, check_plan
+    from reboundfit.run.batch import process_pool, usable_cores
+
+    workers = min(usable_cores() if jobs is None else jobs, -(-check // CHECK_CHUNK))
+    pool = process_pool(workers) if workers > 1 else None
+    with ProgressCounter(check, "check", enabled=show) as counter:
+        try:
+            check_plan(plan, check, seed, executor=pool, progress=counter.update)
+        except BaseException:
+            if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+                pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    if pool is not None:
+        pool.shutdown()
+
+
 @user_errors
 def plan_cmd(
     indenters: str = typer.Option(
@@ -65,6 +84,9 @@ def plan_cmd(
         0, "--check", min=0, help="Simulate and fit K campaigns of the plan; report the scatter."
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the --check simulations."),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of --check [default: the usable cores]."
+    ),
     grid_points: int = typer.Option(121, "--grid-points", min=2, help="Candidate heights between the limits."),
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
@@ -105,9 +127,7 @@ def plan_cmd(
         check_output_dir(out, force, inputs=inputs)
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
-        from reboundfit.plan.design import check_plan
-
-        check_plan(plan, check, seed)
+        check_in_parallel(plan, check, seed, jobs, level >= 0 and not json_out)
     from reboundfit.plan.sheet import plan_dict, write_sheet
 
     if out is not None:

@@ -526,6 +526,23 @@ def _signals_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
+@contextmanager
+def sigint_held() -> Iterator[None]:
+    """Block SIGINT in this thread while an executor starts its threads and worker processes (they inherit it).
+
+    So Ctrl-C reaches the main thread alone (which decides, and stops the workers), and a worker still
+    importing prints no KeyboardInterrupt; a Ctrl-C in between is delivered when the mask is restored.
+    """
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _commit(tmp: Path, out: Path, force: bool, shown: str, tries: int = 5) -> None:
     """Move ``tmp`` to ``out``: never replacing without ``force``, never mixing two runs."""
     for _ in range(tries):

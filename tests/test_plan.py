@@ -296,3 +296,27 @@ def test_cli_bad_input_one_line_exit_2(extra, words):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in r.stderr
     assert words in lines[0]
+
+
+def test_check_gives_the_same_numbers_whatever_the_executor(plan):
+    # Campaign i is simulated from the i-th seed state and the fits are pooled in that order: the
+    # executor (here 2 threads; the CLI's --jobs spawns processes) changes nothing but the time.
+    from concurrent.futures import ThreadPoolExecutor
+
+    seen: list[int] = []
+    serial = dict(check_plan(replace(plan), 20, seed=3, progress=seen.append))
+    with ThreadPoolExecutor(2) as pool:
+        pooled = dict(check_plan(replace(plan), 20, seed=3, executor=pool))
+    assert sum(seen) == 20 and len(seen) == 3  # chunks of 8, 8 and 4 campaigns
+    del serial["time_s"], pooled["time_s"]
+    assert pooled == serial
+
+
+def test_cli_check_with_jobs_2_matches_jobs_1():
+    runs = [rebound(*GOOD, "--drops", "30", "--json", "--check", "16", "--jobs", j) for j in ("1", "2")]
+    checks = []
+    for r in runs:
+        assert r.returncode == 0 and r.stderr == "", r.stderr
+        checks.append(json.loads(r.stdout)["check"])
+        del checks[-1]["time_s"]
+    assert checks[0] == checks[1] and checks[0]["campaigns"] == 16

@@ -35,7 +35,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -43,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from reboundfit.diagnostics import ReboundError
+from reboundfit.outputs import sigint_held
 from reboundfit.plan import information as L
 from reboundfit.plan.information import NAMES, drop_information, standard_errors
 
@@ -766,8 +768,20 @@ def simulate_plan(request: PlanRequest, design: Design, seed: int, params: L.Par
     return L.campaign_of(table, names, design.surface, design.height, rebound)
 
 
-def check_plan(plan: Plan, campaigns: int, seed: int = 0) -> dict[str, Any]:
+def check_plan(
+    plan: Plan,
+    campaigns: int,
+    seed: int = 0,
+    *,
+    executor: Executor | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, Any]:
     """Simulate and fit ``campaigns`` campaigns of the plan; store and return the comparison.
+
+    Campaign ``i`` is simulated from the ``i``-th state of ``SeedSequence(seed)`` and the fits are taken
+    in that order, so the result does not depend on ``executor`` (any
+    :class:`concurrent.futures.Executor`, given chunks of :data:`CHECK_CHUNK` campaigns; ``None``: here).
+    ``progress`` is called with the number of campaigns of each chunk as it is done.
 
     Returns
     -------
@@ -785,24 +799,28 @@ def check_plan(plan: Plan, campaigns: int, seed: int = 0) -> dict[str, Any]:
     truth = {"alpha0": req.params.alpha0, "n": req.params.n, "kw": req.params.kw}
     est: dict[str, list[float]] = {nm: [] for nm in NAMES}
     rep: dict[str, list[float]] = {nm: [] for nm in NAMES}
-    seeds = np.random.SeedSequence(seed).generate_state(int(campaigns))
+    seeds = [int(s) for s in np.random.SeedSequence(seed).generate_state(int(campaigns))]
+    chunks = [seeds[i : i + CHECK_CHUNK] for i in range(0, len(seeds), CHECK_CHUNK)]
     t0 = time.perf_counter()
+    if executor is None:
+        results: Iterable[list[tuple[list[float], list[float | None]] | None]] = (
+            check_campaigns(req, plan.design, c) for c in chunks
+        )
+    else:
+        with sigint_held():  # the executor's threads and workers start now, with SIGINT blocked
+            results = executor.map(check_campaigns, [req] * len(chunks), [plan.design] * len(chunks), chunks)
     ok = 0
-    for s in seeds:
-        camp = simulate_plan(req, plan.design, int(s))
-        try:
-            fit = L.fit_campaign(camp, req.params, req.errors)
-        except L.ReboundError:
-            continue
-        values = [fit.value(nm) for nm in NAMES]
-        if not fit.success or any(x is None or not math.isfinite(x) for x in values):
-            continue
-        ok += 1
-        for nm, x in zip(NAMES, values, strict=True):
-            est[nm].append(float(x))
-            se = fit.stderr(nm)
-            if se is not None:
-                rep[nm].append(float(se))
+    for chunk, fits in zip(chunks, results, strict=True):
+        for fit in fits:
+            if fit is None:
+                continue
+            ok += 1
+            for nm, x, se in zip(NAMES, *fit, strict=True):
+                est[nm].append(x)
+                if se is not None:
+                    rep[nm].append(se)
+        if progress is not None:
+            progress(len(chunk))
     out: dict[str, Any] = {
         "campaigns": int(campaigns),
         "converged": ok,
@@ -824,4 +842,32 @@ def check_plan(plan: Plan, campaigns: int, seed: int = 0) -> dict[str, Any]:
         out["mean"][nm] = float(x.mean()) if len(x) else None
         out["mean_reported_stderr"][nm] = float(np.mean(rep[nm])) if rep[nm] else None
     plan.check = out
+    return out
+
+
+#: Campaigns of ``check_plan`` per task of an executor (a fit takes tens of ms: fewer, bigger tasks).
+CHECK_CHUNK = 8
+
+
+def check_campaigns(
+    request: PlanRequest, design: Design, seeds: Sequence[int]
+) -> list[tuple[list[float], list[float | None]] | None]:
+    """Simulate and fit one campaign per seed: (α0, n, ⟨k·w⟩) and their stderr, or None if it did not converge.
+
+    The task of :func:`check_plan` on an executor (top level, so it pickles).
+    """
+    out: list[tuple[list[float], list[float | None]] | None] = []
+    for s in seeds:
+        camp = simulate_plan(request, design, int(s))
+        try:
+            fit = L.fit_campaign(camp, request.params, request.errors)
+        except L.ReboundError:
+            out.append(None)
+            continue
+        values = [fit.value(nm) for nm in NAMES]
+        if not fit.success or any(x is None or not math.isfinite(x) for x in values):
+            out.append(None)
+            continue
+        errs = [fit.stderr(nm) for nm in NAMES]
+        out.append(([float(x) for x in values], [None if e is None else float(e) for e in errs]))
     return out

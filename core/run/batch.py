@@ -33,16 +33,15 @@ import os
 import shutil
 import signal
 import tempfile
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from reboundfit.campaign.read import CsvText, read_campaign
 from reboundfit.diagnostics import Diagnostic, InputError, ReboundError
-from reboundfit.outputs import atomic_output_dir, check_output_dir
+from reboundfit.outputs import atomic_output_dir, check_output_dir, sigint_held
 from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
 from reboundfit.report.figures import figure_formats
 from reboundfit.report.html import SUMMARY_HTML, render_summary_html
@@ -304,7 +303,7 @@ def map_samples(
 
     futures: dict[Future[SampleOutcome], int] = {}
     try:
-        with _sigint_held():  # what the executor starts now (threads, workers) inherits SIGINT blocked
+        with sigint_held():  # what the executor starts now (threads, workers) inherits SIGINT blocked
             for i, sample in enumerate(samples):
                 futures[executor.submit(fit_sample, sample, settings, **task)] = i
         pending = set(futures)
@@ -316,24 +315,6 @@ def map_samples(
         for fut in futures:
             fut.cancel()
         raise
-
-
-@contextmanager
-def _sigint_held() -> Iterator[None]:
-    """Block SIGINT in this thread while the executor starts its threads and workers, which inherit the mask.
-
-    So Ctrl-C is the main thread's alone (the parent decides and stops the workers), and a worker still
-    importing, before :func:`_worker_init` ignores SIGINT, prints no KeyboardInterrupt; a Ctrl-C in between
-    is delivered when the mask is restored.
-    """
-    if not hasattr(signal, "pthread_sigmask"):
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
 def usable_cores() -> int:
@@ -363,7 +344,7 @@ def _worker_init() -> None:
     """Signals in a worker of :func:`process_pool`: SIGINT ignored; SIGTERM/SIGHUP clean up and exit."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (_sigint_held)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (sigint_held)
     for name in ("SIGTERM", "SIGHUP"):
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), _worker_stop)
