@@ -7,12 +7,16 @@ identical (``--jobs`` must not change a number), and prints the load (``uptime``
 run's wall time, the per-round ratios and their median (target: ``--jobs 2`` ≤ 0.7 × ``--jobs 1`` on two
 cores).
 
-Usage: ``python benchmarks/batch_jobs.py [--rounds 3] [--samples 6] [--jobs 2]``
+``--plan K`` times ``rebound plan … --check K --json`` (the worked example of docs/plan.md) the same way
+instead, and checks that the check's numbers (all but its time) are identical.
+
+Usage: ``python benchmarks/batch_jobs.py [--rounds 3] [--samples 6] [--jobs 2] [--plan K]``
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import statistics
@@ -30,11 +34,31 @@ def uptime() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def wall(cmd: list[str]) -> float:
-    """Wall time [s] of one whole process; its output discarded, a failure raised."""
+def wall(cmd: list[str]) -> tuple[float, str]:
+    """Wall time [s] of one whole process and its stdout; a failure raised."""
     t = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t
+    r = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    return time.perf_counter() - t, r.stdout
+
+
+#: The worked example of docs/plan.md (its --check K appended).
+PLAN = ["plan", "--indenters", "ball1,ball3,ball6", "--young-modulus", "3e6", "--guess", "alpha0=0.8",
+        "--guess", "n=0.3", "--guess", "kw=50", "--drops", "60", "--min-height-mm", "10", "--max-height-mm",
+        "1000", "--sigma-rel", "0.03", "--sigma-abs-mm", "0.5", "--seed", "1", "--json", "--check"]  # fmt: skip
+
+
+def run_once(a: argparse.Namespace, folders: list[Path], out: Path, jobs: int) -> tuple[float, bytes]:
+    """One timed run with ``--jobs jobs``: its wall time and what must not depend on ``--jobs``."""
+    if a.plan:
+        t, stdout = wall([PY, "-m", "reboundfit", *PLAN, str(a.plan), "--jobs", str(jobs)])
+        check = json.loads(stdout)["check"]
+        del check["time_s"]
+        return t, json.dumps(check, sort_keys=True).encode()
+    cmd = [PY, "-m", "reboundfit", "fit", *map(str, folders), "--out", str(out), "--jobs", str(jobs)]
+    t, _ = wall(cmd)
+    summary = (out / "summary.csv").read_bytes()
+    shutil.rmtree(out)
+    return t, summary
 
 
 def main() -> None:
@@ -42,6 +66,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--samples", type=int, default=6)
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--plan", type=int, default=0, help="time plan --check K instead of a batch")
     a = ap.parse_args()
     base = Path(tempfile.mkdtemp(prefix="batch-jobs-"))
     try:
@@ -57,20 +82,20 @@ def main() -> None:
         for r in range(a.rounds):
             order = (1, a.jobs) if r % 2 == 0 else (a.jobs, 1)
             for jobs in order:
-                out = base / f"out-{r}-{jobs}"
-                cmd = [PY, "-m", "reboundfit", "fit", *map(str, folders), "--out", str(out), "--jobs", str(jobs)]
-                times[jobs].append(wall(cmd))
-                summaries.add((out / "summary.csv").read_bytes())
-                shutil.rmtree(out)
+                t, same = run_once(a, folders, base / f"out-{r}-{jobs}", jobs)
+                times[jobs].append(t)
+                summaries.add(same)
             print(f"round {r + 1}: --jobs 1 {times[1][-1]:.1f} s, --jobs {a.jobs} {times[a.jobs][-1]:.1f} s, "
                   f"ratio {times[a.jobs][-1] / times[1][-1]:.2f}  (load {uptime()})", flush=True)  # fmt: skip
         ratios = [t2 / t1 for t1, t2 in zip(times[1], times[a.jobs], strict=True)]
         print(f"load after: {uptime()}")
-        print(f"summary.csv identical in all {2 * a.rounds} runs: {len(summaries) == 1}")
+        what = f"plan --check {a.plan} numbers" if a.plan else "summary.csv"
+        print(f"{what} identical in all {2 * a.rounds} runs: {len(summaries) == 1}")
+        label = f"plan --check {a.plan}" if a.plan else f"{a.samples} samples"
         print(
-            f"{a.samples} samples: --jobs 1 median {statistics.median(times[1]):.1f} s, --jobs {a.jobs} median "
+            f"{label}: --jobs 1 median {statistics.median(times[1]):.1f} s, --jobs {a.jobs} median "
             f"{statistics.median(times[a.jobs]):.1f} s; ratio --jobs {a.jobs} / --jobs 1, median of {a.rounds} "
-            f"rounds: {statistics.median(ratios):.2f} (target <= 0.70)"
+            f"rounds: {statistics.median(ratios):.2f}" + ("" if a.plan else " (target <= 0.70)")
         )
         if len(summaries) != 1:
             sys.exit(1)
