@@ -36,14 +36,16 @@ def fit_folders(
     plots: bool,
     settings: FitSettings,
     show: bool = True,
-    formats: str | None = None,
+    formats: str = "png",
+    jobs: int | None = None,
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
+    ``jobs`` worker processes (default: the usable cores; 1: in this process) fit the samples.
     Exit code 2 if any sample failed (the others are fitted and written, the summary says why).
     """
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.run.batch import run_batch
+    from reboundfit.run.batch import process_pool, run_batch, usable_cores
 
     files = [str(f) for f in folders if not f.is_dir()]
     if files:
@@ -57,7 +59,18 @@ def fit_folders(
         if tty:
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
 
-    batch = run_batch(folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings)
+    workers = min(usable_cores() if jobs is None else jobs, len(folders))
+    pool = process_pool(workers) if workers > 1 else None
+    try:
+        batch = run_batch(
+            folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
+        )
+    except BaseException:
+        if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown()
     for res in batch.failed:
         typer.echo(f"error: sample {res.sample.name}: {res.error}", err=True)
     if json_out:
@@ -113,7 +126,7 @@ DEFAULT_OUT = Path("rebound-report")
 
 
 def columns_help() -> str:
-    """The CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
+    """Return the CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
     from reboundfit.campaign.data import CRITICAL_COLUMNS, DROP_COLUMNS, OPTIONAL_COLUMNS
     from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 
@@ -136,6 +149,8 @@ def columns_help() -> str:
         f"  unit suffixes:    lengths {suffixes(LENGTH_SUFFIXES)}; masses {suffixes(MASS_SUFFIXES)}\n"
         "  [bracketed] columns may be left out (or empty) for the Table I names ball1-ball6,\n"
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
+        "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
+        "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"
@@ -206,6 +221,12 @@ def fit_cmd(
     bound: list[str] = typer.Option(
         [], "--bound", metavar="NAME=LO:HI", help="Bound a fitted parameter; LO or HI may be empty (repeatable)."
     ),
+    condition: list[str] = typer.Option(
+        [],
+        "--condition",
+        metavar="KEY=VALUE",
+        help="A test condition for the reports, e.g. temperature_c=23, operator=AB (repeatable; as [conditions]).",
+    ),
     config: Path | None = typer.Option(
         None, "--config", help="A fit file (TOML) with these options; flags override it (report.json 'config')."
     ),
@@ -241,6 +262,9 @@ def fit_cmd(
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
+    ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
@@ -271,7 +295,7 @@ def fit_cmd(
         "ball_density": ball_density,
     }
     layers = [read_settings(config)] if config is not None else []
-    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))
+    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
     if surface is not None and (notebook or any(Path(f).is_dir() for f in files)):
         why = "--notebook (the notebook re-reads the CSVs as they are)" if notebook else "sample folders"
         raise fail(f"--surface applies to the CSV files of one fit, not with {why}", code=EXIT_BAD_INPUT)
@@ -279,8 +303,10 @@ def fit_cmd(
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
         folders = [Path(f) for f in files]
-        fit_folders(folders, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
+        fit_folders(folders, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs)
         return
+    if jobs is not None:
+        raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
     if out is None and not json_out:
         out = DEFAULT_OUT
     if notebook and (out is None or any(str(f) == "-" for f in files)):
@@ -289,6 +315,7 @@ def fit_cmd(
     if notebook:
         from reboundfit.outputs import check_output_dir
 
+        assert out is not None  # --notebook needs --out (above)
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
@@ -306,6 +333,7 @@ def fit_cmd(
                 surface=surface,
             )
             if notebook:  # run_fit writes no notebook: the write step does (an output, not a fit setting)
+                assert out is not None
                 result.write(out, force=force, plots=not no_plots, formats=figures, stage=stages, notebook=True)
         except NothingFitted as exc:
             raise fail(str(exc), code=EXIT_NOTHING_FITTED) from None
@@ -322,5 +350,5 @@ def fit_cmd(
         more += ", report.ipynb, fit.toml" if notebook else ""
         typer.echo(
             f"\nreport written to {out}/ (report.md, report.html, report.json, parameters.csv, parameters.tex, "
-            f"indenters.csv{more})"
+            f"indenters.csv, heights.csv{more})"
         )

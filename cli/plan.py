@@ -6,7 +6,9 @@
 from __future__ import annotations
 
 import time
+from functools import partial
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -29,6 +31,25 @@ def register(app: typer.Typer) -> None:
         "watch",
         epilog="\b\nExample:\n  rebound watch drops.csv --indenters ball3,ball4,ball6 --target n=0.005 --png watch.png",
     )(watch_cmd)
+
+
+def check_in_parallel(plan, check: int, seed: int, jobs: int | None, show: bool) -> None:
+    """``--check K --jobs N``: the K campaigns on N worker processes, a progress counter on a terminal."""
+    from reboundfit.cli.console import ProgressCounter
+    from reboundfit.plan.design import CHECK_CHUNK, check_plan
+    from reboundfit.run.batch import process_pool, usable_cores
+
+    workers = min(usable_cores() if jobs is None else jobs, -(-check // CHECK_CHUNK))
+    pool = process_pool(workers) if workers > 1 else None
+    with ProgressCounter(check, "check", enabled=show) as counter:
+        try:
+            check_plan(plan, check, seed, executor=pool, progress=counter.update)
+        except BaseException:
+            if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+                pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    if pool is not None:
+        pool.shutdown()
 
 
 @user_errors
@@ -65,6 +86,9 @@ def plan_cmd(
         0, "--check", min=0, help="Simulate and fit K campaigns of the plan; report the scatter."
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the --check simulations."),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of --check [default: the usable cores]."
+    ),
     grid_points: int = typer.Option(121, "--grid-points", min=2, help="Candidate heights between the limits."),
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
@@ -105,9 +129,7 @@ def plan_cmd(
         check_output_dir(out, force, inputs=inputs)
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
-        from reboundfit.plan.design import check_plan
-
-        check_plan(plan, check, seed)
+        check_in_parallel(plan, check, seed, jobs, level >= 0 and not json_out)
     from reboundfit.plan.sheet import plan_dict, write_sheet
 
     if out is not None:
@@ -252,7 +274,8 @@ def watch_cmd(
         local,
     )
     paths = [drops] + ([crit] if crit is not None else [])
-    rounds, seen, theta, shown = [], None, None, set()
+    rounds: list[Any] = []
+    seen, theta, shown = None, None, set()
     try:
         while True:
             stamp = tuple((p.stat().st_mtime_ns, p.stat().st_size) for p in paths)
@@ -270,7 +293,7 @@ def watch_cmd(
                 theta, rounds = r.theta, [*rounds, r]
                 print_warnings(f"{w['code']}: {w['message']}" for w in r.warnings if w["code"] not in shown)
                 shown |= {w["code"] for w in r.warnings}
-                write_atomic(png, lambda tmp, c=campaign, rs=rounds: draw_watch(c, rs, tmp), force=True)
+                write_atomic(png, partial(draw_watch, campaign, rounds), force=True)
                 typer.echo(format_round(r, req.targets) + f"\n  (figure: {png})\n")
                 if r.done or once:
                     return

@@ -64,14 +64,19 @@ from reboundfit.campaign.data import (
     CRITICAL_COLUMNS,
     DENSITY_SUFFIXES,
     DROP_COLUMNS,
+    DROP_FORMS,
     DROP_OPTIONAL_COLUMNS,
+    FORM_COLUMNS,
     OPTIONAL_COLUMNS,
+    SPEED_SUFFIXES,
     STATUSES,
     SURFACES,
     Campaign,
     CriticalHeights,
     Drops,
     Unread,
+    drop_form,
+    heights_from_forms,
 )
 from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import Diagnostic, InputError
@@ -146,6 +151,14 @@ class Collected:
         d = Diagnostic(code, message)
         if d not in self.warnings:
             self.warnings.append(d)
+
+
+@dataclass(frozen=True)
+class CsvText:
+    """CSV text already in memory, read as a file of that name would be (messages name it)."""
+
+    name: str
+    text: str
 
 
 @dataclass(frozen=True)
@@ -284,7 +297,8 @@ def _sorted(blocks: list[DropBlock]) -> _Sorted:
 
 def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
     """``np.lexsort((hp, h, group))``, faster: the ranks of the three keys and the position, made one
-    int64 key (distinct, so an unstable sort gives the stable order), when it fits in 63 bits."""
+    int64 key (distinct, so an unstable sort gives the stable order), when it fits in 63 bits.
+    """
     n = len(h)
     uh, ih = np.unique(h, return_inverse=True)
     up, ip = np.unique(hp, return_inverse=True)
@@ -433,7 +447,7 @@ def _frame(
         end = len(body)
     if len(rows) == 0:
         return None
-    heights = [columns["drop_height"].index, columns["rebound_height"].index]
+    heights = [columns[stem].index for stem in DROP_FORMS[drop_form(columns)]]
     table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";")
     if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
         letters = any(c in body for c in "uUsS")  # one character each: memchr, fast; no u or s, no True/False
@@ -506,11 +520,17 @@ def record_drops(
     if names is None or surfaces is None:
         return False
     labels, code = names
-    hcol, hpcol = columns["drop_height"], columns["rebound_height"]
+    hcol, hpcol = (columns[stem] for stem in DROP_FORMS[drop_form(columns, path)])
     xh, xhp = _heights(table[hcol.index], decimal_comma), _heights(table[hpcol.index], decimal_comma)
     if xh is None or xhp is None:
         return False
     h, hp = xh * hcol.factor, xhp * hpcol.factor
+    if hcol.stem != "drop_height" or hpcol.stem != "rebound_height":  # restitution or speeds (issue 19)
+        try:
+            got = heights_from_forms({hcol.stem: h, hpcol.stem: hp}, path=path)
+        except InputError:
+            return False  # the row reader names the row
+        h, hp = got.drop_height, got.rebound_height
     if np.any(h <= 0) or np.any(hp < 0) or np.any(hp > h):
         return False
 
@@ -554,7 +574,8 @@ def record_drops(
                 setattr(info, stem, given[(name, stem)])
     block = DropBlock(labels, code, surfaces[0], surfaces[1], h, hp, rows, path)
     col.drops.append(block)
-    col.heights.setdefault((path, hcol.header), []).append(h)
+    if hcol.stem == "drop_height":  # the unit checks of a height column (a speeds file has none)
+        col.heights.setdefault((path, hcol.header), []).append(h)
     return True
 
 
@@ -655,7 +676,7 @@ def _fast_numbers(cells: Sequence[str], decimal_comma: bool, *, optional: bool) 
 CATALOG_RTOL: float = 0.01
 
 _SUFFIXES = {"length": LENGTH_SUFFIXES, "mass": MASS_SUFFIXES}
-_UNIT_TABLES = {**_SUFFIXES, "density": DENSITY_SUFFIXES}
+_UNIT_TABLES = {**_SUFFIXES, "density": DENSITY_SUFFIXES, "speed": SPEED_SUFFIXES}
 #: Cells of a ``hollow`` column (any case): yes or no.
 _HOLLOW = {"yes": True, "y": True, "true": True, "1": True, "no": False, "n": False, "false": False, "0": False}
 _EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
@@ -667,7 +688,7 @@ csv.field_size_limit(max(csv.field_size_limit(), CSV_LIMIT))
 
 
 def read_campaign(
-    paths: str | Path | FrameSource | Sequence[str | Path | FrameSource],
+    paths: str | Path | FrameSource | CsvText | Sequence[str | Path | FrameSource | CsvText],
     *,
     warnings: list[Diagnostic] | None = None,
     ball_density: float | None = None,
@@ -680,7 +701,8 @@ def read_campaign(
     paths
         CSV files (drops and/or critical heights), in any order; at least one must hold drops.
         A :class:`FrameSource` (a DataFrame and its name) is checked column by column as a file of
-        that name would be, never written out as CSV text.  Only the str ``"-"`` means standard
+        that name would be, never written out as CSV text; a :class:`CsvText` is parsed as a file of
+        that name.  Only the str ``"-"`` means standard
         input; ``Path("-")`` and ``"./-"`` are files.
     warnings
         If given, the warnings are appended to it as :class:`~reboundfit.diagnostics.Diagnostic`
@@ -711,7 +733,7 @@ def read_campaign(
         if not isinstance(surface, str) or surface.strip().lower() not in SURFACES:
             raise InputError(f"surface must be talc or clean, got {surface!r}")
         surface = surface.strip().lower()
-    if isinstance(paths, str | Path | FrameSource):
+    if isinstance(paths, str | Path | FrameSource | CsvText):
         paths = [paths]
     if not paths:
         raise InputError("no campaign file given")
@@ -720,6 +742,9 @@ def read_campaign(
     for p in paths:
         if isinstance(p, FrameSource):
             _read_frame(p, col, surface)
+            continue
+        if isinstance(p, CsvText):
+            _parse_text(p.text, p.name, col, surface)
             continue
         if isinstance(p, str) and p == STDIN_PATH:  # standard input: read once, named <stdin> in messages
             if STDIN_PATH in seen:
@@ -783,7 +808,8 @@ def _with_surface(header: list[str], path: str, surface: str | None) -> tuple[li
             "give one of the two",
             file=path,
         )
-    if not stems & {"drop_height", "rebound_height"} and not any(_WIDE_REBOUND.fullmatch(h.lower()) for h in header):
+    heights = {"drop_height", "rebound_height", *FORM_COLUMNS}
+    if not stems & heights and not any(_WIDE_REBOUND.fullmatch(h.lower()) for h in header):
         return header, False
     return [*header, "surface"], True
 
@@ -875,7 +901,8 @@ def _read_rows(
             path=path,
         )
         col.drops.append(block)
-        col.heights.setdefault((path, columns["drop_height"].header), []).append(block.drop_height)
+        if "drop_height" in columns:  # the unit checks of a height column (a speeds file has none)
+            col.heights.setdefault((path, columns["drop_height"].header), []).append(block.drop_height)
 
 
 def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
@@ -896,7 +923,8 @@ def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
 
 def _read_text(source: str | Path, shown: str) -> str:
     """The text of a campaign file, read by :mod:`reboundfit.inputs` (regular file, size cap, UTF-8, BOM),
-    refused if empty or binary (a NUL byte, control characters: counted on the bytes)."""
+    refused if empty or binary (a NUL byte, control characters: counted on the bytes).
+    """
     raw = read_input_bytes(source, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
     text = decode_utf8(raw, shown)
     path = shown
@@ -975,6 +1003,15 @@ def _header_hints(header: list[str]) -> str:
     return f"; found {found}" + ("; " + "; ".join(hints) if hints else "")
 
 
+def _message(exc: InputError) -> str:
+    """What an :class:`InputError` says, without its file, row and column."""
+    where = [str(exc.file)] if exc.file is not None else []
+    where += [f"row {exc.row}"] if exc.row is not None else []
+    where += [f"column '{exc.column}'"] if exc.column is not None else []
+    prefix = ", ".join(where) + ": " if where else ""
+    return str(exc)[len(prefix) :] if prefix and str(exc).startswith(prefix) else str(exc)
+
+
 @dataclass(frozen=True)
 class Wide:
     """A wide drops layout: ``rebound_height_<k>_<unit>`` columns, one per repeat, melted to one row a repeat.
@@ -995,14 +1032,12 @@ class Wide:
         """``exc`` naming the repeat column it is about in place of the long layout's rebound column."""
         if exc.column != self.long_header:
             return exc
-        where = [str(x) for x in (exc.file,) if x is not None] + ([f"row {exc.row}"] if exc.row is not None else [])
-        prefix = ", ".join([*where, f"column '{exc.column}'"]) + ": "
-        message = str(exc)[len(prefix) :] if str(exc).startswith(prefix) else str(exc)
-        return InputError(message, file=exc.file, row=exc.row, column=self.current[0])
+        return InputError(_message(exc), file=exc.file, row=exc.row, column=self.current[0])
 
     def rows(self, cells_of_rows: Iterable[tuple[int, list[str]]], path: str) -> Iterator[tuple[int, list[str]]]:
         """Each row's repeats as rows of the long layout (the file's row number kept); an empty repeat cell
-        is no repeat (a row with none at all is one drop whose rebound was not read)."""
+        is no repeat (a row with none at all is one drop whose rebound was not read).
+        """
         for row, cells in cells_of_rows:
             if len(cells) != self.ncols:
                 if all(not c.strip() for c in cells):
@@ -1081,8 +1116,14 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
     if "critical_height" in parsed:
         ball = {k: u for k, u in DROP_OPTIONAL_COLUMNS.items() if k != "status"}  # what the ball is made of
         kind, wanted = "critical", {**CRITICAL_COLUMNS, **ball}
-    elif {"surface", "drop_height", "rebound_height"} & set(parsed):
-        kind, wanted = "drops", {**DROP_COLUMNS, **DROP_OPTIONAL_COLUMNS}
+    elif {"surface", "drop_height", "rebound_height", *FORM_COLUMNS} & set(parsed):
+        kind, wanted = "drops", {**DROP_COLUMNS, **DROP_OPTIONAL_COLUMNS, **FORM_COLUMNS}
+        try:
+            drop_form(parsed, path)  # heights, restitution or speeds: one of them, whole
+        except InputError as exc:
+            if "missing required column" not in str(exc):
+                raise
+            raise InputError(_message(exc) + _header_hints(header), file=exc.file, column=exc.column) from None
     else:
         raise InputError(
             "cannot tell the kind of file from its header: a drops file needs indenter, surface, "
@@ -1091,7 +1132,8 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
             file=path,
         )
     for stem, unit_kind in wanted.items():
-        if stem not in parsed and stem not in OPTIONAL_COLUMNS and stem not in DROP_OPTIONAL_COLUMNS:
+        optional = (*OPTIONAL_COLUMNS, *DROP_OPTIONAL_COLUMNS, *FORM_COLUMNS, "drop_height", "rebound_height")
+        if stem not in parsed and stem not in optional:  # the drops' form was checked above
             shown = stem if unit_kind in ("name", "text") else f"{stem}_{_EXAMPLE_UNIT[unit_kind]}"
             raise InputError(
                 f"missing required column in the header ({kind} file){_header_hints(header)}", file=path, column=shown
@@ -1108,8 +1150,11 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
 
 def _split(name: str) -> tuple[str | None, str | None]:
     """Column stem and unit kind of a lower-cased header name."""
-    if name in ("indenter", "surface", "status", "hollow"):
+    if name in ("indenter", "surface", "status", "hollow", "restitution"):
         return name, None
+    for stem in ("impact_speed", "rebound_speed"):  # the suffix m_s holds a "_"
+        if name.startswith(stem + "_"):
+            return stem, "speed"
     if name.startswith("density_"):
         return "density", "density"
     stem, sep, _suffix = name.rpartition("_")
@@ -1245,6 +1290,8 @@ def _drop_row(cells, columns, path, row, decimal_comma, col: Collected) -> tuple
     if surface not in SURFACES:
         shown = cells[sc.index].strip() or "(empty)"
         raise InputError(f"unknown surface '{shown}' (expected clean or talc)", file=path, row=row, column=sc.header)
+    if "rebound_height" not in columns:  # restitution or speeds (issue 19), converted to heights
+        return name, surface, *_form_heights(cells, columns, path, row, decimal_comma)
     h = _required(cells, columns, "drop_height", path, row, decimal_comma)
     hcol, hpcol = columns["drop_height"].header, columns["rebound_height"].header
     status = _status(cells, columns, path, row)
@@ -1294,6 +1341,30 @@ def _drop_row(cells, columns, path, row, decimal_comma, col: Collected) -> tuple
             column=hpcol,
         )
     return name, surface, h, hp, status
+
+
+def _form_heights(cells, columns, path: str, row: int, decimal_comma: bool) -> tuple[float, float | None, str]:
+    """(h [m], h' [m] or None when not read, status) of a row of a restitution or speeds file."""
+    first, second = DROP_FORMS[drop_form(columns, path)]
+    values = {}
+    for stem in (first, second):
+        x = _number(cells[columns[stem].index], path, row, columns[stem].header, decimal_comma)
+        values[stem] = np.array([np.nan if x is None else x * columns[stem].factor])
+    headers = {stem: c.header for stem, c in columns.items()}
+    got = heights_from_forms(values, path=path, rows=[row], headers=headers)
+    h, hp = float(got.drop_height[0]), float(got.rebound_height[0])
+    status, where = _status(cells, columns, path, row), columns["status"].header if "status" in columns else None
+    if math.isnan(hp):
+        return (h, 0.0, status) if status == "stuck" else (h, None, status or "not_measured")
+    if status == "not_measured" or (status == "stuck" and hp != 0) or (status == "bounced" and hp == 0):
+        shown = cells[columns[second].index].strip()
+        raise InputError(
+            f"status {status} but {columns[second].header} is {shown} (0 = stuck, empty = not read)",
+            file=path,
+            row=row,
+            column=where,
+        )
+    return h, hp, status
 
 
 def _critical_row(cells, columns, path, row, decimal_comma, col: Collected) -> None:
@@ -1356,7 +1427,8 @@ _NUMERIC_STEMS = frozenset({"diameter", "mass", "drop_height", "rebound_height",
 
 def _cell(x: Any) -> str:
     """One DataFrame cell as the text a CSV file would hold: missing (None, NaN, ``pd.NA``, ``NaT``) is empty,
-    a float is written to full precision (it round-trips), a bool as ``True``/``False`` (no number)."""
+    a float is written to full precision (it round-trips), a bool as ``True``/``False`` (no number).
+    """
     if x is None:
         return ""
     if isinstance(x, float | np.floating):
@@ -1372,7 +1444,8 @@ def _cell(x: Any) -> str:
 
 def _frame_column(s: pd.Series, numeric: bool) -> np.ndarray:
     """A DataFrame column as the reader's column: floats (NaN for missing) for a number column of a
-    numeric dtype (not bool, not complex), else an object array of str (:func:`_cell`)."""
+    numeric dtype (not bool, not complex), else an object array of str (:func:`_cell`).
+    """
     from pandas.api import types as pdt
 
     dt = s.dtype

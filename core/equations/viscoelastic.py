@@ -41,7 +41,7 @@ exact series ``e = 1 + Σ h_k x^k``.  The [1/4] approximant implemented here,
 
 was NOT read in the paper's printed text (not reachable here): the coefficients are those of a
 public script (``getA.py``, computing A "according to a [1/4] pade approximant (see PRE 84
-021302 (2011))").  They are checked three ways, in ``tests/test_peers_viscoelastic.py``:
+021302 (2011))").  They are checked three ways, in ``tests/test_equations_viscoelastic.py``:
 their Taylor series is ``1 − b2 x² + (a1 b2 − b3) x³ + …`` with ``b2`` = C1 = 1.15344 of
 Schwager & Pöschel (1998) / Ramírez et al. (1999) (closed form :data:`C1`), a vanishing x³ term
 (0.577978 − 0.577977) and an x⁴ term 0.79827 = (3/5)C1² = C2; and the integrated equation of
@@ -236,10 +236,10 @@ def integrate_reduced(x2: float, rtol: float = 1e-10) -> Collision:
         return [du, -math.sqrt(max(u, 0.0)) * (u + xx * du)]
 
     def force_zero(_s: float, y: v.FloatArray) -> float:
-        return y[0] + xx * y[1]
+        return float(y[0] + xx * y[1])
 
     def turning(_s: float, y: v.FloatArray) -> float:
-        return y[1]
+        return float(y[1])
 
     force_zero.terminal = True  # type: ignore[attr-defined]
     force_zero.direction = -1  # type: ignore[attr-defined]
@@ -268,7 +268,7 @@ def restitution_integrated(
     reduced_modulus: ArrayLike,
     rtol: float = 1e-10,
 ) -> float | v.FloatArray:
-    """Reference e(v) [1] from the integrated equation of motion ``M δ'' = −F(δ, δ')``.
+    """Return the reference e(v) [1] from the integrated equation of motion ``M δ'' = −F(δ, δ')``.
 
     Each speed is one :func:`integrate_reduced` call with ``x² = β v^(1/5)`` (about 4 ms each).
     Gravity is left out during the contact, as in the theory behind the Padé approximant; for

@@ -139,15 +139,16 @@ class NothingFitted(ReboundError):
 
 @dataclass(repr=False)
 class FitReport(FitResult):
-    """A :class:`~reboundfit.fitting.result.FitResult` with its report: what :func:`run_fit` and
-    :func:`reboundfit.fit` return.
+    """A :class:`~reboundfit.fitting.result.FitResult` with its report.
+
+    What :func:`run_fit` and :func:`reboundfit.fit` return.
 
     ``.parameters`` and ``.indenters`` (pandas tables), ``.figures()``, ``.write(folder)``,
     ``.to_dict()`` (the report.json object), a short repr and an HTML display for a notebook.
     """
 
     def to_dict(self) -> dict[str, Any]:
-        """The report object (what ``report.json`` holds and ``--json`` prints)."""
+        """Return the report object (what ``report.json`` holds and ``--json`` prints)."""
         return json_report.report_dict(self)
 
     @property
@@ -161,7 +162,7 @@ class FitReport(FitResult):
         return tables.indenters_frame(self)
 
     def figures(self) -> dict[str, Figure]:
-        """The report's figures as :class:`matplotlib.figure.Figure` objects (name → figure)."""
+        """Return the report's figures as :class:`matplotlib.figure.Figure` objects (name → figure)."""
         figs = draw_all(self)[0]
         extra = model_figure_names(self)
         return {**figs, **draw_all(self, extra)[0]} if extra else figs
@@ -176,8 +177,9 @@ class FitReport(FitResult):
         stage: Callable[[str], None] | None = None,
         notebook: bool = False,
     ) -> Path:
-        """Write ``report.md``, ``report.html``, ``report.json``, ``residuals.csv``, the tables and the figures
-        into ``folder`` (all or nothing).
+        """Write the whole report into ``folder``, all or nothing.
+
+        It holds ``report.md``, ``report.html``, ``report.json``, ``residuals.csv``, the tables and the figures.
 
         ``formats`` are the figure formats (default PNG only; any that matplotlib writes, e.g.
         ``("png", "svg", "pdf")``).  ``stage`` is called with ``"figures"`` and ``"writing"`` as each starts.
@@ -234,7 +236,7 @@ def run_fit(
     files: Sequence[str] | None = None,
     surface: str | None = None,
     **options: Any,
-) -> FitResult:
+) -> FitReport:
     """Read, analyse and write a ``rebound fit`` report.
 
     Parameters
@@ -343,7 +345,7 @@ def run_fit(
 def resolve_settings(
     settings: FitSettings | None, config: str | Path | Mapping[str, Any] | None, options: Mapping[str, Any]
 ) -> FitSettings:
-    """The settings of a run: ``settings`` (or the defaults), then the fit file, then the keywords.
+    """Return the settings of a run: ``settings`` (or the defaults), then the fit file, then the keywords.
 
     Raises
     ------
@@ -369,13 +371,15 @@ def _read(
     ball_density: float | None = None,
     surface: str | None = None,
 ) -> tuple[Campaign, list[str], list[Diagnostic | str]]:
-    """The campaign (read, or given), the inputs' names, and the reader's and the flags' warnings."""
+    """Return the campaign (read, or given), the inputs' names, and the reader's and the flags' warnings."""
     notes: list[Diagnostic | str] = list(warnings)
     if isinstance(paths, Campaign):
         campaign, names = paths, list(files or [])
     else:
-        campaign = read_campaign(list(paths), warnings=notes, ball_density=ball_density, surface=surface)
+        read_notes: list[Diagnostic] = []
+        campaign = read_campaign(list(paths), warnings=read_notes, ball_density=ball_density, surface=surface)
         names = [str(p) for p in paths]
+        notes += read_notes
     notes += [d for d in (young_modulus_diagnostic(E),) if d is not None]
     return campaign, names, notes
 
@@ -416,7 +420,7 @@ def _procedure(
             n_assumed = float(n_assumed)
         except ValueError:
             raise ReboundError(f"--procedure-n must be a number or 'auto', got {n_assumed!r}") from None
-    first = paper_procedure(campaign, young_modulus=E, poisson=nu, k=k, n_assumed=PAPER_N if auto else n_assumed)
+    first = paper_procedure(campaign, young_modulus=E, poisson=nu, k=k, n_assumed=PAPER_N if auto else float(n_assumed))
     if not auto:
         return first
     n_psi = first.n_from_psi.value
