@@ -385,6 +385,14 @@ QUIET_OPTION = typer.Option(
 )
 VERBOSE_OPTION = typer.Option(False, "-v", "--verbose", help="More detail on stderr (e.g. stage timings).")
 
+#: ``--style`` of the commands that draw (fit, predict, simulate, plan, bench): only the CLI applies a style.
+STYLE_OPTION = typer.Option(
+    "house",
+    "--style",
+    help="Figure style: house (default), paper (journal: 85/175 mm wide, 8 pt, colour-blind-safe palette, "
+    "fonts embedded in PDF, SVG text as paths), none (matplotlib's own rcParams) or a .mplstyle file.",
+)
+
 _GLOBAL_VERBOSITY = {"quiet": False, "verbose": False}
 
 

@@ -15,6 +15,7 @@ import typer
 from reboundfit.cli.common import (
     EXIT_BAD_INPUT,
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     fail,
     print_json,
@@ -236,15 +237,18 @@ def fit_cmd(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
     from reboundfit.report.documents import format_summary
+    from reboundfit.report.figures.context import resolve_style, use_style
     from reboundfit.run.fit import NothingFitted, run_fit
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
     level = verbosity(quiet, verbose)
+    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
     flags = {
         "young_modulus": young_modulus,
         "poisson": poisson,
@@ -269,7 +273,8 @@ def fit_cmd(
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
+        with use_style(None if no_plots else style):
+            fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
         return
     if out is None and not json_out:
         out = DEFAULT_OUT
@@ -282,7 +287,10 @@ def fit_cmd(
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
-    with ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter:
+    with (
+        ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter,
+        use_style(None if no_plots else style),
+    ):
         try:
             result = run_fit(
                 [str(f) for f in files],

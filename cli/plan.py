@@ -10,7 +10,15 @@ from pathlib import Path
 
 import typer
 
-from reboundfit.cli.common import QUIET_OPTION, VERBOSE_OPTION, print_json, print_warnings, user_errors, verbosity
+from reboundfit.cli.common import (
+    QUIET_OPTION,
+    STYLE_OPTION,
+    VERBOSE_OPTION,
+    print_json,
+    print_warnings,
+    user_errors,
+    verbosity,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -71,6 +79,7 @@ def plan_cmd(
     ),
     force: bool = typer.Option(False, "--force", help="Replace an existing non-empty --out folder."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (heights in mm, stderr in SI)."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -101,7 +110,9 @@ def plan_cmd(
     )
     if out is not None:
         from reboundfit.outputs import check_output_dir
+        from reboundfit.report.figures.context import resolve_style
 
+        resolve_style(style)
         check_output_dir(out, force, inputs=inputs)
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
@@ -112,8 +123,9 @@ def plan_cmd(
 
     if out is not None:
         from reboundfit.outputs import atomic_output_dir
+        from reboundfit.report.figures.context import use_style
 
-        with atomic_output_dir(out, force, inputs=inputs, command="plan") as tmp:
+        with use_style(style), atomic_output_dir(out, force, inputs=inputs, command="plan") as tmp:
             write_sheet(plan, tmp, seed=seed, check=check or None)
     if json_out:
         print_json(plan_dict(plan, seed=seed, check=check or None))

@@ -8,6 +8,7 @@ import typer
 
 from reboundfit.cli.common import (
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     check_plot_format,
     print_json,
@@ -103,6 +104,7 @@ def predict_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (SI units)."),
     plot: Path | None = typer.Option(None, "--plot", help="Write h'/h against h to this PNG/SVG/PDF file."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -115,8 +117,11 @@ def predict_cmd(
     if hertz not in HERTZ_CONSTANTS:
         raise ReboundError(f"--hertz must be one of {', '.join(HERTZ_CONSTANTS)}, got '{hertz}'")
     if plot is not None:
+        from reboundfit.report.figures.context import resolve_style
+
         check_plot_format(plot)
         refuse_overwrite(plot, force)
+        resolve_style(style)
     indenter = resolve_indenter(ball, projectile, diameter_mm, mass_g)
     given = {"alpha0": alpha0_given, "n": n_given, "kw": kw_given}
     params, notes = resolve_parameters(params_file, young_modulus, poisson, given, assume_paper_adhesion)
@@ -142,9 +147,10 @@ def predict_cmd(
         print_warnings(notes)
     pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz], covariance=cov)
     if plot is not None:
-        from reboundfit.report.figures.context import prediction_figure, save_figure
+        from reboundfit.report.figures.context import prediction_figure, save_figure, use_style
 
-        write_atomic(plot, lambda tmp: save_figure(prediction_figure([pred]), tmp), force=force)
+        with use_style(style):
+            write_atomic(plot, lambda tmp: save_figure(prediction_figure([pred]), tmp), force=force)
     if json_out:
         print_json(pred.to_dict())
         return

@@ -12,6 +12,7 @@ import typer
 
 from reboundfit.cli.common import (
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     check_plot_format,
     print_json,
@@ -52,6 +53,7 @@ def simulate_cmd(
     workers: int = typer.Option(2, "--workers", help="Processes for solve_ivp-method dynamics sweeps (1 = serial)."),
     no_progress: bool = typer.Option(False, "--no-progress", help="No progress bar on stderr."),
     no_plots: bool = typer.Option(False, "--no-plots", help="Do not plot the time series of a single drop."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -67,6 +69,10 @@ def simulate_cmd(
     if workers < 1:
         raise ReboundError(f"--workers must be >= 1, got {workers}")
     scene = load_scene(scene_file)
+    if out is not None and not no_plots:
+        from reboundfit.report.figures.context import resolve_style
+
+        resolve_style(style)
     if out is not None:
         check_output_dir(out, force, inputs=[scene_file])  # refuse before spending time on the simulation
 
@@ -79,7 +85,10 @@ def simulate_cmd(
         typer.echo(f"simulated {len(result.drops)} drops in {time.perf_counter() - t0:.3f} s", err=True)
     written: list[Path] = []
     if out is not None:
-        written = write_outputs(result, out, force, scene_file, plots=not no_plots)
+        from reboundfit.report.figures.context import use_style
+
+        with use_style(None if no_plots else style):
+            written = write_outputs(result, out, force, scene_file, plots=not no_plots)
     if json_out:
         print_json(result.to_dict())
         return
@@ -172,6 +181,7 @@ def bench_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON (SI units)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
     no_uncertainties: bool = typer.Option(False, "--no-uncertainties", help="Skip the joint-fit uncertainties."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -182,8 +192,11 @@ def bench_cmd(
     if repeats is not None and repeats < 1:
         raise ReboundError(f"--repeats must be >= 1, got {repeats}")
     if plot is not None:
+        from reboundfit.report.figures.context import resolve_style
+
         check_plot_format(plot)
         refuse_overwrite(plot, force)
+        resolve_style(style)
     level = verbosity(quiet, verbose)
     chatty = (sys.stderr.isatty() or level > 0) and not json_out and level >= 0
 
@@ -205,9 +218,10 @@ def bench_cmd(
     note("uncertainties (joint fit)")
     uncertainties = None if no_uncertainties else bench.uncertainty_section(quick)
     if plot is not None:
-        from reboundfit.report.figures.context import save_figure
+        from reboundfit.report.figures.context import save_figure, use_style
 
-        write_atomic(plot, lambda tmp: save_figure(bench.error_time_figure(setup, rows), tmp), force=force)
+        with use_style(style):
+            write_atomic(plot, lambda tmp: save_figure(bench.error_time_figure(setup, rows), tmp), force=force)
     if json_out:
         print_json(
             {

@@ -127,8 +127,8 @@ def test_figures_leave_matplotlib_global_state_alone(result, tmp_path):
     assert dict(matplotlib.rcParams) == before
     assert matplotlib.rcParams._get_backend_or_none() == backend
     assert set(figs) == set(result.figure_files) and all(isinstance(f, Figure) for f in figs.values())
-    # the house style, not the user's font size of 17, is in the figures
-    assert figs["fig5_critical_height"].axes[0].xaxis.label.get_fontsize() == 9.0
+    # the user's font size of 17, not the CLI's house style, is in the library's figures
+    assert figs["fig5_critical_height"].axes[0].xaxis.label.get_fontsize() == 17.0
 
 
 def test_import_reboundfit_loads_no_heavy_library():

@@ -112,50 +112,81 @@ def _literal(text: str) -> str:
     return str(text).replace("\\", "\\\\").replace("$", r"\$")
 
 
+#: Markers and line styles of the indenters by index (never colour alone; as the fit figures do).
+_MARKERS = "osD^v<>phP*"
+_LINESTYLES: tuple[Any, ...] = ("-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 2)))
+
+
 def figure(plan: Plan) -> Any:
-    """The planned heights on the predicted h'(h)/h curves at the guess (a ``matplotlib.figure.Figure``)."""
+    """Make the planned heights on the predicted h'(h)/h curves (Eq 22) at the guess (a ``matplotlib.figure.Figure``).
+
+    Drawn in the active style (``rebound plan --style``; the user's rcParams in the library); each
+    indenter has the active cycle's colour, its own marker and its own line style.
+    """
+    import matplotlib
     from matplotlib.figure import Figure
 
     r = plan.request
     p = r.params
-    fig = Figure(figsize=(6.4, 4.2), dpi=150)
+    managed = bool(matplotlib.rcParams["figure.constrained_layout.use"])
+    width = float(matplotlib.rcParams["figure.figsize"][0]) if managed else 6.4
+    fig = Figure(figsize=(width, width * 0.72))
     ax = fig.add_subplot()
     grid = np.geomspace(r.min_height, r.max_height, 400)
-    colors = [f"C{j % 10}" for j in range(len(r.indenters))]
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key().get("color") or ["k"]
     d = plan.design
     info = d.information(r)
     for j, ind in enumerate(r.indenters):
+        c, mk, ls = colours[j % len(colours)], _MARKERS[j % len(_MARKERS)], _LINESTYLES[j % len(_LINESTYLES)]
         hc = L.indenter_critical_height(ind, p)
         ratio = np.asarray(L.rebound_height(grid, hc, p.alpha0, p.n)) / grid
-        ax.plot(grid * 1e3, ratio, color=colors[j], lw=1.2, label=_literal(f"{ind.name} (h_c ≈ {hc * 1e3:.3g} mm)"))
+        label = f"{_literal(ind.name)} ($h_c$ ≈ {hc * 1e3:.3g} mm)"
+        ax.plot(grid * 1e3, ratio, color=c, ls=ls, lw=1.2, marker=mk, markevery=[], label=label)
         if r.min_height <= hc <= r.max_height:
-            ax.axvline(hc * 1e3, color=colors[j], ls=":", lw=0.8)
+            ax.axvline(hc * 1e3, color=c, ls=":", lw=0.8)
         rows = np.flatnonzero((d.which == j) & (d.surface == "clean"))
         if len(rows):
             hs, counts = np.unique(d.height[rows], return_counts=True)
             model = np.array([info.rebound[rows][d.height[rows] == h][0] for h in hs])
-            ax.scatter(hs * 1e3, model / hs, s=14 + 10 * counts, color=colors[j], edgecolor="k", lw=0.5, zorder=3)
-            for h, m, c in zip(hs, model, counts, strict=True):
-                if c > 1:
-                    ax.annotate(f"×{c}", (h * 1e3, m / h), xytext=(4, 4), textcoords="offset points", fontsize=6)
+            ax.scatter(hs * 1e3, model / hs, s=14 + 10 * counts, color=c, marker=mk, edgecolor="k", lw=0.5, zorder=3)
+            for h, m, n in zip(hs, model, counts, strict=True):
+                if n > 1:
+                    ax.annotate(
+                        f"×{n}", (h * 1e3, m / h), xytext=(4, 4), textcoords="offset points", fontsize="x-small"
+                    )
     talc = d.surface == "talc"
-    ax.axhline(p.alpha0, color="0.3", ls="--", lw=0.8, label=f"talc: h'/h = α0 = {p.alpha0:.3g}")
+    ax.axhline(p.alpha0, color="0.3", ls="--", lw=0.8, label=rf"talc: $h'/h = \alpha_0$ = {p.alpha0:.3g}")
     if talc.any():
         hs, counts = np.unique(d.height[talc], return_counts=True)
         ax.scatter(hs * 1e3, np.full(len(hs), p.alpha0), marker="s", s=14 + 10 * counts, color="0.3", zorder=3,
                    label="talc drops")  # fmt: skip
-        for h, c in zip(hs, counts, strict=True):
-            if c > 1:
-                ax.annotate(f"×{c}", (h * 1e3, p.alpha0), xytext=(4, 4), textcoords="offset points", fontsize=6)
+        for h, n in zip(hs, counts, strict=True):
+            if n > 1:
+                ax.annotate(
+                    f"×{n}", (h * 1e3, p.alpha0), xytext=(4, -9), textcoords="offset points", fontsize="x-small"
+                )
     ax.set_xscale("log")
+    _plain_log_ticks(ax.xaxis)
     ax.set_xlim(r.min_height * 1e3 / 1.1, r.max_height * 1e3 * 1.1)
     ax.set_ylim(-0.02, 1.08 * p.alpha0 + 0.02)
-    ax.set_xlabel("drop height h [mm]")
-    ax.set_ylabel("predicted h'/h")
-    ax.set_title(f"Planned drops ({len(d)}; marker area ∝ repeats) on the guessed rubber", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, frameon=False, loc="lower right")
+    ax.set_xlabel("drop height $h$ [mm]")
+    ax.set_ylabel("predicted $h'/h$")
+    ax.set_title(f"Planned drops ({len(d)}; marker area ∝ repeats) on the guessed rubber", fontsize="medium")
+    # Below the axes: inside, the curves and the α0 line leave no corner free.
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.16), borderaxespad=0.0)
+    if not managed:
+        fig.set_size_inches(6.4, 4.2 + 0.18 * (len(r.indenters) + 2))
+        fig.subplots_adjust(left=0.1, right=0.97, top=0.93, bottom=0.13 + 0.38 * (len(r.indenters) + 2) / 9)
     return fig
+
+
+def _plain_log_ticks(axis: Any) -> None:
+    """Plain-number labels at 1, 2, 5 × 10^k on a log axis (as the fit figures have)."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0), numticks=15))
+    axis.set_major_formatter(FuncFormatter(lambda x, _p: f"{x:g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def save_figure(plan: Plan, path: str | Path) -> None:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from reboundfit.fitting.result import FitResult
-from reboundfit.report.figures.context import style
+from reboundfit.report.figures.context import adjust, style
 from reboundfit.report.format import fmt_g, format_pm, md_text, plain_label
 from reboundfit.report.json_report import all_warnings
 from reboundfit.report.tables import csv_cell, parameter_records
@@ -161,9 +161,7 @@ def comparison_figure(rows: Sequence[dict[str, Any]]) -> Figure | None:
     with style():
         fig = Figure(figsize=(max(4.0, 2.2 + 0.45 * len(rows)), 5.6))
         axes = fig.subplots(len(PANELS), 1, sharex=True)
-        fig.subplots_adjust(
-            left=0.2, right=0.97, top=0.95, bottom=0.2 if max(map(len, names)) > 6 else 0.1, hspace=0.15
-        )
+        adjust(fig, left=0.2, right=0.97, top=0.95, bottom=0.2 if max(map(len, names)) > 6 else 0.1, hspace=0.15)
         for ax, (col, label) in zip(axes, PANELS, strict=True):
             ys = np.array([np.nan if r.get(col) is None else r[col] for r in rows], dtype=float)
             es = np.array([np.nan if r.get(f"{col}_stderr") is None else r[f"{col}_stderr"] for r in rows], dtype=float)

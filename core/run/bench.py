@@ -36,7 +36,7 @@ from reboundfit.equations.heights import rebound_height_energy
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.joint import fit_joint
 from reboundfit.params import PAPER, ParameterSet
-from reboundfit.report.figures.context import pyplot
+from reboundfit.report.figures.context import adjust, figure_size, pyplot, series_style
 from reboundfit.simulation import dynamics
 from reboundfit.simulation.closed_form import sample_like_campaign
 
@@ -421,8 +421,7 @@ def _fmt_time(t: float) -> str:
 def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
     """Log-log plot of the relative error in h' against the time per drop."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.2))
-    markers = {"near": "o", "far": "s"}
+    fig, ax = plt.subplots(figsize=figure_size(1, 6.0, 4.8))
     floor = 1e-16
     for label, _ in HEIGHT_FACTORS:
         sub = [r for r in rows if r["height"] == label]
@@ -431,17 +430,21 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
             pts = [r for r in sub if r["method"] == method]
             x = [r["time_per_drop_s"] for r in pts]
             y = [max(r["rel_error"] or floor, floor) for r in pts]
+            ident = series_style(i)  # a marker per method, a line style per height: never colour alone
             ax.plot(
                 x,
                 y,
-                marker=markers[label],
-                color=f"C{i}",
+                marker=ident["marker"],
+                color=ident["color"],
+                mfc=ident["color"] if label == "near" else "white",
                 ls="-" if label == "near" else "--",
                 ms=4,
-                label=f"{method}, {label} h_c",
+                label=f"{method}, {label} $h_c$",
             )
-            for r, xx, yy in zip(pts, x, y, strict=True):
-                ax.annotate(f"{r['rtol']:.0e}", (xx, yy), fontsize=5, xytext=(3, 2), textcoords="offset points")
+            # The rtol of the loosest and the tightest point only: one label per point overlapped.
+            for r, xx, yy in ((pts[0], x[0], y[0]), (pts[-1], x[-1], y[-1])) if pts else ():
+                ax.annotate(f"rtol {r['rtol']:.0e}", (xx, yy), fontsize="x-small", xytext=(3, 2),
+                            textcoords="offset points")  # fmt: skip
         for r in sub:
             if r["model"] == "closed form":
                 ax.plot(
@@ -451,15 +454,19 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
                     ms=9,
                     color="k",
                     ls="none",
-                    label=f"closed form (Eq 18), {label} h_c" if label == "near" else None,
+                    label=f"closed form (Eq 18), {label} $h_c$" if label == "near" else None,
                     mfc="k" if label == "near" else "w",
                 )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("time per drop [s]")
-    ax.set_ylabel("relative error in h' vs DOP853 rtol 1e-13")
-    ax.set_title(f"{b.indenter}: near = 1.05 h_c, far = 10 h_c (h_c = {b.critical_height * 1e3:.2f} mm)", fontsize=8)
-    ax.legend(fontsize=6, ncol=2)
+    ax.set_ylabel("relative error in $h'$ (vs DOP853, rtol 1e-13)")
+    ax.set_title(
+        f"{b.indenter}: near = 1.05 $h_c$, far = 10 $h_c$ ($h_c$ = {b.critical_height * 1e3:.2f} mm)", fontsize="small"
+    )
+    # Below the axes: inside, it covered the points.
+    ax.legend(fontsize="small", ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0)
+    adjust(fig, left=0.14, right=0.97, top=0.93, bottom=0.36)
     return fig
 
 

@@ -1,13 +1,13 @@
 """Saving the ``rebound fit`` figures to files.
 
-The figures are drawn by :func:`reboundfit.report.figures.draw_all`; this module only writes them,
-inside the same style context so that the files do not depend on the user's rcParams.
+The figures are drawn by :func:`reboundfit.report.figures.draw_all`; this module also writes them.
 
 The figures of a ``rebound fit`` report, in the manner of the paper's Figs 4-8, plus residuals.
 
 :func:`draw_all` returns :class:`matplotlib.figure.Figure` objects (made without pyplot, so no
-backend is chosen and no figure manager holds them) styled inside a :func:`plotting.style`
-context: matplotlib's global rcParams and backend stay as the user set them.  Axes are in mm where
+backend is chosen and no figure manager holds them) in the active style: the user's rcParams in the
+library, the style ``--style`` names in the CLI (``house`` by default; :func:`context.use_style`).
+matplotlib's global rcParams and backend stay as the user set them.  Axes are in mm where
 they carry a length (the paper's units); the data behind them are SI.  Layouts are hand-set (no
 tight bounding box, which costs one more full draw per file) and titles sit at a fixed height.
 """
@@ -28,9 +28,9 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 
-#: rc settings of these figures on top of the house style: a fixed title height skips the
+#: rc settings of these figures on top of the active style: a fixed title height skips the
 #: automatic title placement, which measures every tick label at every draw.
-FIT_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0, "figure.dpi": 200}
+FIT_RC = {"axes.titley": 1.0, "axes.titlepad": 4.0}
 
 #: Figure name → function drawing it (a Figure, or the reason it is not drawn).
 BUILDERS: dict[str, Callable[[FigureContext], Figure | str]] = {

@@ -1,12 +1,15 @@
 """What the ``rebound fit`` figures share: the data, colours and markers per indenter, the model
 curves of both analyses, and small axis helpers.  matplotlib is imported inside the helpers.
 
-The house style of reboundfit's figures, saving them, and the predict figure (h'/h against h, Figs 6-7).
+The styles of reboundfit's figures, saving them, and the predict figure (h'/h against h, Figs 6-7).
 
 Figures are :class:`matplotlib.figure.Figure` objects made without pyplot: no backend is selected
-and the global rcParams are never written; the style applies inside :func:`style` (a
-``matplotlib.rc_context``) while a figure is made and while it is saved.  matplotlib is imported
-inside the functions so that importing reboundfit stays light.
+and the global rcParams are never written.  The library draws in the user's rcParams and style
+(only :data:`TECHNICAL_RC` is added, inside :func:`style`); the CLI applies a shipped style
+(``house.mplstyle``, ``paper.mplstyle``, package data) or the user's file with :func:`use_style`
+around the whole job.  Each indenter has one identity, :func:`series_style`: the active cycle's
+colour, a marker and a line style.  matplotlib is imported inside the functions so that importing
+reboundfit stays light.
 """
 
 from __future__ import annotations
@@ -32,32 +35,135 @@ if TYPE_CHECKING:
 
     from reboundfit.fitting.prediction import Prediction
 
-#: The house style (rc settings applied inside :func:`style`).
-STYLE: dict[str, Any] = {
-    "figure.figsize": (5.0, 3.6),
-    "figure.dpi": 150,
-    "savefig.dpi": 200,
-    "font.size": 9,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "legend.frameon": False,
-    "savefig.bbox": "tight",
-    "svg.hashsalt": "reboundfit",
-    "svg.fonttype": "none",
-    # Names are drawn literally (see format.plain_label), whatever the user's TeX setting.
-    "text.usetex": False,
-}
+#: rc settings every figure needs whatever the style: SVG ids that do not change run after run, and
+#: names drawn literally (see format.plain_label) whatever the user's TeX setting.  No looks: those
+#: are the user's rcParams in the library, and a shipped style (:data:`STYLES`) in the CLI.
+TECHNICAL_RC: dict[str, Any] = {"svg.hashsalt": "reboundfit", "text.usetex": False}
+
+#: The styles shipped as package data (``<name>.mplstyle`` beside this module); ``--style`` also takes
+#: ``none`` (the user's rcParams, as in the library) or the path of a ``.mplstyle`` file.
+STYLES: tuple[str, ...] = ("house", "paper")
+
+#: Gutter between two columns [in] (175 mm = 2 x 85 mm + 5 mm): a double-column figure's width is
+#: ``2 * figure.figsize[0] + DOUBLE_GUTTER_IN`` under a layout-managing style (see :func:`figure_size`).
+DOUBLE_GUTTER_IN = 5.0 / 25.4
+
+
+def style_path(name: str) -> Path:
+    """Return the path of a shipped style file (``"house"`` or ``"paper"``), found with importlib.resources."""
+    from importlib.resources import files
+
+    if name not in STYLES:
+        raise ValueError(f"no shipped style {name!r} (one of {', '.join(STYLES)})")
+    return Path(str(files("reboundfit.report.figures").joinpath(f"{name}.mplstyle")))
+
+
+def resolve_style(spec: str | Path | None) -> Path | None:
+    """Return the style file ``spec`` names (``None`` for ``"none"``: the user's rcParams).
+
+    Parameters
+    ----------
+    spec
+        ``"house"`` or ``"paper"`` (the shipped files, :func:`style_path`), the path of a ``.mplstyle``
+        file, or ``None``/``"none"``.
+
+    Raises
+    ------
+    InputError
+        If ``spec`` names no shipped style and no existing file.
+    """
+    if spec is None or str(spec) == "none":
+        return None
+    from reboundfit.diagnostics import InputError
+
+    path = style_path(str(spec)) if str(spec) in STYLES else Path(spec)
+    if not path.is_file():
+        raise InputError(f"--style {spec}: not house, paper, none or an existing .mplstyle file")
+    return path
+
+
+@contextmanager
+def use_style(spec: str | Path | None) -> Iterator[None]:
+    """Apply a figure style (see :func:`resolve_style`) for a ``with`` block; rcParams restored after."""
+    path = resolve_style(spec)
+    if path is None:
+        yield
+        return
+    import matplotlib.style
+
+    with matplotlib.style.context(str(path)):
+        yield
 
 
 @contextmanager
 def style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
-    """The house style (and ``extra``) for the duration of a ``with`` block; rcParams restored after."""
+    """:data:`TECHNICAL_RC` (and ``extra``) over the user's rcParams for a ``with`` block; restored after."""
     import matplotlib
 
-    with matplotlib.rc_context({**STYLE, **(extra or {})}):
+    with matplotlib.rc_context({**TECHNICAL_RC, **(extra or {})}):
         yield
+
+
+def layout_managed() -> bool:
+    """Whether the active style lays figures out itself (``figure.constrained_layout.use``, as paper does)."""
+    import matplotlib
+
+    return bool(matplotlib.rcParams["figure.constrained_layout.use"])
+
+
+def figure_size(columns: int, width: float, height: float) -> tuple[float, float]:
+    """Return a figure's size [in]: its hand-set ``(width, height)``, or journal columns under a managed layout.
+
+    Under a style that lays figures out (:func:`layout_managed`, e.g. ``paper``) the width is one
+    column, ``figure.figsize[0]`` (85 mm in paper), or two, ``2 * figure.figsize[0] + 5 mm`` (175 mm),
+    and the height keeps the hand-set aspect ratio.
+    """
+    import matplotlib
+
+    if not layout_managed():
+        return (width, height)
+    single = float(matplotlib.rcParams["figure.figsize"][0])
+    w = single if columns == 1 else 2 * single + DOUBLE_GUTTER_IN
+    return (w, w * height / width)
+
+
+def adjust(fig: Figure, **margins: float) -> None:
+    """``fig.subplots_adjust(**margins)``, unless a layout engine places the axes (no warning then)."""
+    if fig.get_layout_engine() is None:
+        fig.subplots_adjust(**margins)
+
+
+#: Markers and line styles of the indenters, by index (with the colour of the active cycle).
+_MARKERS = "osD^v<>phP*"
+_LINESTYLES: tuple[Any, ...] = (
+    "-",
+    "--",
+    "-.",
+    ":",
+    (0, (5, 1)),
+    (0, (3, 1, 1, 1, 1, 1)),
+    (0, (1, 2)),
+    (0, (8, 2, 2, 2)),
+    (0, (4, 1, 1, 1)),
+    (0, (2, 2, 6, 2)),
+    (0, (6, 3)),
+)
+
+
+def series_style(index: int) -> dict[str, Any]:
+    """Return the identity of series ``index``: colour of the active cycle, marker and line style.
+
+    Markers and line styles cycle with different periods from most colour cycles, so two indenters
+    never differ by colour alone (the first 11 all differ by marker and by line style).
+    """
+    import matplotlib
+
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key().get("color") or ["k"]
+    return {
+        "color": colours[index % len(colours)],
+        "marker": _MARKERS[index % len(_MARKERS)],
+        "linestyle": _LINESTYLES[index % len(_LINESTYLES)],
+    }
 
 
 class FigureFactory:
@@ -65,7 +171,7 @@ class FigureFactory:
 
     @staticmethod
     def figure(**kwargs: Any) -> Figure:
-        """A new :class:`~matplotlib.figure.Figure` in the house style."""
+        """Return a new :class:`~matplotlib.figure.Figure` (the active style, :data:`TECHNICAL_RC`)."""
         from matplotlib.figure import Figure
 
         with style():
@@ -73,7 +179,7 @@ class FigureFactory:
 
     @staticmethod
     def subplots(nrows: int = 1, ncols: int = 1, **kwargs: Any) -> tuple[Figure, Any]:
-        """Like ``pyplot.subplots``: a styled figure and its axes (figure keywords such as ``figsize``)."""
+        """Return a figure and its axes like ``pyplot.subplots`` (figure keywords such as ``figsize``)."""
         from matplotlib.figure import Figure
 
         sub = {k: kwargs.pop(k) for k in ("sharex", "sharey", "squeeze", "subplot_kw", "gridspec_kw") if k in kwargs}
@@ -87,7 +193,7 @@ class FigureFactory:
 
 
 def pyplot() -> FigureFactory:
-    """A pyplot-like factory of styled figures (``.subplots``, ``.figure``) that leaves the backend alone."""
+    """Return a pyplot-like factory of figures (``.subplots``, ``.figure``) that leaves the backend alone."""
     return FigureFactory()
 
 
@@ -99,7 +205,7 @@ def save_figure(
     tight: bool = True,
     png_compress_level: int | None = None,
 ) -> list[Path]:
-    """Save ``fig`` to ``path`` (its suffix), or to ``path`` with each of ``formats``, in the house style.
+    """Save ``fig`` to ``path`` (its suffix), or to ``path`` with each of ``formats``, in the active style.
 
     Metadata dates are dropped so that the same data give byte-identical SVGs.
 
@@ -132,67 +238,57 @@ def save_figure(
 
 
 def prediction_figure(predictions: Sequence[Prediction]) -> Figure:
-    """Figure of h'/h against h (log h) with the α0 asymptote and each h_c marked."""
+    """Make the figure of h'/h against h (log h, Eq 22) with the α0 asymptote and each h_c (Eq 17) marked.
+
+    The model is drawn as lines; the heights asked for are marked on them with ticks (no dots: those
+    would read as data).  Thornton & Ning's e(v)² is drawn where it falls inside the y range of
+    the model (0 to 1.15 α0) and said in its legend entry when it runs above it.
+    """
     import numpy as np
     from matplotlib.figure import Figure
 
+    a0 = predictions[0].params.alpha0
+    top = 1.15 * a0
     with style():
-        fig = Figure()
+        fig = Figure(figsize=figure_size(1, 5.0, 5.0))
         ax = fig.subplots()
-        for pred in predictions:
+        for i, pred in enumerate(predictions):
+            ident = series_style(i)
             hc = pred.critical_height
             grid = np.geomspace(hc * (1 + 1e-9), max(pred.drop_heights.max(), 30 * hc), 400)
             ratio = rebound_curve(pred.indenter, pred.params, grid, hertz_constant=pred.hertz_constant) / grid
             label = f"{plain_label(pred.indenter.name)} ($h_c$ = {hc * 1e3:.3g} mm)"
-            (line,) = ax.plot(grid * 1e3, ratio, label=label)
-            ax.axvline(hc * 1e3, color=line.get_color(), ls=":", lw=0.8)
+            (line,) = ax.plot(grid * 1e3, ratio, color=ident["color"], ls=ident["linestyle"], label=label)
+            c = line.get_color()
+            ax.axvline(hc * 1e3, color=c, ls=":", lw=0.8)
             ax.annotate(
-                "$h_c$", (hc * 1e3, 0.02), xytext=(3, 0), textcoords="offset points", fontsize=7, color=line.get_color()
+                "$h_c$", (hc * 1e3, 0.02), xytext=(3, 0), textcoords="offset points", fontsize="x-small", color=c
             )
-            ax.plot(
-                pred.drop_heights * 1e3, pred.rebound_heights / pred.drop_heights, "o", color=line.get_color(), ms=3
-            )
+            ax.plot(pred.drop_heights * 1e3, pred.rebound_heights / pred.drop_heights, "|", color=c, ms=9, mew=1.2,
+                    label="prediction at the heights asked" if i == 0 else None)  # fmt: skip
             if pred.covariance is not None:
                 from reboundfit.fitting.prediction import rebound_band
 
                 lo, hi = rebound_band(pred.indenter, pred.params, pred.covariance, grid, pred.hertz_constant)
-                ax.fill_between(
-                    grid * 1e3, lo / grid, hi / grid, color=line.get_color(), alpha=0.2, lw=0, label="95 % band (fit)"
-                )
+                ax.fill_between(grid * 1e3, lo / grid, hi / grid, color=c, alpha=0.2, lw=0, label="95 % band (fit)")
             # The peers' elastic criterion: h'/h = e(v)², its h_TN far off the left of the axis.
             tn = pred.thornton_ning
-            ax.plot(
-                grid * 1e3,
-                tn.restitution(grid) ** 2,
-                color=line.get_color(),
-                ls="-.",
-                lw=0.8,
-                label=f"Thornton & Ning e(v)² (h_TN = {tn.critical_height * 1e6:.3g} µm)",
-            )
-        a0 = predictions[0].params.alpha0
+            e2 = tn.restitution(grid) ** 2
+            lab = f"Thornton & Ning $e(v)^2$ ($h_{{TN}}$ = {tn.critical_height * 1e6:.3g} µm)"
+            if np.nanmin(e2) > top:
+                lo_hi = sorted({f"{np.nanmin(e2):.2f}", f"{np.nanmax(e2):.2f}"})
+                lab += f": {' to '.join(lo_hi)} here, above the axis"
+            ax.plot(grid * 1e3, np.where(e2 <= top, e2, np.nan), color=c, ls="-.", lw=0.8, label=lab)
         ax.axhline(a0, color="0.3", ls="--", lw=0.8, label=rf"$\alpha_0$ = {a0:.3g} (talc)")
         ax.set_xscale("log")
+        log_ticks(ax.xaxis)
         ax.set_xlabel("drop height $h$ [mm]")
         ax.set_ylabel("$h'/h$")
-        ax.set_ylim(0, 1.05)  # the Thornton & Ning curve e(v)² runs up to 1
-        ax.legend(fontsize=7)
+        ax.set_ylim(0, top)  # the model's range: e(v)² would stretch it to 1
+        # Below the axes: inside, the curves fill the lower left and the α0 line the top.
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.18), borderaxespad=0.0)
+        adjust(fig, left=0.13, right=0.97, bottom=0.42, top=0.97)
     return fig
-
-
-_MARKERS = "osD^v<>phP*"
-#: tab10 with its grey replaced (grey is kept for reference lines and hypothetical curves).
-_PALETTE = (
-    "#1f77b4",
-    "#ff7f0e",
-    "#2ca02c",
-    "#d62728",
-    "#9467bd",
-    "#8c564b",
-    "#e377c2",
-    "#393b79",
-    "#bcbd22",
-    "#17becf",
-)
 
 
 class FigureContext:
@@ -204,8 +300,10 @@ class FigureContext:
         self.proc = result.procedure
         self.joint = result.joint
         self.names = indenter_order(self.camp.indenters)
-        self.color = {n: _PALETTE[i % len(_PALETTE)] for i, n in enumerate(self.names)}
-        self.marker = {n: _MARKERS[i % len(_MARKERS)] for i, n in enumerate(self.names)}
+        ident = {n: series_style(i) for i, n in enumerate(self.names)}
+        self.color = {n: s["color"] for n, s in ident.items()}
+        self.marker = {n: s["marker"] for n, s in ident.items()}
+        self.linestyle = {n: s["linestyle"] for n, s in ident.items()}
         crit = self.camp.critical
         self.hc_meas = {n: geometric_mean(crit.critical_height[crit.indenter == n]) for n in set(crit.indenter)}
         self.pset = result.joint_parameter_set()
@@ -299,13 +397,13 @@ def pm(value: float | None, stderr: float | None) -> str:
     return format_pm(value, stderr)
 
 
-def single(ctx: FigureContext, figsize=(4.8, 3.5), right: float = 0.97) -> tuple[Figure, Axes]:
-    """A figure with one axes and fixed margins."""
+def single(ctx: FigureContext, figsize=(4.8, 3.5), right: float = 0.97, columns: int = 1) -> tuple[Figure, Axes]:
+    """Make a figure with one axes: fixed margins, or the style's layout and column width (:func:`figure_size`)."""
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize)
+    fig = Figure(figsize=figure_size(columns, *figsize))
     ax = fig.subplots()
-    fig.subplots_adjust(left=0.13, right=right, bottom=0.135, top=0.92)
+    adjust(fig, left=0.13, right=right, bottom=0.135, top=0.92)
     return fig, ax
 
 

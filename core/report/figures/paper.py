@@ -13,7 +13,16 @@ import numpy as np
 from reboundfit.catalog import Indenter
 from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
-from reboundfit.report.figures.context import FigureContext, log_ticks, pm, proxy, single
+from reboundfit.report.figures.context import (
+    FigureContext,
+    adjust,
+    figure_size,
+    layout_managed,
+    log_ticks,
+    pm,
+    proxy,
+    single,
+)
 from reboundfit.report.format import plain_label
 
 if TYPE_CHECKING:
@@ -26,7 +35,12 @@ PROCEDURE_DASHES = (3.0, 2.0)
 
 
 def fig4_rebound(ctx: FigureContext) -> Figure | str:
-    """Fig 4: h' against h, one panel per indenter on the clean surface, and the talc runs."""
+    """Fig 4: h' against h, one panel per indenter on the clean surface, the talc runs, and a log-log view.
+
+    The last panel shows every indenter's bounces against h − h_c on log-log axes (h_c of the joint
+    fit, else the procedure's): near h_c, where the linear panels squeeze the data into a corner,
+    h' ≈ α0 (1 − β)(h − h_c) (Eq 22), and far above it h' → α0 h.
+    """
     from matplotlib.figure import Figure
     from matplotlib.ticker import MaxNLocator
 
@@ -34,31 +48,35 @@ def fig4_rebound(ctx: FigureContext) -> Figure | str:
     talc_names = [n for n in ctx.names if len(ctx.drops(n, "talc"))]
     if not names and not talc_names:
         return "no drops"
-    panels = [*names, *(["__talc__"] if talc_names else [])]
+    panels = [*names, *(["__talc__"] if talc_names else []), *(["__log__"] if names else [])]
     ncols = min(4, len(panels) + 1)
     nrows = math.ceil((len(panels) + 1) / ncols)
-    fig = Figure(figsize=(1.85 * ncols + 0.2, 1.75 * nrows + 0.35))
-    scale = (nrows / 3) ** 0.5
-    gs = fig.add_gridspec(
-        nrows, ncols, left=0.075, right=0.985, bottom=0.075 / scale, top=1 - 0.05 / scale, wspace=0.36, hspace=0.62
-    )
+    # A legend alone in the last row gets a short row across the figure, its entries side by side.
+    alone = len(panels) % ncols == 0
+    ratios = [1.0] * (nrows - 1) + [0.3 if alone else 1.0]
+    height = 1.75 * (sum(ratios)) + 0.35
+    fig = Figure(figsize=figure_size(2, 1.85 * ncols + 0.2, height))
+    scale = (height / 5.6) ** 0.5
+    margins = {"left": 0.075, "right": 0.985, "bottom": 0.075 / scale, "top": 1 - 0.05 / scale}
+    spacing = {"wspace": 0.36, "hspace": 0.62, **margins}
+    gs = fig.add_gridspec(nrows, ncols, height_ratios=ratios, **({} if layout_managed() else spacing))
     axes = []
     for idx, name in enumerate(panels):
         row, col = divmod(idx, ncols)
         ax = fig.add_subplot(gs[row, col])
         axes.append(ax)
-        if name == "__talc__":
-            hmax = _talc_panel(ctx, ax, talc_names)
+        if name == "__log__":
+            _log_panel(ctx, ax, names)
         else:
-            hmax = _clean_panel(ctx, ax, name)
-        ax.set_xlim(0, hmax * 1.04e3)
-        ax.xaxis.set_major_locator(MaxNLocator(4))
-        ax.yaxis.set_major_locator(MaxNLocator(4))
-        ax.tick_params(labelsize=6.5, pad=2)
+            hmax = _talc_panel(ctx, ax, talc_names) if name == "__talc__" else _clean_panel(ctx, ax, name)
+            ax.set_xlim(0, hmax * 1.04e3)
+            ax.xaxis.set_major_locator(MaxNLocator(4))
+            ax.yaxis.set_major_locator(MaxNLocator(4))
+            # Every panel has its own h scale, so every panel says what its x axis is.
+            ax.set_xlabel("drop height $h$ [mm]", fontsize="small", labelpad=1.5)
+        ax.tick_params(labelsize="x-small", pad=2)
         if idx % ncols == 0:
-            ax.set_ylabel("rebound height $h'$ [mm]", fontsize=7)
-        # Every panel has its own h scale, so every panel says what its x axis is.
-        ax.set_xlabel("drop height $h$ [mm]", fontsize=7, labelpad=1.5)
+            ax.set_ylabel("rebound height $h'$ [mm]", fontsize="small")
 
     _model_layer(ctx, axes, panels)
     proxies = [
@@ -72,15 +90,43 @@ def fig4_rebound(ctx: FigureContext) -> Figure | str:
     if ctx.pset is None:
         proxies.pop(2)
     row, col = divmod(len(panels), ncols)
-    box = gs[row, col].get_position(fig)
-    fig.legend(
-        *zip(*proxies, strict=True),
-        loc="center left",
-        bbox_to_anchor=(box.x0 - 0.02, box.y0, box.width, box.height),
-        fontsize=6.5,
-        frameon=False,
-    )
+    lax = fig.add_subplot(gs[row, :] if alone else gs[row, col])
+    lax.axis("off")
+    lax.legend(*zip(*proxies, strict=True), loc="center left", fontsize="x-small", borderaxespad=0.0,
+               ncol=3 if alone else 1)  # fmt: skip
     return fig
+
+
+def _log_panel(ctx: FigureContext, ax, names: list[str]) -> None:
+    """Every indenter's bounces and model against h − h_c [mm] on log-log axes (Eq 22 near h_c)."""
+    left_out = 0
+    for name in names:
+        hc = ctx.hc_fit.get(name) if ctx.pset is not None else ctx.proc.critical_heights.get(name)
+        if hc is None:
+            continue
+        clean = ctx.drops(name, "clean")
+        ok = ~clean.stuck & (clean.drop_height > hc) & (clean.rebound_height > 0)
+        left_out += int((~clean.stuck & ~ok).sum())
+        if not ok.any():
+            continue
+        x = clean.drop_height[ok] - hc
+        ax.plot(x * 1e3, clean.rebound_height[ok] * 1e3, ctx.marker[name], ms=2.6, color=ctx.color[name],
+                mec="k", mew=0.25, ls="none", zorder=3)  # fmt: skip
+        grid = np.geomspace(x.min() / 1.5, x.max() * 1.2, 120)
+        y = ctx.curve(name, hc + grid) if ctx.pset is not None else ctx.procedure_curve(name, hc + grid)
+        if y is not None:
+            ax.plot(grid * 1e3, np.where(y > 0, y, np.nan) * 1e3, color=ctx.color[name], ls=ctx.linestyle[name],
+                    lw=0.9, zorder=2)  # fmt: skip
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    log_ticks(ax.xaxis, subs=(1.0,))
+    log_ticks(ax.yaxis, subs=(1.0,))
+    ax.set_xlabel("$h - h_c$ [mm] (log)", fontsize="small", labelpad=1.5)
+    which = "joint fit" if ctx.pset is not None else "procedure"
+    ax.set_title(f"all indenters, $h_c$ of the {which}", fontsize="small")
+    if left_out:
+        ax.text(0.97, 0.04, f"{left_out} bounce(s) at $h \\leq h_c$\nnot shown", transform=ax.transAxes, ha="right",
+                fontsize="x-small", color="0.3")  # fmt: skip
 
 
 def _talc_panel(ctx: FigureContext, ax, talc_names: list[str]) -> float:
@@ -98,7 +144,7 @@ def _talc_panel(ctx: FigureContext, ax, talc_names: list[str]) -> float:
             mew=0.8,
             label=plain_label(n),
         )
-    ax.legend(fontsize=6, loc="upper left", handletextpad=0.2, borderaxespad=0.2)
+    ax.legend(fontsize="small", loc="upper left", handletextpad=0.2, borderaxespad=0.2)
     if ctx.proc.alpha0.value is not None:
         ax.text(
             0.97,
@@ -106,7 +152,7 @@ def _talc_panel(ctx: FigureContext, ax, talc_names: list[str]) -> float:
             f"procedure:\n$\\alpha_0$ = {pm(ctx.proc.alpha0.value, ctx.proc.alpha0.stderr)}",
             transform=ax.transAxes,
             ha="right",
-            fontsize=5.5,
+            fontsize="x-small",
             color="0.3",
         )
     return hmax
@@ -159,7 +205,8 @@ def _clean_panel(ctx: FigureContext, ax, name: str) -> float:
             zorder=4,
         )
     ind = ctx.camp.indenters[name]
-    ax.set_title(f"{plain_label(name)}: D {ind.diameter * 1e3:.3g} mm, M {ind.mass * 1e3:.3g} g", fontsize=7)
+    sep = "\n" if layout_managed() else ": "  # narrow journal panels: the name above its size
+    ax.set_title(f"{plain_label(name)}{sep}D {ind.diameter * 1e3:.3g} mm, M {ind.mass * 1e3:.3g} g", fontsize="small")
     return hmax
 
 
@@ -167,13 +214,15 @@ def _model_layer(ctx: FigureContext, axes: list, panels: list[str]) -> None:
     """The joint fit's curves and the talc line on every panel, and the y limits."""
     a0 = ctx.alpha0()
     for ax, name in zip(axes, panels, strict=True):
+        if name == "__log__":
+            continue
         _lo, hi = ax.get_xlim()
         hmax = hi / 1.04e3
         grid = np.linspace(hmax * 1e-3, hmax * 1.04, 240)
         if a0 is not None:
             ax.plot(grid * 1e3, a0 * grid * 1e3, ":", color="0.3" if name == "__talc__" else "0.45", lw=0.9, zorder=1)
         if name == "__talc__":
-            ax.set_title(rf"talc: $\alpha_0$ = {a0:.4g}" if a0 is not None else "talc", fontsize=7)
+            ax.set_title(rf"talc: $\alpha_0$ = {a0:.4g}" if a0 is not None else "talc", fontsize="small")
             ax.set_ylim(0, None)
             continue
         y = ctx.curve(name, grid)
@@ -209,8 +258,8 @@ def fig67_constant(ctx: FigureContext, key: str) -> Figure | str:
         return f"no two indenters with clean drops share a {key}"
     other = "mass" if key == "diameter" else "diameter"
     group = sorted(groups[0], key=lambda n: getattr(ctx.camp.indenters[n], other))
-    fig, ax = single(ctx, figsize=(6.2, 3.5), right=0.645)
-    fig.subplots_adjust(left=0.1)
+    fig, ax = single(ctx, figsize=(6.2, 3.5), right=0.645, columns=2)
+    adjust(fig, left=0.1)
     hmin = min(ctx.drops(n, "clean").drop_height.min() for n in group)
     hmax = max(ctx.drops(n, "clean").drop_height.max() for n in group)
     grid = np.geomspace(hmin / 1.2, hmax * 1.2, 300)
@@ -226,7 +275,6 @@ def fig67_constant(ctx: FigureContext, key: str) -> Figure | str:
             color=c,
             mec="k",
             mew=0.3,
-            label=ctx.label(name),
             zorder=3,
         )
         if clean.stuck.any():
@@ -254,26 +302,20 @@ def fig67_constant(ctx: FigureContext, key: str) -> Figure | str:
     if joint:
         # The paper's "other computed curves": the same model for indenters outside the group.
         vals = [getattr(ctx.camp.indenters[n], other) for n in group]
-        for val in (min(vals) / 2.0, max(vals) * 2.0):
+        for val, ls in ((min(vals) / 2.0, (0, (1, 1.5))), (max(vals) * 2.0, (0, (6, 1.5, 1, 1.5, 1, 1.5)))):
             d, m = (ind0.diameter, val) if key == "diameter" else (val, ind0.mass)
             hc = indenter_critical_height(Indenter("model", d, m), ctx.pset)
             y = np.asarray(rebound_height(grid, hc, ctx.pset.alpha0, ctx.pset.n)) / grid
-            ax.plot(grid * 1e3, np.where(y > 0, y, np.nan), "-", color="0.72", lw=0.9, zorder=1)
-            if y[-1] > 0.03:
-                lab = f"M = {m * 1e3:.3g} g" if key == "diameter" else f"D = {d * 1e3:.3g} mm"
-                ax.annotate(
-                    lab,
-                    (grid[-1] * 1e3, y[-1]),
-                    xytext=(-2, 3),
-                    textcoords="offset points",
-                    ha="right",
-                    fontsize=6,
-                    color="0.5",
-                )
+            # Named in the legend, not beside the curve's end, where another indenter's data may lie.
+            lab = f"model, $M$ = {m * 1e3:.3g} g" if key == "diameter" else f"model, $D$ = {d * 1e3:.3g} mm"
+            ax.plot(grid * 1e3, np.where(y > 0, y, np.nan), color="0.6", ls=ls, lw=0.9, zorder=1, label=lab)
     for name in group:
         y = ctx.curve(name, grid) if joint else ctx.procedure_curve(name, grid)
+        ls = ctx.linestyle[name]
         if y is not None:
-            ax.plot(grid * 1e3, y / grid, "-" if joint else "--", color=ctx.color[name], lw=1.2, zorder=2)
+            ax.plot(grid * 1e3, y / grid, color=ctx.color[name], ls=ls, lw=1.2, zorder=2)
+        # One legend entry per indenter: its marker on its line style (never colour alone).
+        ax.plot([], [], ctx.marker[name], color=ctx.color[name], mec="k", mew=0.3, ls=ls, lw=1.2, label=ctx.label(name))
     if a0 is not None:
         ax.axhline(a0, color="0.35", ls=":", lw=1.0, label=rf"asymptote $\alpha_0$ = {a0:.3g}", zorder=1)
     ax.set_ylim(-0.01, (a0 if a0 else 0.9) * 1.1)
@@ -285,11 +327,11 @@ def fig67_constant(ctx: FigureContext, key: str) -> Figure | str:
     how = (
         (" (lines: joint fit; grey: other " + ("masses)" if key == "diameter" else "diameters)"))
         if joint
-        else (" (dashed: paper's procedure)")
+        else (" (lines: paper's procedure)")
     )
-    ax.set_title(what + how, fontsize=7.5, loc="left")
+    ax.set_title(what + how, fontsize="small", loc="left")
     # Outside the axes, on the right: inside, every corner holds data, a model curve or the asymptote.
-    ax.legend(fontsize=6.5, loc="center left", bbox_to_anchor=(1.02, 0.5), borderaxespad=0.0)
+    ax.legend(fontsize="small", loc="center left", bbox_to_anchor=(1.02, 0.5), borderaxespad=0.0)
     return fig
 
 
@@ -307,7 +349,8 @@ def fig5_critical_height(ctx: FigureContext) -> Figure | str:
     standard error.  The regression line of slope ψ (Eq 19) has its ±1 standard-error band.
     """
     proc = ctx.proc
-    fig, ax = single(ctx)
+    fig, ax = single(ctx, figsize=(4.8, 4.9))
+    adjust(fig, left=0.13, right=0.97, bottom=0.4, top=0.94)
     crit_rel = None if ctx.joint is None else ctx.joint.error_model.get("critical_rel")
     # The error model records {"value", ...} (estimated or assumed); older results held the bare number.
     sigma = crit_rel.get("value") if isinstance(crit_rel, dict) else crit_rel
@@ -320,7 +363,8 @@ def fig5_critical_height(ctx: FigureContext) -> Figure | str:
         return "no measured or fitted critical heights"
     if ctx.hc_fit:
         handles.insert(len(handles) - (1 if proc.psi.value is not None else 0), _fig5_fitted(ctx, ax))
-    ax.legend(*zip(*handles, strict=True), fontsize=6.2, loc="lower left")
+    # Outside the axes, below: inside, the data run corner to corner along the ψ line.
+    ax.legend(*zip(*handles, strict=True), loc="upper left", bbox_to_anchor=(-0.02, -0.2), borderaxespad=0.0)
     return fig
 
 
@@ -351,30 +395,37 @@ def _fig5_measured(ctx: FigureContext, ax: Any, sigma: float | None) -> int:
         if not hcs.size:
             continue
         filled = name in sim
-        yerr = None
-        if sigma:
-            yerr = [hcs * (1 - np.exp(-sigma)) * 1e3, hcs * (np.exp(sigma) - 1) * 1e3]
-        ax.errorbar(
+        ax.plot(
             np.full(hcs.size, d_mm),
             hcs * 1e3,
-            yerr=yerr,
-            fmt="o",
-            ms=5.5,
+            ctx.marker[name],
+            ms=4.5,
             color=ctx.color[name] if filled else "white",
             mec="k" if filled else ctx.color[name],
             mew=0.6 if filled else 1.1,
-            ecolor="0.25",
-            elinewidth=0.8,
-            capsize=2,
+            ls="none",
             zorder=3,
         )
+        if sigma:
+            # Above the markers, caps wider than them: a bar shorter than the marker still shows.
+            ax.errorbar(
+                np.full(hcs.size, d_mm),
+                hcs * 1e3,
+                yerr=[hcs * (1 - np.exp(-sigma)) * 1e3, hcs * (np.exp(sigma) - 1) * 1e3],
+                fmt="none",
+                ecolor="k",
+                elinewidth=0.8,
+                capsize=3.5,
+                capthick=0.8,
+                zorder=3.5,
+            )
         if not filled:
             ax.annotate(
                 plain_label(name),
                 (d_mm * SIDE, ctx.hc_meas[name] * 1e3),
                 xytext=(5, -2),
                 textcoords="offset points",
-                fontsize=6.5,
+                fontsize="small",
                 color="0.3",
                 va="top",
             )
@@ -422,13 +473,13 @@ def _fig5_psi_line(ctx: FigureContext, ax: Any) -> tuple[Any, str]:
         grid * 1e3,
         np.exp(proc.psi_intercept + proc.psi.value * np.log(grid)) * 1e3,
         "-",
-        color="C3",
-        lw=1.2,
+        color="k",
+        lw=1.0,
         zorder=2,
     )[0]
     band = ctx.psi_band(grid)
     if band is not None:
-        ax.fill_between(grid * 1e3, band[0] * 1e3, band[1] * 1e3, color="C3", alpha=0.18, lw=0, zorder=1)
+        ax.fill_between(grid * 1e3, band[0] * 1e3, band[1] * 1e3, color="0.5", alpha=0.25, lw=0, zorder=1)
         lab += "; band ±1 s.e."
     return h, lab
 
@@ -448,7 +499,7 @@ def _fig5_axes(ctx: FigureContext, ax: Any) -> None:
     ax.set_xlabel("diameter of curvature $D$ [mm]")
     ax.set_ylabel("critical height $h_c$ [mm]")
     if ctx.proc.psi.value is None:
-        ax.set_title(r"$\psi$ undefined (needs measured $h_c$ of two sizes of similar balls)", fontsize=8)
+        ax.set_title(r"$\psi$ undefined (needs measured $h_c$ of two sizes of similar balls)", fontsize="medium")
 
 
 def _fig5_fitted(ctx: FigureContext, ax: Any) -> tuple[Any, str]:
@@ -500,7 +551,7 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
         lab = rf"regression: $\beta$ = {pm(b, proc.beta.stderr)}"
         if proc.n_from_beta.value is not None:
             lab += f" → $n$ = {pm(proc.n_from_beta.value, proc.n_from_beta.stderr)} (Eq 26)"
-        lines.append(ax.plot(grid, a * grid**b, "-", color="C3", lw=1.3, label=lab, zorder=2)[0])
+        lines.append(ax.plot(grid, a * grid**b, "-", color="k", lw=1.1, label=lab, zorder=2)[0])
     ax.set_xscale("log")
     ax.set_yscale("log")
     log_ticks(ax.xaxis)
@@ -514,7 +565,7 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
             rf"{proc.n_master_excluded} point(s) with $\alpha_0 h - h' \leq 0$ not shown",
             ha="right",
             transform=ax.transAxes,
-            fontsize=6.5,
+            fontsize="small",
             color="0.3",
         )
 
@@ -533,11 +584,11 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
     handles, labels = ax.get_legend_handles_labels()
     pts = [(h, lab) for h, lab in zip(handles, labels, strict=True) if h not in lines]
     if lines:
-        first = ax.legend(lines, [ln.get_label() for ln in lines], fontsize=6.5, loc="upper left")
+        first = ax.legend(lines, [ln.get_label() for ln in lines], fontsize="small", loc="upper left")
         ax.add_artist(first)
     ax.legend(
         *zip(*pts, strict=True),
-        fontsize=6,
+        fontsize="small",
         ncol=2 if len(pts) > 5 else 1,
         loc="lower right",
         handletextpad=0.2,

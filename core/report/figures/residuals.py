@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from reboundfit.report.figures.context import FigureContext, log_ticks, proxy
+from reboundfit.report.figures.context import FigureContext, adjust, figure_size, log_ticks, proxy
 from reboundfit.report.format import plain_label
 
 if TYPE_CHECKING:
@@ -25,22 +25,25 @@ def residuals(ctx: FigureContext) -> Figure | str:
 
     m = ctx.proc.master
     has_master = m is not None and m.used.sum() >= 2 and ctx.proc.beta.value is not None
-    fig = Figure(figsize=(7.4, 3.1))
+    fig = Figure(figsize=figure_size(2, 7.4, 3.1))
     axes = fig.subplots(1, 2)
-    fig.subplots_adjust(left=0.075, right=0.85, bottom=0.15, top=0.91, wspace=0.3)
+    adjust(fig, left=0.075, right=0.85, bottom=0.15, top=0.91, wspace=0.3)
     ax = axes[1]
     if has_master:
         u = m.used
         lx, ly = np.log(m.x[u]), np.log(m.y[u])
         pred = math.log(ctx.proc.master_intercept.value) + ctx.proc.beta.value * lx
-        cols = [ctx.color.get(n, "0.5") for n in m.indenter[u]]
-        ax.scatter(m.x[u], ly - pred, s=9, c=cols, marker="o", edgecolors="k", linewidths=0.2, zorder=3)
+        for n in dict.fromkeys(m.indenter[u].tolist()):
+            # Each indenter its own marker as well as colour (colour alone fails under colour blindness).
+            sel = m.indenter[u] == n
+            ax.plot(m.x[u][sel], (ly - pred)[sel], ctx.marker.get(n, "o"), ms=3.2, color=ctx.color.get(n, "0.5"),
+                    mec="k", mew=0.2, ls="none", zorder=3)  # fmt: skip
         ax.axhline(0, color="0.3", lw=0.6)
         ax.set_xscale("log")
         log_ticks(ax.xaxis)
         ax.set_xlabel("reduced drop height $h/h_c$")
         ax.set_ylabel("ln residual of the Eq 25 regression")
-        ax.set_title("(b) master curve (paper's procedure)", fontsize=8)
+        ax.set_title("(b) master curve (paper's procedure)", fontsize="medium")
     else:
         ax.axis("off")
         ax.text(0.5, 0.5, "no master curve", ha="center", transform=ax.transAxes)
@@ -54,7 +57,7 @@ def residuals(ctx: FigureContext) -> Figure | str:
     ax.axhline(0, color="0.3", lw=0.6)
     ax.set_xlabel("drop height $h$; measured $h_c$ for 'critical' [mm]")
     ax.set_ylabel(r"normalised residual (data − model)/$\sigma$")
-    ax.set_title("(a) joint fit", fontsize=8)
+    ax.set_title("(a) joint fit", fontsize="medium")
 
     res = None if ctx.joint is None else ctx.joint.residuals
     if not res and not has_master:
@@ -69,14 +72,24 @@ def residuals(ctx: FigureContext) -> Figure | str:
         ax.text(0.5, 0.5, "no joint fit", ha="center", transform=ax.transAxes)
     fitted = set() if not res else set(res.indenter.tolist())
     shown = [n for n in ctx.names if n in fitted or (m is not None and n in set(m.indenter))]
-    handles = [proxy(marker="o", ls="none", color=ctx.color[n], mec="k", mew=0.3, label=plain_label(n)) for n in shown]
+    mk = (lambda n: ctx.marker[n]) if has_master else (lambda n: "o")
+    handles = [
+        proxy(marker=mk(n), ls="none", color=ctx.color[n], mec="k", mew=0.3, label=plain_label(n)) for n in shown
+    ]
     if pts:
-        handles += [proxy(ls="none", label=" ")]
+        handles += [proxy(ls="none", label="(a): colour = indenter" if has_master else " ")]
         handles += [
             proxy(marker=block_marker.get(b, "o"), ls="none", color="0.6", mec="k", mew=0.3, label=b) for b in pts
         ]
-    fig.legend(
-        handles=handles, loc="center left", bbox_to_anchor=(0.855, 0.5), fontsize=6.5, frameon=False, handletextpad=0.2
+    # Beside panel (b), outside both panels (a managed layout makes room for it).
+    axes[1].legend(
+        handles=handles,
+        loc="center left",
+        bbox_to_anchor=(1.03, 0.5),
+        fontsize="small",
+        frameon=False,
+        handletextpad=0.2,
+        borderaxespad=0.0,
     )
     return fig
 
@@ -107,9 +120,9 @@ def bulk_loss_talc(ctx: FigureContext) -> Figure | str:
     bl = ctx.result.bulk_loss
     if bl is None:
         return "no bulk-loss fit"
-    fig = Figure(figsize=(5.2, 3.6))
+    fig = Figure(figsize=figure_size(1, 5.2, 3.6))
     ax = fig.subplots()
-    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.13, top=0.91)
+    adjust(fig, left=0.12, right=0.97, bottom=0.13, top=0.91)
     d = ctx.camp.drops
     talc = (d.surface == "talc") & (d.rebound_height > 0)
     h_all = d.drop_height[talc]
@@ -137,8 +150,8 @@ def bulk_loss_talc(ctx: FigureContext) -> Figure | str:
     ax.set_xscale("log")
     ax.set_xlabel("drop height h [mm]")
     ax.set_ylabel("talc h'/h")
-    ax.set_title(f"Bulk loss: ΔAIC (viscoelastic − constant) = {bl.delta_aic:.3g}", fontsize=8)
-    ax.legend(fontsize=7)
+    ax.set_title(f"Bulk loss: ΔAIC (viscoelastic − constant) = {bl.delta_aic:.3g}", fontsize="medium")
+    ax.legend(fontsize="small")
     return fig
 
 
@@ -149,9 +162,9 @@ def dynamics_residuals(ctx: FigureContext) -> Figure | str:
     dyn = ctx.result.dynamics
     if dyn is None:
         return "no dynamics fit"
-    fig = Figure(figsize=(7.4, 3.1))
+    fig = Figure(figsize=figure_size(2, 7.4, 3.1))
     axes = fig.subplots(1, 2, sharey=True)
-    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.15, top=0.9, wspace=0.08)
+    adjust(fig, left=0.08, right=0.98, bottom=0.15, top=0.9, wspace=0.08)
     for ax, rows, title, aic in (
         (axes[0], dyn.closed_form_residuals, "(a) closed form (Eqs 17, 22)", dyn.closed_form_aic),
         (axes[1], dyn.residuals, "(b) time-resolved dynamics", dyn.aic),
@@ -163,6 +176,6 @@ def dynamics_residuals(ctx: FigureContext) -> Figure | str:
         ax.axhline(0, color="0.3", lw=0.6)
         ax.set_xscale("log")
         ax.set_xlabel("drop height h [mm]")
-        ax.set_title(f"{title}, AIC = {aic:.4g}", fontsize=8)
+        ax.set_title(f"{title}, AIC = {aic:.4g}", fontsize="medium")
     axes[0].set_ylabel("(h' − model)/σ  (o clean, □ talc)")
     return fig
