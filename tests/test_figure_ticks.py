@@ -9,7 +9,7 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
-from reboundfit.report.figures.context import log_ticks, style, tick_lines, ticks_in_view
+from reboundfit.report.figures.context import log_ticks, tick_lines, ticks_in_view, use_style
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -69,7 +69,7 @@ def test_tick_lines_draw_the_same_pixels_with_fewer_ticks(log: bool) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     pixels = {}
-    with style():  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
+    with use_style("house"):  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
         for with_lines in (False, True):
             if log:
                 fig = _log_figure(with_lines)

@@ -528,7 +528,8 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
     m = proc.master
     if m is None or not m.used.any():
         return "no master-curve points (needs α0 from talc and clean bounces of indenters with a measured h_c)"
-    fig, ax = single(ctx)
+    fig, ax = single(ctx, figsize=(4.8, 4.2))
+    adjust(fig, left=0.13, right=0.97, bottom=0.27, top=0.94)
     for name in ctx.names:
         sel = (m.indenter == name) & m.used
         if sel.any():
@@ -584,7 +585,9 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
     handles, labels = ax.get_legend_handles_labels()
     pts = [(h, lab) for h, lab in zip(handles, labels, strict=True) if h not in lines]
     if lines:
-        first = ax.legend(lines, [ln.get_label() for ln in lines], fontsize="small", loc="upper left")
+        # Below the axes: inside, the upper left holds the points at large h/h_c.
+        first = ax.legend(lines, [ln.get_label() for ln in lines], fontsize="small", loc="upper left",
+                          bbox_to_anchor=(-0.02, -0.17), borderaxespad=0.0)  # fmt: skip
         ax.add_artist(first)
     ax.legend(
         *zip(*pts, strict=True),

@@ -76,21 +76,14 @@ def residuals(ctx: FigureContext) -> Figure | str:
     handles = [
         proxy(marker=mk(n), ls="none", color=ctx.color[n], mec="k", mew=0.3, label=plain_label(n)) for n in shown
     ]
-    if pts:
-        handles += [proxy(ls="none", label="(a): colour = indenter" if has_master else " ")]
-        handles += [
-            proxy(marker=block_marker.get(b, "o"), ls="none", color="0.6", mec="k", mew=0.3, label=b) for b in pts
-        ]
-    # Beside panel (b), outside both panels (a managed layout makes room for it).
-    axes[1].legend(
-        handles=handles,
-        loc="center left",
-        bbox_to_anchor=(1.03, 0.5),
-        fontsize="small",
-        frameon=False,
-        handletextpad=0.2,
-        borderaxespad=0.0,
-    )
+    blocks = [proxy(marker=block_marker.get(b, "o"), ls="none", color="0.6", mec="k", mew=0.3, label=b) for b in pts]
+    # Beside panel (b), outside both panels (a managed layout makes room for them): the indenters
+    # (colour in both panels, marker in (b)) above, the blocks of (a) (marker) below.
+    where = {"fontsize": "small", "frameon": False, "handletextpad": 0.2, "borderaxespad": 0.0}
+    first = axes[1].legend(handles=handles, loc="upper left", bbox_to_anchor=(1.03, 1.0), **where)
+    if blocks:
+        axes[1].add_artist(first)
+        axes[1].legend(handles=blocks, loc="lower left", bbox_to_anchor=(1.03, 0.0), title="(a)", ncol=2, **where)
     return fig
 
 

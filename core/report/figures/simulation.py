@@ -50,11 +50,18 @@ def timeseries_figure(series: TimeSeries, title: str = "") -> Any:
     ax.legend(fontsize="small")
     for a in (axes[0, 0], axes[0, 1], axes[1, 1]):
         a.set_xlabel("time [ms]")
+    span = float(t[-1] - t[0]) if t.size else 0.0
+    last = -np.inf
     for name, start in series.phases[1:]:
         for a in (axes[0, 0], axes[0, 1], axes[1, 1]):
             a.axvline(start * 1e3, color="0.6", ls=":", lw=0.7)
-        axes[0, 0].annotate(name, (start * 1e3, 0), fontsize="small", color="0.4", rotation=90, va="bottom")
+        if start * 1e3 - last > 0.08 * span:  # phase names closer than that overlapped
+            axes[0, 1].annotate(name, (start * 1e3, 1.0), xycoords=("data", "axes fraction"), xytext=(2, -2),
+                                textcoords="offset points", fontsize="x-small", color="0.4", rotation=90,
+                                va="top")  # fmt: skip
+            last = start * 1e3
     if title:
         fig.suptitle(title, fontsize="medium")
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     return fig
