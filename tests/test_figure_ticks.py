@@ -109,7 +109,8 @@ def test_notebook_figures_keep_matplotlib_ticks_so_ax_grid_restyles_them() -> No
     from reboundfit.run.fit import run_fit
 
     sample = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
-    figs = run_fit(sample, None, plots=False).figures()
+    with use_style("house"):  # grid lines on (the library itself draws in the user's rcParams)
+        figs = run_fit(sample, None, plots=False).figures()
     ax = figs["fig5_critical_height"].axes[0]
     assert not ax.artists and ax.xaxis.majorTicks[0].gridline.get_visible()
     ax.grid(False)

@@ -83,6 +83,7 @@ def test_wheel_contains_only_reboundfit_and_its_data(dists):
     assert tops == {"reboundfit"}
     assert "reboundfit/cli/app.py" in names and "reboundfit/equations/heights.py" in names
     assert "reboundfit/py.typed" in names
+    assert {"reboundfit/report/figures/house.mplstyle", "reboundfit/report/figures/paper.mplstyle"} <= set(names)
     shipped = {n.removeprefix("reboundfit/") for n in names if n.startswith("reboundfit/sample_data/")}
     assert shipped == repo_files("sample_data")
     assert (
@@ -169,6 +170,15 @@ def test_installed_wheel_writes_the_sample_data_and_fits_them_from_any_folder(di
         check=True,
     ).stdout.strip()
     assert Path(origin).is_relative_to(venv), origin  # the wheel's copy, not the source tree's
+    styles = subprocess.run(
+        [str(python), "-c", "from reboundfit.report.figures.context import style_path as s; print(s('paper'))"],
+        capture_output=True,
+        text=True,
+        cwd=elsewhere,
+        env=env,
+        check=True,
+    ).stdout.strip()
+    assert Path(styles).is_relative_to(venv) and Path(styles).is_file(), styles  # found by importlib.resources
 
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
     m = re.search(r"<!-- quickstart-wheel -->\n```bash\n(.+?)\n```", readme, re.S)

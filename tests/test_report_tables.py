@@ -114,7 +114,9 @@ def test_figure_labels_use_mathtext_symbols_and_literal_names(written):
     f4, f5, f6, f8 = (
         figs[k] for k in ("fig4_rebound", "fig5_critical_height", "fig6_constant_curvature", "fig8_master_curve")
     )
-    assert {ax.get_xlabel() for ax in f4.axes} == {"drop height $h$ [mm]"}  # every panel, middle row included
+    # every linear panel, middle row included; then the log-log view and the legend's (empty) axes
+    assert {ax.get_xlabel() for ax in f4.axes[:-2]} == {"drop height $h$ [mm]"}
+    assert [ax.get_xlabel() for ax in f4.axes[-2:]] == ["$h - h_c$ [mm] (log)", ""]
     assert f4.axes[0].get_ylabel() == "rebound height $h'$ [mm]"
     assert f5.axes[0].get_ylabel() == "critical height $h_c$ [mm]"
     assert f6.axes[0].get_ylabel() == "$h'/h$"

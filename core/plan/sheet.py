@@ -173,7 +173,10 @@ def figure(plan: Plan) -> Any:
     ax.set_ylabel("predicted $h'/h$")
     ax.set_title(f"Planned drops ({len(d)}; marker area ∝ repeats) on the guessed rubber", fontsize="medium")
     # Below the axes: inside, the curves and the α0 line leave no corner free.
-    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.16), borderaxespad=0.0)
+    if managed:  # the layout makes the room
+        fig.legend(fontsize="small", loc="outside lower left")
+    else:
+        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.16), borderaxespad=0.0)
     if not managed:
         fig.set_size_inches(6.4, 4.2 + 0.18 * (len(r.indenters) + 2))
         fig.subplots_adjust(left=0.1, right=0.97, top=0.93, bottom=0.13 + 0.38 * (len(r.indenters) + 2) / 9)

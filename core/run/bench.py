@@ -36,7 +36,7 @@ from reboundfit.equations.heights import rebound_height_energy
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.joint import fit_joint
 from reboundfit.params import PAPER, ParameterSet
-from reboundfit.report.figures.context import adjust, figure_size, pyplot, series_style
+from reboundfit.report.figures.context import adjust, figure_size, legend_below, pyplot, series_style
 from reboundfit.simulation import dynamics
 from reboundfit.simulation.closed_form import sample_like_campaign
 
@@ -465,7 +465,7 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
         f"{b.indenter}: near = 1.05 $h_c$, far = 10 $h_c$ ($h_c$ = {b.critical_height * 1e3:.2f} mm)", fontsize="small"
     )
     # Below the axes: inside, it covered the points.
-    ax.legend(fontsize="small", ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.16), borderaxespad=0.0)
+    legend_below(ax, fontsize="small", ncol=2, anchor=-0.16)
     adjust(fig, left=0.14, right=0.97, top=0.93, bottom=0.36)
     return fig
 

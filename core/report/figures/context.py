@@ -133,6 +133,18 @@ def adjust(fig: Figure, **margins: float) -> None:
         fig.subplots_adjust(**margins)
 
 
+def legend_below(ax: Axes, *args: Any, anchor: float = -0.2, **kwargs: Any) -> Any:
+    """Put a legend below ``ax``, clear of its x label: the figure's, under a managed layout, else the axes'.
+
+    Under a managed layout (:func:`layout_managed`) a figure legend ``"outside lower left"`` gets its
+    own room; with hand-set margins it hangs ``anchor`` axes heights below the axes, in the margin the
+    caller left for it.  ``args`` and ``kwargs`` go to ``legend``.
+    """
+    if layout_managed():
+        return ax.get_figure().legend(*args, loc="outside lower left", **kwargs)
+    return ax.legend(*args, loc="upper left", bbox_to_anchor=(-0.02, anchor), borderaxespad=0.0, **kwargs)
+
+
 #: Markers and line styles of the indenters, by index (with the colour of the active cycle).
 _MARKERS = "osD^v<>phP*"
 _LINESTYLES: tuple[Any, ...] = (
@@ -232,9 +244,27 @@ def save_figure(
             if suffix == ".png" and png_compress_level is not None
             else {}
         )
-        with style({"savefig.bbox": "tight" if tight else "standard"}):
+        with style({"savefig.bbox": "tight" if tight else "standard"}), _quiet_font_subsetting():
             fig.savefig(t, metadata=meta, **extra)
     return targets
+
+
+@contextmanager
+def _quiet_font_subsetting() -> Iterator[None]:
+    """Silence fontTools' log lines while fonts are embedded (Type 42 PDFs of ``--style paper``).
+
+    fontTools logs "'created' timestamp seems very low" for DejaVu's subset: nothing is wrong with the
+    file, and the line would reach the user's terminal.
+    """
+    import logging
+
+    log = logging.getLogger("fontTools")
+    level = log.level
+    log.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        log.setLevel(level)
 
 
 def prediction_figure(predictions: Sequence[Prediction]) -> Figure:
@@ -286,7 +316,7 @@ def prediction_figure(predictions: Sequence[Prediction]) -> Figure:
         ax.set_ylabel("$h'/h$")
         ax.set_ylim(0, top)  # the model's range: e(v)² would stretch it to 1
         # Below the axes: inside, the curves fill the lower left and the α0 line the top.
-        ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(0.0, -0.18), borderaxespad=0.0)
+        legend_below(ax, fontsize="small", anchor=-0.18)
         adjust(fig, left=0.13, right=0.97, bottom=0.42, top=0.97)
     return fig
 

@@ -18,6 +18,7 @@ from reboundfit.report.figures.context import (
     adjust,
     figure_size,
     layout_managed,
+    legend_below,
     log_ticks,
     pm,
     proxy,
@@ -364,7 +365,7 @@ def fig5_critical_height(ctx: FigureContext) -> Figure | str:
     if ctx.hc_fit:
         handles.insert(len(handles) - (1 if proc.psi.value is not None else 0), _fig5_fitted(ctx, ax))
     # Outside the axes, below: inside, the data run corner to corner along the ψ line.
-    ax.legend(*zip(*handles, strict=True), loc="upper left", bbox_to_anchor=(-0.02, -0.2), borderaxespad=0.0)
+    legend_below(ax, *zip(*handles, strict=True))
     return fig
 
 
@@ -586,9 +587,9 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
     pts = [(h, lab) for h, lab in zip(handles, labels, strict=True) if h not in lines]
     if lines:
         # Below the axes: inside, the upper left holds the points at large h/h_c.
-        first = ax.legend(lines, [ln.get_label() for ln in lines], fontsize="small", loc="upper left",
-                          bbox_to_anchor=(-0.02, -0.17), borderaxespad=0.0)  # fmt: skip
-        ax.add_artist(first)
+        first = legend_below(ax, lines, [ln.get_label() for ln in lines], fontsize="small", anchor=-0.17)
+        if first.axes is ax:
+            ax.add_artist(first)
     ax.legend(
         *zip(*pts, strict=True),
         fontsize="small",
