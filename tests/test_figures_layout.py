@@ -50,12 +50,26 @@ def series():
     return TimeSeries(columns=cols, phases=phases, phase=phase)
 
 
-def figures(result, prediction, series) -> dict:
-    """Every library figure, drawn in the active style."""
+@pytest.fixture(scope="module")
+def plan():
+    from reboundfit.catalog import CATALOG
+    from reboundfit.fitting.likelihood import ErrorModel
+    from reboundfit.params import PAPER
+    from reboundfit.plan import PlanRequest, plan_campaign
+
+    balls = tuple(CATALOG[n] for n in ("ball1", "ball3", "ball5"))
+    return plan_campaign(PlanRequest(PAPER, balls, 24, 0.01, 1.0, ErrorModel(rebound_abs=1e-3, rebound_rel=0.03)))
+
+
+def figures(result, prediction, series, plan=None) -> dict:
+    """Every library figure, drawn in the active style (and the plan's figure, given a plan)."""
+    from reboundfit.plan.sheet import figure as plan_figure
+
     return {
         **result.figures(),
         "predict": prediction_figure([prediction]),
         "timeseries": timeseries_figure(series, "one drop"),
+        **({} if plan is None else {"plan": plan_figure(plan)}),
     }
 
 
@@ -160,9 +174,11 @@ def same_but_colour(fig) -> list[str]:
 
 
 @pytest.mark.parametrize("style", STYLES)
-def test_no_text_collides_no_legend_covers_data_series_differ_by_more_than_colour(style, result, prediction, series):
+def test_no_text_collides_no_legend_covers_data_series_differ_by_more_than_colour(
+    style, result, prediction, series, plan
+):
     with use_style(style):
-        figs = figures(result, prediction, series)
+        figs = figures(result, prediction, series, plan)
     problems = {}
     for name, fig in figs.items():
         FigureCanvasAgg(fig)

@@ -149,11 +149,11 @@ def figure(plan: Plan) -> Any:
             hs, counts = np.unique(d.height[rows], return_counts=True)
             model = np.array([info.rebound[rows][d.height[rows] == h][0] for h in hs])
             ax.scatter(hs * 1e3, model / hs, s=14 + 10 * counts, color=c, marker=mk, edgecolor="k", lw=0.5, zorder=3)
-            for h, m, n in zip(hs, model, counts, strict=True):
-                if n > 1:
-                    ax.annotate(
-                        f"×{n}", (h * 1e3, m / h), xytext=(4, 4), textcoords="offset points", fontsize="x-small"
-                    )
+            repeated = [(h, m, n) for h, m, n in zip(hs, model, counts, strict=True) if n > 1]
+            for k, (h, m, n) in enumerate(repeated):  # left of one, right of the next: neighbours stay apart
+                dx, ha = ((-4, "right") if k % 2 == 0 else (4, "left")) if len(repeated) > 1 else (4, "left")
+                ax.annotate(f"×{n}", (h * 1e3, m / h), xytext=(dx, 4), textcoords="offset points", ha=ha,
+                            fontsize="x-small")  # fmt: skip
     talc = d.surface == "talc"
     ax.axhline(p.alpha0, color="0.3", ls="--", lw=0.8, label=rf"talc: $h'/h = \alpha_0$ = {p.alpha0:.3g}")
     if talc.any():
