@@ -61,15 +61,33 @@ def plan():
     return plan_campaign(PlanRequest(PAPER, balls, 24, 0.01, 1.0, ErrorModel(rebound_abs=1e-3, rebound_rel=0.03)))
 
 
+def bench_figure():
+    """The bench's error-against-time figure on made-up rows (three methods, seven tolerances, two heights)."""
+    from types import SimpleNamespace
+
+    from reboundfit.run.bench import HEIGHT_FACTORS, error_time_figure
+
+    rows = [
+        {"height": lab, "method": m, "model": "dynamics", "rtol": rtol, "time_per_drop_s": 1e-3 * (1 + i) / rtol**0.1,
+         "rel_error": rtol * (3 + i) * (1 + j)}
+        for j, (lab, _f) in enumerate(HEIGHT_FACTORS)
+        for i, m in enumerate(("DOP853", "RK45", "Radau"))
+        for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
+    ]  # fmt: skip
+    rows += [{"height": lab, "method": "-", "model": "closed form", "rtol": None, "time_per_drop_s": 2e-6,
+              "rel_error": 1e-3} for lab, _f in HEIGHT_FACTORS]  # fmt: skip
+    return error_time_figure(SimpleNamespace(indenter="ball3", critical_height=0.084), rows)
+
+
 def figures(result, prediction, series, plan=None) -> dict:
-    """Every library figure, drawn in the active style (and the plan's figure, given a plan)."""
+    """Every library figure, drawn in the active style (and the plan's and bench's figures, given a plan)."""
     from reboundfit.plan.sheet import figure as plan_figure
 
     return {
         **result.figures(),
         "predict": prediction_figure([prediction]),
         "timeseries": timeseries_figure(series, "one drop"),
-        **({} if plan is None else {"plan": plan_figure(plan)}),
+        **({} if plan is None else {"plan": plan_figure(plan), "bench": bench_figure()}),
     }
 
 
@@ -234,15 +252,15 @@ def test_the_users_font_size_and_style_reach_every_library_figure(result, predic
     import matplotlib.style
 
     cycle = [to_rgba(c) for c in matplotlib.style.library["tableau-colorblind10"]["axes.prop_cycle"].by_key()["color"]]
-    with matplotlib.rc_context({"font.size": 9.0}):
-        base = _sizes(figures(result, prediction, series))
     with matplotlib.rc_context({"font.size": 13.0}), matplotlib.style.context("tableau-colorblind10"):
         figs = figures(result, prediction, series)
         used = {name: _colours(fig) for name, fig in figs.items()}  # "C0" resolves in the active cycle
     sizes = _sizes(figs)
-    assert sizes.keys() == base.keys() and len(sizes) > 30
-    # Every label scales with the user's font.size: no size is fixed in points.
-    assert {k: round(v / base[k], 6) for k, v in sizes.items()} == dict.fromkeys(sizes, round(13 / 9, 6))
+    assert len(sizes) > 30
+    # Every label, title and legend is a named size relative to the user's font.size: none is fixed in
+    # points (an absolute 7 or 7.5 pt would be 0.538 or 0.577 of 13 pt).
+    scale = {round(f, 3) for f in matplotlib.font_manager.font_scalings.values() if f is not None}
+    assert {k: round(v / 13.0, 3) in scale for k, v in sizes.items()} == dict.fromkeys(sizes, True)
     assert all(figs[n].axes[0].xaxis.label.get_fontsize() == 13.0 for n in ("fig5_critical_height", "predict"))
     for name, coloured in used.items():
         assert coloured, name

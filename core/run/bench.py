@@ -441,8 +441,10 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
                 ms=4,
                 label=f"{method}, {label} $h_c$",
             )
-            # The rtol of the loosest and the tightest point only: one label per point overlapped.
-            for r, xx, yy in ((pts[0], x[0], y[0]), (pts[-1], x[-1], y[-1])) if pts else ():
+            # The rtol of the loosest and the tightest point of one series only (every method runs the same
+            # tolerances): one label per point, or per series, overlapped.
+            ends = ((pts[0], x[0], y[0]), (pts[-1], x[-1], y[-1])) if pts and i == 0 and label == "near" else ()
+            for r, xx, yy in ends:
                 ax.annotate(f"rtol {r['rtol']:.0e}", (xx, yy), fontsize="x-small", xytext=(3, 2),
                             textcoords="offset points")  # fmt: skip
         for r in sub:
@@ -460,13 +462,15 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("time per drop [s]")
-    ax.set_ylabel("relative error in $h'$ (vs DOP853, rtol 1e-13)")
+    ax.set_ylabel("relative error in $h'$")
     ax.set_title(
-        f"{b.indenter}: near = 1.05 $h_c$, far = 10 $h_c$ ($h_c$ = {b.critical_height * 1e3:.2f} mm)", fontsize="small"
+        f"{b.indenter}, error against DOP853 at rtol 1e-13\n"
+        f"near = 1.05 $h_c$, far = 10 $h_c$ ($h_c$ = {b.critical_height * 1e3:.2f} mm)",
+        fontsize="small",
     )
     # Below the axes: inside, it covered the points.
-    legend_below(ax, fontsize="small", ncol=2, anchor=-0.16)
-    adjust(fig, left=0.14, right=0.97, top=0.93, bottom=0.36)
+    legend_below(ax, fontsize="small", ncol=2, anchor=-0.24)
+    adjust(fig, left=0.14, right=0.97, top=0.9, bottom=0.42)
     return fig
 
 
