@@ -138,11 +138,11 @@ def bulk_loss_talc(ctx: FigureContext) -> Figure | str:
         a = talc_alpha0(grid, bl.viscoelastic.value, ind.radius, ind.mass, bl.reduced_modulus)
         ax.plot(grid * 1e3, a, color=c, lw=1.0)
     a0 = bl.constant.value
-    ax.axhline(a0, color="0.3", ls="--", lw=0.9, label=f"constant α0 = {a0:.4g}")
+    ax.axhline(a0, color="0.3", ls="--", lw=0.9, label=rf"constant $\alpha_0$ = {a0:.4g}")
     ax.plot([], [], color="0.3", lw=1.0, label=f"viscoelastic, A = {bl.viscoelastic.value:.3g} s")
     ax.set_xscale("log")
-    ax.set_xlabel("drop height h [mm]")
-    ax.set_ylabel("talc h'/h")
+    ax.set_xlabel("drop height $h$ [mm]")
+    ax.set_ylabel("talc $h'/h$")
     ax.set_title(f"Bulk loss: ΔAIC (viscoelastic − constant) = {bl.delta_aic:.3g}", fontsize="medium")
     ax.legend(fontsize="small")
     return fig
@@ -163,12 +163,15 @@ def dynamics_residuals(ctx: FigureContext) -> Figure | str:
         (axes[1], dyn.residuals, "(b) time-resolved dynamics", dyn.aic),
     ):
         for r in rows:
+            # The indenter by colour and marker (never colour alone), the block by fill.
             c = ctx.color.get(r["indenter"], "0.5")
-            mk = "o" if r["block"] == "clean" else "s"
-            ax.plot(r["drop_height_m"] * 1e3, r["residual"], mk, color=c, ms=3.5, mfc="none" if mk == "s" else c)
+            mk = ctx.marker.get(r["indenter"], "o")
+            ax.plot(
+                r["drop_height_m"] * 1e3, r["residual"], mk, color=c, ms=3.5, mfc=c if r["block"] == "clean" else "none"
+            )
         ax.axhline(0, color="0.3", lw=0.6)
         ax.set_xscale("log")
-        ax.set_xlabel("drop height h [mm]")
+        ax.set_xlabel("drop height $h$ [mm]")
         ax.set_title(f"{title}, AIC = {aic:.4g}", fontsize="medium")
-    axes[0].set_ylabel("(h' − model)/σ  (o clean, □ talc)")
+    axes[0].set_ylabel("($h'$ − model)/$\\sigma$  (filled: clean, open: talc)")
     return fig
