@@ -37,7 +37,7 @@ def fit_folders(
     plots: bool,
     settings: FitSettings,
     show: bool = True,
-    formats: str | None = None,
+    formats: str = "png",
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
@@ -114,7 +114,7 @@ DEFAULT_OUT = Path("rebound-report")
 
 
 def columns_help() -> str:
-    """The CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
+    """Return the CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
     from reboundfit.campaign.data import CRITICAL_COLUMNS, DROP_COLUMNS, OPTIONAL_COLUMNS
     from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 
@@ -137,6 +137,8 @@ def columns_help() -> str:
         f"  unit suffixes:    lengths {suffixes(LENGTH_SUFFIXES)}; masses {suffixes(MASS_SUFFIXES)}\n"
         "  [bracketed] columns may be left out (or empty) for the Table I names ball1-ball6,\n"
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
+        "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
+        "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"
@@ -207,6 +209,12 @@ def fit_cmd(
     bound: list[str] = typer.Option(
         [], "--bound", metavar="NAME=LO:HI", help="Bound a fitted parameter; LO or HI may be empty (repeatable)."
     ),
+    condition: list[str] = typer.Option(
+        [],
+        "--condition",
+        metavar="KEY=VALUE",
+        help="A test condition for the reports, e.g. temperature_c=23, operator=AB (repeatable; as [conditions]).",
+    ),
     config: Path | None = typer.Option(
         None, "--config", help="A fit file (TOML) with these options; flags override it (report.json 'config')."
     ),
@@ -269,7 +277,7 @@ def fit_cmd(
         "ball_density": ball_density,
     }
     layers = [read_settings(config)] if config is not None else []
-    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))
+    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
@@ -284,6 +292,7 @@ def fit_cmd(
     if notebook:
         from reboundfit.outputs import check_output_dir
 
+        assert out is not None  # --notebook needs --out (above)
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
@@ -303,6 +312,7 @@ def fit_cmd(
                 settings=settings,
             )
             if notebook:  # run_fit writes no notebook: the write step does (an output, not a fit setting)
+                assert out is not None
                 result.write(out, force=force, plots=not no_plots, formats=figures, stage=stages, notebook=True)
         except NothingFitted as exc:
             raise fail(str(exc), code=EXIT_NOTHING_FITTED) from None
@@ -319,5 +329,5 @@ def fit_cmd(
         more += ", report.ipynb, fit.toml" if notebook else ""
         typer.echo(
             f"\nreport written to {out}/ (report.md, report.html, report.json, parameters.csv, parameters.tex, "
-            f"indenters.csv{more})"
+            f"indenters.csv, heights.csv{more})"
         )

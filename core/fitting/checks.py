@@ -16,7 +16,9 @@ The error model is the project's: σ(h')² = σ_abs² + (σ_rel·h')² for a reb
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,7 +66,7 @@ class Untested:
     test: str
     reason: str
 
-    def __bool__(self) -> bool:
+    def __bool__(self) -> Literal[False]:
         return False
 
 
@@ -221,6 +223,9 @@ class PureError:
         Groups with ≥ 2 rows, and their rows.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     sigma_abs: float | None
     sigma_abs_stderr: float | None
     sigma_rel: float | None
@@ -245,7 +250,11 @@ def _within(g: IntArray, y: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
     mean = np.bincount(inv, weights=ys) / cnt
     ss = np.bincount(inv, weights=(ys - mean[inv]) ** 2)
     keep = cnt >= 2
-    return (cnt[keep] - 1).astype(float), mean[keep], ss[keep]
+    return (
+        (cnt[keep] - 1).astype(np.float64),
+        np.asarray(mean[keep], dtype=np.float64),
+        np.asarray(ss[keep], dtype=np.float64),
+    )
 
 
 def pure_error(
@@ -279,8 +288,6 @@ def pure_error(
     PureError or Untested
         ``Untested`` when no group has two rows or the replicates show no scatter at all.
     """
-    from scipy.optimize import minimize_scalar
-
     y = v.non_negative("rebound", rebound).ravel()
     g = _groups(groups, y.size)
     if np.any((g >= 0) & (y <= 0)):
@@ -300,24 +307,7 @@ def pure_error(
         s = float(np.sum(ss / w)) / dof
         return dof * math.log(s) + float(np.sum(d * np.log(w))), s
 
-    # φ = σ_rel²h_ref² / (σ_abs² + σ_rel²h_ref²), searched as logit t: a grid, then Brent's method in the
-    # best cell; φ = 0 (σ_rel at its bound) and φ = 1 (σ_abs at its bound) are compared exactly.
-    def at(t: float) -> float:
-        return profiled(1.0 / (1.0 + math.exp(-t)))[0]
-
-    u = np.linspace(-14.0, 14.0, 57)
-    j = int(np.argmin([at(float(t)) for t in u]))
-    lo_t = float(u[j - 1]) if j > 0 else -30.0
-    hi_t = float(u[j + 1]) if j < u.size - 1 else 30.0
-    r = minimize_scalar(at, bounds=(lo_t, hi_t), method="bounded", options={"xatol": 1e-10})
-    phi, best = 1.0 / (1.0 + math.exp(-float(r.x))), float(r.fun)
-    if at(float(u[j])) < best:
-        phi, best = 1.0 / (1.0 + math.exp(-float(u[j]))), at(float(u[j]))
-    tol = 1e-10 * max(1.0, abs(best))
-    for edge in (0.0, 1.0):
-        f_edge = profiled(edge)[0]
-        if f_edge <= best + tol:
-            phi, best = edge, f_edge
+    phi = _best_mixing(lambda p: profiled(p)[0])
     s = profiled(phi)[1]
     a_bound, r_bound = phi == 1.0, phi == 0.0
     a, rr = 1.0 - phi, phi  # σ_abs², σ_rel²·h_ref² in units of s
@@ -366,6 +356,33 @@ def pure_error(
         n_groups=int(d.size),
         n_rows=int(d.sum() + d.size),
     )
+
+
+def _best_mixing(objective: Callable[[float], float]) -> float:
+    """Return the mixing φ in [0, 1] that minimises ``objective`` (:func:`pure_error`'s profiled −2 ln L).
+
+    φ = σ_rel²h_ref² / (σ_abs² + σ_rel²h_ref²), searched as logit t: a grid, then Brent's method in the
+    best cell; φ = 0 (σ_rel at its bound) and φ = 1 (σ_abs at its bound) are compared exactly.
+    """
+    from scipy.optimize import minimize_scalar
+
+    def at(t: float) -> float:
+        return objective(1.0 / (1.0 + math.exp(-t)))
+
+    u = np.linspace(-14.0, 14.0, 57)
+    j = int(np.argmin([at(float(t)) for t in u]))
+    lo_t = float(u[j - 1]) if j > 0 else -30.0
+    hi_t = float(u[j + 1]) if j < u.size - 1 else 30.0
+    r = minimize_scalar(at, bounds=(lo_t, hi_t), method="bounded", options={"xatol": 1e-10})
+    phi, best = 1.0 / (1.0 + math.exp(-float(r.x))), float(r.fun)
+    if at(float(u[j])) < best:
+        phi, best = 1.0 / (1.0 + math.exp(-float(u[j]))), at(float(u[j]))
+    tol = 1e-10 * max(1.0, abs(best))
+    for edge in (0.0, 1.0):
+        f_edge = objective(edge)
+        if f_edge <= best + tol:
+            phi, best = edge, f_edge
+    return phi
 
 
 def _upper95(d: FloatArray, ss: FloatArray, q: FloatArray, est: tuple[float, float], j: int) -> float | None:
@@ -418,6 +435,9 @@ class LackOfFit:
         Rows tested, replicate groups among them.
     """
 
+    def __bool__(self) -> Literal[True]:
+        return True
+
     f: float
     p: float
     ss_lof: float
@@ -455,7 +475,7 @@ def lack_of_fit(
     spread of the model within one group (heights within the resolution) is not counted as scatter.
     F = (SS_lof/(c − p))/(SS_pe/(N − c)) does not depend on the overall scale of σ (an estimated σ_abs,
     σ_rel are fine), only on the relative weights.  Measured on simulated correct-model campaigns of the
-    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_adequacy.py):
+    sample's balls (56 clean bounces and 48 talc drops, two per height, β held; tests/test_fitting_checks.py):
     p < 0.05 in 5.1 % of 2000, p < 10⁻³ in 0.1 %.
 
     Parameters
@@ -538,6 +558,9 @@ class RateTrend:
     n_rows, n_indenters
         Talc drops and indenters (intercepts) in the fit.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     slope: float
     stderr: float
@@ -676,6 +699,9 @@ class TalcConsistency:
     worst
         Indenter farthest from the common α0, in its own stderr.
     """
+
+    def __bool__(self) -> Literal[True]:
+        return True
 
     per_indenter: tuple[IndenterAlpha0, ...]
     alpha0: float
@@ -1122,7 +1148,7 @@ CONFLICT_SIGMAS = 3.0
 
 
 def alpha0_conflict(procedure: ProcedureResult, joint: JointFit | None) -> Diagnostic | None:
-    """The joint fit's α0 against the talc runs' α0, more than 3σ apart.
+    """Return the joint fit's α0 against the talc runs' α0, more than 3σ apart.
 
     The combined σ is the root-sum-square of the two stderr: the joint fit also sees the talc
     drops, so the two are positively correlated and this σ is conservative (fewer false alarms).

@@ -179,7 +179,7 @@ class ProcedureResult:
         }
 
     def diagnostics(self) -> list[Diagnostic]:
-        """The notes as warnings with a code (a disagreement of the two α0 is ``alpha0_conflict``)."""
+        """Return the notes as warnings with a code (a disagreement of the two α0 is ``alpha0_conflict``)."""
         return [Diagnostic(_note_code(n), f"procedure: {n}") for n in self.notes]
 
 
@@ -192,6 +192,7 @@ def _note_code(note: str) -> str:
 
 
 def clean_number(x: float | None) -> float | None:
+    """Return ``x`` as a float, or None where it is None or not finite."""
     return None if x is None or not math.isfinite(x) else float(x)
 
 
@@ -400,10 +401,16 @@ def _kw(
     else:
         scatter = float(kws.std(ddof=1) / math.sqrt(kws.size)) if kws.size > 1 else None
         # α0 is common to every indenter: ln kw moves by (8−n)/10 · δα0/α0 (Eq 17's B), which the scatter misses.
-        from_a0 = None if alpha0.stderr is None else float(kws.mean()) * (8.0 - n0) / 10.0 * alpha0.stderr / a0
+        from_a0 = (
+            None if alpha0.stderr is None or a0 is None else float(kws.mean()) * (8.0 - n0) / 10.0 * alpha0.stderr / a0
+        )
         if brackets:
             # Each bracketed h_c is uncertain by its bracket: ln kw moves by (6−3n)/10 · δ ln h_c (Eq 17).
-            var = sum((kw_by[nm][2] * (6.0 - 3.0 * n0) / 10.0 * _bracket_sigma(*brackets[nm])) ** 2 for nm in brackets)
+            var = 0.0
+            for nm in brackets:
+                kw_nm = kw_by[nm][2]
+                if kw_nm is not None:
+                    var += (kw_nm * (6.0 - 3.0 * n0) / 10.0 * _bracket_sigma(*brackets[nm])) ** 2
             from_br = math.sqrt(var) / kws.size
             scatter = from_br if scatter is None else math.hypot(scatter, from_br)
         parts = [x for x in (scatter, from_a0) if x is not None]
@@ -517,7 +524,7 @@ def _beta(
             beta = Estimate(fit[0], se_beta)
             icpt = Estimate(math.exp(fit[2]), None if se_licpt is None else math.exp(fit[2]) * se_licpt)
             spread = math.hypot(icpt.stderr or 0.0, alpha0.stderr or 0.0)
-            if spread > 0:
+            if spread > 0 and a0 is not None and icpt.value is not None:
                 # Eq 25's intercept is α0 itself: a clear disagreement says the clean bounces and the talc
                 # runs do not follow one model (or one rubber).
                 gap = (icpt.value - a0) / spread
@@ -568,7 +575,7 @@ def _bracket_spread(
 
 
 def _critical_heights(campaign: Campaign, a0: float | None, kw: Estimate, model: _Model) -> dict[str, float]:
-    """The procedure's h_c for every indenter (Eq 17 with α0, n_assumed and the mean ⟨k·w⟩)."""
+    """Return the procedure's h_c for every indenter (Eq 17 with α0, n_assumed and the mean ⟨k·w⟩)."""
     K, n0, hertz_constant, g = model.K, model.n0, model.hertz_constant, model.g
     hcs: dict[str, float] = {}
     if a0 is not None and kw.value is not None:
@@ -596,7 +603,7 @@ def _critical_heights(campaign: Campaign, a0: float | None, kw: Estimate, model:
 def similar_balls(
     indenters: dict[str, Indenter], tolerance: float = SIMILARITY_TOLERANCE
 ) -> tuple[list[str], dict[str, str]]:
-    """The largest set of geometrically similar balls (M/D³ within ``tolerance``), and the rest.
+    """Return the largest set of geometrically similar balls (M/D³ within ``tolerance``), and the rest.
 
     Table I projectiles are always left out.  Among the others, the set is the largest window of
     M/D³ values whose largest and smallest differ by at most ``tolerance`` (ties: the window with
@@ -664,7 +671,7 @@ def _kw_from_hc(
 
 
 def _two_distinct(x: np.ndarray) -> bool:
-    """True if the (finite) values hold at least two different numbers (a regression needs them)."""
+    """Return True if the (finite) values hold at least two different numbers (a regression needs them)."""
     return x.size >= 2 and bool(np.any(x != x[0]))
 
 

@@ -19,6 +19,7 @@ from reboundfit.fitting.procedure import ProcedureResult
 from reboundfit.outputs import json_safe
 from reboundfit.params import ParameterSet
 from reboundfit.settings import FitSettings
+from reboundfit.units import PARAMETERS
 
 if TYPE_CHECKING:
     import lmfit
@@ -29,6 +30,8 @@ if TYPE_CHECKING:
 THETA_NAMES = ("alpha0", "n", "kw")
 #: Parameters reported by the joint fit, in report order.
 REPORTED = ("alpha0", "n", "kw", "w", "beta", "psi")
+#: The testers' numbers derived from α0 (ISO 4662, ASTM D7121): rebound resilience 100·α0 [%] and e0 = √α0 [1].
+TESTER_NAMES = ("resilience_percent", "restitution")
 
 
 @dataclass(frozen=True)
@@ -180,7 +183,7 @@ class Residuals(Sequence[Residual]):
 
     @classmethod
     def from_rows(cls, rows: Iterable[Residual]) -> Residuals:
-        """The columns of a sequence of :class:`Residual` (``None`` becomes NaN)."""
+        """Return the columns of a sequence of :class:`Residual` (``None`` becomes NaN)."""
         rows = list(rows)
 
         def floats(name: str) -> np.ndarray:
@@ -299,6 +302,45 @@ class BootstrapSummary:
     time_s: float
 
 
+def tester_parameters(alpha0: JointParameter) -> dict[str, JointParameter]:
+    """Derive the testers' resilience R = 100·α0 [%] and restitution e0 = √α0 [1] from α0.
+
+    Parameters
+    ----------
+    alpha0
+        The fitted bulk resilience α0 = h'/h on talc [1] (Eqs 18, 22).
+
+    Returns
+    -------
+    dict
+        ``{"resilience_percent", "restitution"}`` as :class:`JointParameter`: stderr by the delta method
+        (σ_R = 100·σ_α0, σ_e = σ_α0 / (2√α0)), the 95 % interval mapped from α0's (both maps increase);
+        None with α0's reason when α0 has no value, an interval end None where √ is undefined (α0 end < 0).
+    """
+    unit_r, unit_e = (PARAMETERS[nm].unit for nm in TESTER_NAMES)
+    a0 = alpha0.value
+    if a0 is None or not math.isfinite(a0) or a0 <= 0:
+        why = alpha0.reason or "underdetermined: α0 has no positive value"
+        return {
+            "resilience_percent": JointParameter(None, None, None, None, unit_r, why),
+            "restitution": JointParameter(None, None, None, None, unit_e, why),
+        }
+    se, lo, hi = alpha0.stderr, alpha0.ci_low, alpha0.ci_high
+
+    def root(x: float | None) -> float | None:
+        return None if x is None or not x >= 0 else math.sqrt(x)
+
+    def pct(x: float | None) -> float | None:
+        return None if x is None else 100.0 * x
+
+    return {
+        "resilience_percent": JointParameter(100.0 * a0, pct(se), pct(lo), pct(hi), unit_r),
+        "restitution": JointParameter(
+            math.sqrt(a0), None if se is None else se / (2.0 * math.sqrt(a0)), root(lo), root(hi), unit_e
+        ),
+    }
+
+
 @dataclass
 class JointFit:
     """Result of :func:`~reboundfit.fitting.joint.fit_joint` (SI).
@@ -376,24 +418,26 @@ class JointFit:
     def __post_init__(self) -> None:
         if not isinstance(self.residuals, Residuals):  # a list of Residual, as before the columns
             self.residuals = Residuals.from_rows(self.residuals)
+        if "alpha0" in self.parameters:
+            self.parameters = {**self.parameters, **tester_parameters(self.parameters["alpha0"])}
 
     def value(self, name: str) -> float | None:
         """Fitted value of ``name`` (alpha0, n, kw, w, beta, psi), or None."""
         return self.parameters[name].value
 
     def stderr(self, name: str) -> float | None:
-        """Standard error of ``name``, or None."""
+        """Return the standard error of ``name``, or None."""
         return self.parameters[name].stderr
 
     def parameter_set(self) -> ParameterSet | None:
-        """The fitted rubber as a :class:`ParameterSet` (None unless α0, n and ⟨k·w⟩ all have values)."""
+        """Return the fitted rubber as a :class:`ParameterSet` (None unless α0, n and ⟨k·w⟩ all have values)."""
         a0, n, kw = (self.value(x) for x in THETA_NAMES)
         if a0 is None or n is None or kw is None:
             return None
         return ParameterSet(self.young_modulus, self.poisson, a0, n, self.k, kw, name="joint fit")
 
     def indenter(self, name: str) -> IndenterFit | None:
-        """The per-indenter row of ``name``, or None (a lookup table, not a search: M lookups cost M, not M²)."""
+        """Return the per-indenter row of ``name``, or None (a lookup table, not a search: M lookups cost M, not M²)."""
         index = self.__dict__.get("_indenter_index")
         if index is None or index[0] is not self.indenters or index[1] != len(self.indenters):
             index = (self.indenters, len(self.indenters), {r.indenter: r for r in reversed(self.indenters)})
@@ -453,7 +497,7 @@ LMFIT_EXPRESSIONS = {"w": "kw / k", "beta": "(4 + 3*n) / 10", "psi": "-10 / (6 -
 
 
 def lmfit_parameters(fit: JointFit) -> Any:
-    """The physical parameters of a joint fit as an :class:`lmfit.Parameters`.
+    """Return the physical parameters of a joint fit as an :class:`lmfit.Parameters`.
 
     ``alpha0`` [1], ``n`` [1] and ``kw`` [J m^-(2+n) s^n] with their values, standard errors,
     correlations, bounds and ``vary`` as fitted (a held or unidentified parameter has ``vary`` False
@@ -483,18 +527,18 @@ def lmfit_parameters(fit: JointFit) -> Any:
             params[nm].stderr = fit.stderr(nm)
     if fit.correlation is not None:
         c = fit.correlation
-        for i, a in enumerate(c.names):
-            if a in params and params[a].stderr is not None:
-                params[a].correl = {
-                    b: float(c.matrix[i][k])
-                    for k, b in enumerate(c.names)
-                    if b != a and b in params and params[b].stderr is not None
+        for i, pa in enumerate(c.names):
+            if pa in params and params[pa].stderr is not None:
+                params[pa].correl = {
+                    pb: float(c.matrix[i][k])
+                    for k, pb in enumerate(c.names)
+                    if pb != pa and pb in params and params[pb].stderr is not None
                 }
     return params
 
 
 def lmfit_minimizer(fit: JointFit) -> Any:
-    """An :class:`lmfit.Minimizer` of the joint fit's likelihood over ``alpha0``, ``n`` and ``kw``.
+    """Return an :class:`lmfit.Minimizer` of the joint fit's likelihood over ``alpha0``, ``n`` and ``kw``.
 
     Its residuals are the fit's normalised residuals at the fitted error model (σ held), so
     ``-0.5·Σr²`` is the log-likelihood: ``Minimizer.minimize()`` refits,
@@ -527,7 +571,7 @@ def lmfit_minimizer(fit: JointFit) -> Any:
 
 
 def lr_prob(best: Any, new: Any) -> float:
-    """The ``prob_func`` of :func:`lmfit.conf_interval` for this likelihood: a likelihood-ratio test.
+    """Return the ``prob_func`` of :func:`lmfit.conf_interval` for this likelihood: a likelihood-ratio test.
 
     lmfit's default F test scales Δχ² by χ²/(N − p), which assumes every residual is a Gaussian one; the
     joint fit's censoring residuals (≈ 0 for drops far from h_c) would make its intervals too narrow.
@@ -599,19 +643,25 @@ class FitResult:
         return None if self.joint is None else self.joint.value(name)
 
     def joint_parameter_set(self) -> ParameterSet | None:
-        """The shared-model parameter set of the joint fit, if α0, n and ⟨k·w⟩ are all known."""
-        vals = {n: self.joint_parameter(n) for n in ("alpha0", "n", "kw")}
-        if any(x is None for x in vals.values()):
+        """Return the shared-model parameter set of the joint fit, if α0, n and ⟨k·w⟩ are all known."""
+        a0, n, kw = (self.joint_parameter(nm) for nm in ("alpha0", "n", "kw"))
+        if a0 is None or n is None or kw is None:
             return None
         try:
             return ParameterSet(
-                young_modulus=self.young_modulus, poisson=self.poisson, k=self.k, name="joint fit", **vals
-            )  # type: ignore[arg-type]
+                young_modulus=self.young_modulus,
+                poisson=self.poisson,
+                k=self.k,
+                name="joint fit",
+                alpha0=a0,
+                n=n,
+                kw=kw,
+            )
         except ReboundError:
             return None
 
     def something_fitted(self) -> bool:
-        """True if either analysis estimated at least one quantity."""
+        """Return True if either analysis estimated at least one quantity."""
         p = self.procedure
         if any(e.value is not None for e in (p.alpha0, p.kw, p.psi, p.beta)):
             return True
@@ -632,7 +682,7 @@ class FitResult:
         return lmfit_parameters(self._joint_or_raise())
 
     def fit_report(self, **kws: Any) -> str:
-        """lmfit's ``fit_report`` of :attr:`params`, under a header with the method and fit statistics.
+        """Lmfit's ``fit_report`` of :attr:`params`, under a header with the method and fit statistics.
 
         ``kws`` go to :func:`lmfit.fit_report` (e.g. ``min_correl=0.3``).
         """
@@ -652,7 +702,7 @@ class FitResult:
         return "\n".join(head) + "\n" + lmfit.fit_report(self.params, **kws)
 
     def minimizer(self) -> lmfit.Minimizer:
-        """An :class:`lmfit.Minimizer` of the joint likelihood (σ held at the fitted error model).
+        """Return an :class:`lmfit.Minimizer` of the joint likelihood (σ held at the fitted error model).
 
         The path to lmfit's tools::
 

@@ -19,11 +19,20 @@ from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
 _EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
-_SYMBOL = {"alpha0": "α0", "n": "n", "kw": "⟨k·w⟩", "w": "w", "beta": "β", "psi": "ψ"}
+_SYMBOL = {
+    "alpha0": "α0",
+    "n": "n",
+    "kw": "⟨k·w⟩",
+    "w": "w",
+    "beta": "β",
+    "psi": "ψ",
+    "resilience_percent": "R",
+    "restitution": "e0",
+}
 
 
 def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str:
-    """The report for a person, in Markdown, with the figures embedded."""
+    """Return the report for a person, in Markdown, with the figures embedded."""
     rep = rep or report_dict(result)
     L: list[str] = ["# Rebound campaign report", ""]
     L.append(
@@ -31,13 +40,23 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
         f"Rubber: E = {result.young_modulus / 1e6:.4g} MPa, ν = {result.poisson:.4g}; "
         f"k = {result.k:.4g} m^-n s^n (w = ⟨k·w⟩/k). All values SI unless a unit says otherwise."
     )
-    for section in (_data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
+    for section in (_conditions, _data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
         L += section(result, rep)
     return "\n".join(L)
 
 
+def _conditions(result: FitResult, rep: dict[str, Any]) -> list[str]:
+    """Return the test conditions (``[conditions]``, ``--condition``): temperature, thickness, hardness, ..."""
+    cond = rep.get("conditions") or {}
+    if not cond:
+        return []
+    L = ["", "## Test conditions", "", "| condition | value |", "|---|---|"]
+    L += [f"| {md_text(k)} | {md_text(str(v))} |" for k, v in cond.items()]
+    return L
+
+
 def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The data: counts, and one row per indenter."""
+    """Return the data: counts, and one row per indenter."""
     data = rep["data"]
     L: list[str] = []
     L += ["", "## Data", ""]
@@ -67,7 +86,7 @@ def _data(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The two analyses side by side."""
+    """Return the two analyses side by side."""
     proc = result.procedure
     joint = result.joint
     L: list[str] = []
@@ -123,7 +142,7 @@ def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _joint(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The joint fit: statistics, correlations, and the free-h_c comparison."""
+    """Return the joint fit: statistics, correlations, and the free-h_c comparison."""
     joint = result.joint
     L: list[str] = []
     if joint:
@@ -158,7 +177,7 @@ def _joint(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The opt-in models beside the closed form: ``--bulk-loss viscoelastic`` and ``--model dynamics``."""
+    """Return the opt-in models beside the closed form: ``--bulk-loss viscoelastic`` and ``--model dynamics``."""
     L: list[str] = []
     bl, dyn = result.bulk_loss, result.dynamics
     if bl is None and dyn is None and not (result.bulk_loss_error or result.dynamics_error):
@@ -232,7 +251,7 @@ def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def adhesion_paragraph(adh: dict[str, Any]) -> str:
-    """The adhesion verdict: the test, its statistic and p, and what follows from it."""
+    """Return the adhesion verdict: the test, its statistic and p, and what follows from it."""
     head = {
         "adhesion": "supported",
         "no_adhesion": "**not supported**: h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported",
@@ -263,7 +282,7 @@ def _sigma(entry: dict[str, Any], scale: float, unit: str) -> str:
 
 
 def error_model_text(em: dict[str, Any]) -> str:
-    """The error model in words: σ(h')² = σ_abs² + (σ_rel·h')², estimated or fixed, and the σ of h_c."""
+    """Return the error model in words: σ(h')² = σ_abs² + (σ_rel·h')², estimated or fixed, and the σ of h_c."""
     if not em or "sigma_abs_m" not in em:
         return "Error model: not recorded."
     how = (
@@ -337,7 +356,7 @@ def _critical_heights(result: FitResult, rep: dict[str, Any]) -> list[str]:
 
 
 def _figures(result: FitResult, rep: dict[str, Any]) -> list[str]:
-    """The figures, embedded (PNG) with links to the other formats."""
+    """Return the figures, embedded (PNG) with links to the other formats."""
     L: list[str] = []
     if result.figure_files:
         L += ["", "## Figures", ""]
@@ -375,6 +394,8 @@ def _warnings_and_files(result: FitResult, rep: dict[str, Any]) -> list[str]:
         "- `parameters.csv`: one row per parameter (name, value, stderr, ci_low, ci_high, unit, fitted; SI, "
         "empty = not estimated).",
         "- `indenters.csv`: one row per indenter (size, mass, counts, critical heights [m] measured and fitted).",
+        "- `heights.csv`: one row per indenter, surface and drop height (impact speed, drops, stuck, median and "
+        "spread of the rebounds [mm], median h'/h and e = √(h'/h)).",
     ]
     if result.joint is not None:
         L += ["- `residuals.csv`: the joint fit's residual of every observation, one row each (SI)."]

@@ -124,6 +124,8 @@ def eq17_critical_height(scene: Scene, run: Run, hertz_constant: float | None = 
     if a is None or not run.adhesive:
         raise DomainError("h_c", f"{run.indenter.name}: no critical height without adhesion")
     a0 = scene.rubber.alpha0 if "bulk_loss" in run.effects else 1.0
+    if a0 is None:
+        raise DomainError("alpha0", f"{run.indenter.name}: bulk_loss needs the rubber's alpha0")
     c = scene.hertz_constant if hertz_constant is None else hertz_constant
     b = viscoelastic_beta(scene, run)
     if b > 0.0:
@@ -153,6 +155,36 @@ def eq17_critical_height(scene: Scene, run: Run, hertz_constant: float | None = 
             )
         )
     )
+
+
+def _crack_drag(
+    h_eff: np.ndarray,
+    mass: np.ndarray,
+    radius: np.ndarray,
+    elastic_constant: float,
+    alpha0: np.ndarray,
+    adhesive: np.ndarray,
+    n: float,
+    kw: float,
+    g: float,
+    hertz_constant: float,
+) -> np.ndarray:
+    """Return the crack's drag work [J] of each drop (Eq 16), 0 where the drop is not adhesive."""
+    drag = np.zeros_like(h_eff)
+    if np.any(adhesive):
+        idx = np.flatnonzero(adhesive)
+        drag[idx] = drag_work(
+            h_eff[idx],
+            mass=mass[idx],
+            radius=radius[idx],
+            elastic_constant=elastic_constant,
+            alpha0=alpha0[idx],
+            n=n,
+            kw=kw,
+            g=g,
+            hertz_constant=hertz_constant,
+        )
+    return drag
 
 
 def energy_balance_drops(
@@ -206,9 +238,9 @@ def energy_balance_drops(
     h = np.asarray(drop_height, dtype=float)
     drag_on = None if vt2 is None else np.isfinite(vt2)  # vt2 = inf: this drop has no air drag
     h_eff = h
-    if drag_on is not None and drag_on.any():
+    if vt2 is not None and drag_on is not None and drag_on.any():
         h_eff = h.copy()
-        h_eff[drag_on] = np.asarray(fall_speed(h[drag_on], g, vt2[drag_on]), dtype=float) ** 2 / (2.0 * g)
+        h_eff[drag_on] = np.asarray(fall_speed(h[drag_on], g, vt2[drag_on]), dtype=np.float64) ** 2 / (2.0 * g)
     ke_in = mass * g * h_eff
     visc = None
     if beta is not None:
@@ -217,20 +249,7 @@ def energy_balance_drops(
             alpha0 = np.array(alpha0, dtype=float, copy=True)
             alpha0[visc] = viscoelastic_resilience(np.sqrt(2.0 * g * h_eff[visc]), np.asarray(beta)[visc])
     motor = alpha0 * ke_in  # Eq 13
-    drag = np.zeros_like(h)
-    if np.any(adhesive):
-        idx = np.flatnonzero(adhesive)
-        drag[idx] = drag_work(
-            h_eff[idx],
-            mass=mass[idx],
-            radius=radius[idx],
-            elastic_constant=elastic_constant,
-            alpha0=alpha0[idx],
-            n=n,
-            kw=kw,
-            g=g,
-            hertz_constant=hertz_constant,
-        )  # Eq 16
+    drag = _crack_drag(h_eff, mass, radius, elastic_constant, alpha0, adhesive, n, kw, g, hertz_constant)
     if threshold is None:
         stuck = adhesive & (drag >= motor)
     else:
@@ -239,10 +258,10 @@ def energy_balance_drops(
     crack = np.where(stuck, 0.0, motor - ke_out)
     rebound_contact = ke_out / (mass * g)
     rebound = rebound_contact
-    if drag_on is not None and drag_on.any():
+    if vt2 is not None and drag_on is not None and drag_on.any():
         rebound = rebound_contact.copy()
         up = drag_on & (ke_out > 0)
-        rebound[up] = np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact[up]), g, vt2[up]), dtype=float)
+        rebound[up] = np.asarray(rise_height(np.sqrt(2.0 * g * rebound_contact[up]), g, vt2[up]), dtype=np.float64)
     energy = {
         "kinetic_in_J": ke_in,
         "kinetic_out_J": ke_out,
@@ -355,16 +374,16 @@ def synthetic_campaign(
     indenters: Sequence[str | Indenter] = tuple(CATALOG),
     *,
     clean_factors: Sequence[float] = DEFAULT_CLEAN_FACTORS,
-    clean_heights: Sequence[float] | Mapping[str, Sequence[float]] | None = None,
+    clean_heights: Sequence[float] | np.ndarray | Mapping[str, Sequence[float]] | None = None,
     talc_indenters: Sequence[str | Indenter] = ("ball3", "ball6"),
-    talc_heights: Sequence[float] = DEFAULT_TALC_HEIGHTS,
+    talc_heights: Sequence[float] | np.ndarray = DEFAULT_TALC_HEIGHTS,
     measured_critical: bool | Sequence[str] = True,
     max_height: float = 2.0,
     repeats: int = 1,
     errors: ErrorModel | None = None,
     seed: int = 0,
 ) -> Campaign:
-    """A campaign drawn from the closed-form model with the noise of ``errors``.
+    """Return a campaign drawn from the closed-form model with the noise of ``errors``.
 
     Parameters
     ----------
@@ -417,6 +436,7 @@ def synthetic_campaign(
     crit_values: list[float] = []
     for i in ind:
         hc = indenter_critical_height(i, params)
+        given: Sequence[float] | np.ndarray | None
         if isinstance(clean_heights, Mapping):
             given = clean_heights.get(i.name)
         else:
@@ -442,7 +462,7 @@ def synthetic_campaign(
 
 
 def _campaign(names, surfaces, hs, ys, crit_names, crit_values, table: dict[str, Indenter]) -> Campaign:
-    """A :class:`Campaign` of synthetic rows (source "synthetic", numbered from 1)."""
+    """Return a :class:`Campaign` of synthetic rows (source "synthetic", numbered from 1)."""
     nd = len(hs)
     drops = Drops(
         np.array(names, dtype=object),
@@ -462,7 +482,7 @@ def _campaign(names, surfaces, hs, ys, crit_names, crit_values, table: dict[str,
 
 
 def _draw_positive(rng: np.random.Generator, mean: float, sigma: float, upper: float) -> float:
-    """A normal draw truncated to (0, upper): redrawn up to 100 times, then clipped."""
+    """Return a normal draw truncated to (0, upper): redrawn up to 100 times, then clipped."""
     for _ in range(100):
         y = mean + sigma * rng.standard_normal()
         if 0.0 < y < upper:
@@ -471,13 +491,16 @@ def _draw_positive(rng: np.random.Generator, mean: float, sigma: float, upper: f
 
 
 def sample_like_campaign(seed: int = 20240601, errors: ErrorModel | None = None) -> Campaign:
-    """A campaign like the paper's, from its parameters: all ten Table I indenters on the
-    clean surface below and above h_c, talc runs with balls 3 and 6, a measured h_c each."""
+    """Return a campaign like the paper's.
+
+    From its parameters: all ten Table I indenters on the clean surface below and above h_c, talc runs with balls 3 and
+    6, a measured h_c each.
+    """
     return synthetic_campaign(PAPER, tuple(CATALOG), errors=errors, seed=seed)
 
 
 def coverage_campaign(seed: int, errors: ErrorModel | None = None) -> Campaign:
-    """The small campaign of the coverage checks (``tests/test_coverage.py``, ``benchmarks/coverage.py``).
+    """Return the small campaign of the coverage checks (``tests/test_coverage.py``, ``benchmarks/coverage.py``).
 
     Balls 2 and 4 and projectile 1 on the clean surface, seven drops each from 0.6 to 12 h_c, one
     measured h_c each, and six talc drops of ball 3 from 3 cm to 1 m, from the paper's parameters.

@@ -1,5 +1,7 @@
-"""What the ``rebound fit`` figures share: the data, colours and markers per indenter, the model
-curves of both analyses, and small axis helpers.  matplotlib is imported inside the helpers.
+"""What the ``rebound fit`` figures share.
+
+The data, colours and markers per indenter, the model curves of both analyses, and small axis helpers.  matplotlib is
+imported inside the helpers.
 
 The styles of reboundfit's figures, saving them, and the predict figure (h'/h against h, Figs 6-7).
 
@@ -97,7 +99,7 @@ def use_style(spec: str | Path | None) -> Iterator[None]:
 
 @contextmanager
 def style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
-    """:data:`TECHNICAL_RC` (and ``extra``) over the user's rcParams for a ``with`` block; restored after."""
+    """Apply :data:`TECHNICAL_RC` (and ``extra``) over the user's rcParams for a ``with`` block; restored after."""
     import matplotlib
 
     with matplotlib.rc_context({**TECHNICAL_RC, **(extra or {})}):
@@ -105,7 +107,7 @@ def style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
 
 
 def layout_managed() -> bool:
-    """Whether the active style lays figures out itself (``figure.constrained_layout.use``, as paper does)."""
+    """Return whether the active style lays figures out itself (``figure.constrained_layout.use``, as paper does)."""
     import matplotlib
 
     return bool(matplotlib.rcParams["figure.constrained_layout.use"])
@@ -128,7 +130,7 @@ def figure_size(columns: int, width: float, height: float) -> tuple[float, float
 
 
 def adjust(fig: Figure, **margins: float) -> None:
-    """``fig.subplots_adjust(**margins)``, unless a layout engine places the axes (no warning then)."""
+    """Call ``fig.subplots_adjust(**margins)`` unless a layout engine places the axes (no warning then)."""
     if fig.get_layout_engine() is None:
         fig.subplots_adjust(**margins)
 
@@ -351,12 +353,12 @@ class FigureContext:
                     self.hc_fit_stderr[n] = float(se)
 
     def alpha0(self) -> float | None:
-        """The joint fit's α0, else the procedure's."""
+        """Return the joint fit's α0, else the procedure's."""
         a = self.result.joint_parameter("alpha0")
         return a if a is not None else self.proc.alpha0.value
 
     def drops(self, name: str, surface: str):
-        """The drops of one indenter on one surface."""
+        """Return the drops of one indenter on one surface."""
         d = self.camp.drops
         return d.select((d.indenter == name) & (d.surface == surface))
 
@@ -368,7 +370,7 @@ class FigureContext:
         return np.asarray(rebound_height(h, hc, self.pset.alpha0, self.pset.n))
 
     def procedure_curve(self, name: str, h: np.ndarray) -> np.ndarray | None:
-        """The paper's procedure h'(h) [m]: Eq 22 with its α0, its n assumed and its h_c."""
+        """Return the paper's procedure h'(h) [m]: Eq 22 with its α0, its n assumed and its h_c."""
         hc = self.proc.critical_heights.get(name)
         a0 = self.proc.alpha0.value
         if hc is None or a0 is None:
@@ -428,7 +430,7 @@ def pm(value: float | None, stderr: float | None) -> str:
 
 
 def single(ctx: FigureContext, figsize=(4.8, 3.5), right: float = 0.97, columns: int = 1) -> tuple[Figure, Axes]:
-    """Make a figure with one axes: fixed margins, or the style's layout and column width (:func:`figure_size`)."""
+    """Return a figure with one axes: fixed margins, or the style's layout and column width (:func:`figure_size`)."""
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figure_size(columns, *figsize))
@@ -448,7 +450,7 @@ def log_ticks(axis, subs=(1.0, 2.0, 5.0)) -> None:
 
 
 def proxy(**kw: Any) -> Any:
-    """A legend handle that draws nothing on the axes."""
+    """Return a legend handle that draws nothing on the axes."""
     from matplotlib.lines import Line2D
 
     return Line2D([], [], **kw)
@@ -508,7 +510,7 @@ def tick_lines(fig: Figure) -> None:
 
 @functools.cache
 def _tick_lines_class() -> type:
-    """The artist of :func:`tick_lines` (made on first use: matplotlib loads lazily)."""
+    """Return the artist of :func:`tick_lines` (made on first use: matplotlib loads lazily)."""
     from matplotlib.artist import Artist
     from matplotlib.lines import Line2D
 
@@ -540,7 +542,7 @@ def _tick_lines_class() -> type:
             self.set_clip_on(False)
 
         def locations(self) -> np.ndarray:
-            """The tick locations matplotlib would draw: in view, no minor one on a major tick."""
+            """Return the tick locations matplotlib would draw: in view, no minor one on a major tick."""
             axis = self.target
             locs = np.asarray((self.locator or axis.get_major_locator())(), dtype=float)
             if locs.size == 0:
@@ -582,7 +584,7 @@ def _tick_lines_class() -> type:
 
 @functools.cache
 def _in_view_class() -> type:
-    """The locator wrapper of :func:`ticks_in_view` (a class made on first use: matplotlib loads lazily)."""
+    """Return the locator wrapper of :func:`ticks_in_view` (a class made on first use: matplotlib loads lazily)."""
     from matplotlib.ticker import Locator
 
     class InView(Locator):
