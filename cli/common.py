@@ -390,7 +390,7 @@ QUIET_OPTION = typer.Option(
 )
 VERBOSE_OPTION = typer.Option(False, "-v", "--verbose", help="More detail on stderr (e.g. stage timings).")
 
-#: ``--style`` of the commands that draw (fit, predict, simulate, plan, bench): only the CLI applies a style.
+#: ``--style`` of the commands that draw (fit, predict, simulate, plan, bench, track): only the CLI applies a style.
 STYLE_OPTION = typer.Option(
     "house",
     "--style",

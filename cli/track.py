@@ -9,6 +9,7 @@ import typer
 
 from reboundfit.cli.common import (
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     print_json,
     print_warnings,
@@ -85,6 +86,7 @@ def track_cmd(
     svg: Path | None = typer.Option(None, "--svg", help="Write the track with its fitted flights to this SVG file."),
     json_out: bool = typer.Option(False, "--json", help="Print the summary as one JSON object (SI units)."),
     force: bool = typer.Option(False, "--force", help="Replace existing --out, --png or --svg files."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -110,6 +112,10 @@ def track_cmd(
         if path.exists() and track_file.exists() and path.samefile(track_file):
             raise ReboundError(f"{path}: is the track file itself; give another output name")
         refuse_overwrite(path, force)
+    if figures:
+        from reboundfit.report.figures.context import resolve_style
+
+        resolve_style(style)
     ind = _indenter(indenter, diameter_mm, mass_g)
     surface = surface.strip().lower()
     if surface not in ("clean", "talc"):
@@ -119,11 +125,12 @@ def track_cmd(
     text = sequence_text(result, ind, surface, release)
     write_atomic(out, lambda tmp: tmp.write_text(text, encoding="utf-8"), force=force)
     for path, _ in figures:
-        from reboundfit.report.figures.context import save_figure
+        from reboundfit.report.figures.context import save_figure, use_style
         from reboundfit.report.figures.simulation import track_figure
 
-        fig = track_figure(result, f"{track_file.name}: {ind.name} on {surface}, release {release}")
-        write_atomic(path, partial(save_figure, fig), force=force)
+        with use_style(style):
+            fig = track_figure(result, f"{track_file.name}: {ind.name} on {surface}, release {release}")
+            write_atomic(path, partial(save_figure, fig), force=force)
     print_warnings(result.log)
     if json_out:
         print_json({**result.to_dict(), "out": str(out), "figures": [str(p) for p, _ in figures]})

@@ -79,7 +79,7 @@ def track_figure(result: TrackResult, title: str = "") -> Any:
     (given, or from gravity); frames left out of the fit (beside the impacts) are drawn hollow.
     """
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7.0, 3.8))
+    fig, ax = plt.subplots(figsize=figure_size(2, 7.0, 3.8))
     t, h = result.track.time, result.height() * 1e3
     used = np.setdiff1d(np.arange(len(t)), result.excluded)
     ax.plot(t[used], h[used], ".", ms=3, color="C0", label="frames fitted")
@@ -102,8 +102,9 @@ def track_figure(result: TrackResult, title: str = "") -> Any:
     scale = "from gravity" if result.scale_source == "gravity" else result.scale_source.replace("_", " ")
     ax.set_xlabel("time [s]")
     ax.set_ylabel(f"height above rest [mm] (scale {scale})")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize="small", loc="upper right")
     if title:
-        ax.set_title(title, fontsize=9)
-    fig.tight_layout()
+        ax.set_title(title, fontsize="medium")
+    if fig.get_layout_engine() is None:  # a managed layout (--style paper) places the axes itself
+        fig.tight_layout()
     return fig
