@@ -15,6 +15,7 @@ import typer
 from reboundfit.cli.common import (
     EXIT_BAD_INPUT,
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     fail,
     print_json,
@@ -38,6 +39,7 @@ def fit_folders(
     show: bool = True,
     formats: str = "png",
     jobs: int | None = None,
+    style: str | None = None,
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
@@ -60,7 +62,12 @@ def fit_folders(
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
 
     workers = min(usable_cores() if jobs is None else jobs, len(folders))
-    pool = process_pool(workers) if workers > 1 else None
+    style_file = None
+    if plots and workers > 1:
+        from reboundfit.report.figures.context import resolve_style
+
+        style_file = resolve_style(style)
+    pool = process_pool(workers, style_file) if workers > 1 else None
     try:
         batch = run_batch(
             folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
@@ -260,15 +267,18 @@ def fit_cmd(
         None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
     ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
     from reboundfit.report.documents import format_summary
+    from reboundfit.report.figures.context import resolve_style, use_style
     from reboundfit.run.fit import NothingFitted, run_fit
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
     level = verbosity(quiet, verbose)
+    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
     flags = {
         "young_modulus": young_modulus,
         "poisson": poisson,
@@ -293,7 +303,10 @@ def fit_cmd(
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs)
+        with use_style(None if no_plots else style):
+            fit_folders(
+                files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs, style
+            )
         return
     if jobs is not None:
         raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
@@ -309,7 +322,10 @@ def fit_cmd(
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
-    with ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter:
+    with (
+        ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter,
+        use_style(None if no_plots else style),
+    ):
         try:
             result = run_fit(
                 [str(f) for f in files],

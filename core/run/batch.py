@@ -325,8 +325,11 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def process_pool(jobs: int) -> Executor:
+def process_pool(jobs: int, style: str | Path | None = None) -> Executor:
     """Return a pool of ``jobs`` worker processes, started by ``spawn`` (the pool of ``--jobs``).
+
+    ``style``: a matplotlib style file each worker applies before it draws (the CLI's ``--style``; a
+    spawned worker does not inherit the parent's rcParams).
 
     ``spawn``, not ``fork``: a forked child inherits the parent's threads' locks (the executor's own
     thread, BLAS, matplotlib) in whatever state they were, which can deadlock; a spawned worker is a
@@ -337,11 +340,20 @@ def process_pool(jobs: int) -> Executor:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+    return ProcessPoolExecutor(
+        jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(None if style is None else str(style),),
+    )
 
 
-def _worker_init() -> None:
-    """Signals in a worker of :func:`process_pool`: SIGINT ignored; SIGTERM/SIGHUP clean up and exit."""
+def _worker_init(style: str | None = None) -> None:
+    """Set up a worker of :func:`process_pool`: SIGINT ignored, SIGTERM/SIGHUP clean up and exit, ``style`` used."""
+    if style is not None:
+        import matplotlib.style
+
+        matplotlib.style.use(style)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (sigint_held)
