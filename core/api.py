@@ -161,7 +161,7 @@ def _batch_samples(samples: Any) -> list[Sample]:
         if len(item if isinstance(item, tuple | list) else ()) > 2:
             raise InputError(f"fit_batch(): {label}: expected (drops, critical), got {len(item)} items")
         sources = as_sources(_as_list(drops), f"{label}: drops") + as_sources(_as_list(critical), f"{label}: critical")
-        out.append(Sample(label, Path(f"<{label}>"), list(sources), None))
+        out.append(Sample(label, Path(f"<{label}>"), [Path(s) if isinstance(s, str) else s for s in sources], None))
     names = [s.name for s in out]
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

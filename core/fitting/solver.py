@@ -186,7 +186,7 @@ def solve(
             break
         th = theta[act]
         g = grad[act]
-        hess = gn[act]
+        hess: np.ndarray | ArrowMatrix = gn[act]
         w = None if wres_all is None else wres_all[act]
         at_lo = (th <= lower) & (g > 0)
         at_hi = (th >= upper) & (g < 0)

@@ -845,12 +845,12 @@ def check_plan(
         "mean_reported_stderr": {},
     }
     for nm in NAMES:
-        x = np.asarray(est[nm])
-        sd = float(np.std(x, ddof=1)) if len(x) >= 2 else None
+        xs = np.asarray(est[nm])
+        sd = float(np.std(xs, ddof=1)) if len(xs) >= 2 else None
         pred = plan.predicted[nm]
         out["empirical_stderr"][nm] = sd
         out["ratio"][nm] = sd / pred if sd is not None and pred else None
-        out["mean"][nm] = float(x.mean()) if len(x) else None
+        out["mean"][nm] = float(xs.mean()) if len(xs) else None
         out["mean_reported_stderr"][nm] = float(np.mean(rep[nm])) if rep[nm] else None
     plan.check = out
     return out

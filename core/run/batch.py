@@ -45,7 +45,7 @@ from reboundfit.outputs import atomic_output_dir, check_output_dir, sigint_held
 from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
 from reboundfit.report.figures import figure_formats
 from reboundfit.report.html import SUMMARY_HTML, render_summary_html
-from reboundfit.run.fit import FIGURE_FORMATS, FitResult, run_fit
+from reboundfit.run.fit import FIGURE_FORMATS, FitReport, run_fit
 from reboundfit.settings import SAMPLE_CONFIG_NAME, FitSettings, read_settings
 
 #: Names in the batch folder that a sample may not take.
@@ -67,7 +67,7 @@ class SampleResult:
     """The outcome of one sample: its fit, or the error that stopped it."""
 
     sample: Sample
-    result: FitResult | None
+    result: FitReport | None
     error: str | None
     summary: dict[str, Any]
 
@@ -116,7 +116,8 @@ def find_samples(folders: Sequence[str | Path]) -> list[Sample]:
         if name in seen:
             raise InputError(f"two samples named '{name}' ({seen[name]} and {f}): rename one folder", file=str(f))
         seen[name] = folder
-        files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".csv" and p.is_file())
+        csv_files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".csv" and p.is_file())
+        files: list[Path | CsvText] = list(csv_files)
         config = folder / SAMPLE_CONFIG_NAME
         samples.append(Sample(name, folder, files, config if config.is_file() else None))
     if not samples:
@@ -170,7 +171,8 @@ def run_batch(
     """
     formats = figure_formats(formats) if plots else ()  # "png,svg" or a list, refused before any work
     samples = find_samples(folders)
-    inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else []))]
+    # The files read (a DataFrame's CSV text is no file an output could overwrite).
+    inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else [])) if isinstance(p, Path)]
     check_output_dir(out, force, inputs=inputs)  # refuse before fitting anything
     slots: list[SampleResult | None] = [None] * len(samples)
     with atomic_output_dir(out, force, inputs=inputs, command="fit") as tmp:
@@ -247,8 +249,9 @@ def fit_sample(
             raise InputError("no CSV files in the sample folder", file=str(sample.folder))
         settings = sample_settings(sample, settings)
         if any(isinstance(f, CsvText) for f in sample.files):  # DataFrames: read as reboundfit.fit does
-            notes: list[Diagnostic | str] = []
-            campaign = read_campaign(list(sample.files), warnings=notes, ball_density=settings.ball_density)
+            read_notes: list[Diagnostic] = []
+            campaign = read_campaign(list(sample.files), warnings=read_notes, ball_density=settings.ball_density)
+            notes: list[Diagnostic | str] = list(read_notes)
             names = [f.name if isinstance(f, CsvText) else str(f) for f in sample.files]
             result = run_fit(campaign, None, settings=settings, warnings=notes, files=names)
         else:
@@ -260,7 +263,7 @@ def fit_sample(
     return SampleOutcome(SampleResult(sample, result, None, summary_row(sample.name, result)), files)
 
 
-def _written(result: FitResult, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
+def _written(result: FitReport, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
     """Write ``result``'s report into a private temporary folder; its files as bytes (the folder removed)."""
     private = Path(tempfile.mkdtemp(prefix="rebound-sample-"))
     _WRITING.append(private)

@@ -21,7 +21,7 @@ import math
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -102,7 +102,8 @@ def style(extra: Mapping[str, Any] | None = None) -> Iterator[None]:
     """Apply :data:`TECHNICAL_RC` (and ``extra``) over the user's rcParams for a ``with`` block; restored after."""
     import matplotlib
 
-    with matplotlib.rc_context({**TECHNICAL_RC, **(extra or {})}):
+    rc: Any = {**TECHNICAL_RC, **(extra or {})}  # matplotlib types its keys as literals
+    with matplotlib.rc_context(rc):
         yield
 
 
@@ -143,7 +144,9 @@ def legend_below(ax: Axes, *args: Any, anchor: float = -0.2, **kwargs: Any) -> A
     caller left for it.  ``args`` and ``kwargs`` go to ``legend``.
     """
     if layout_managed():
-        return ax.get_figure().legend(*args, loc="outside lower left", **kwargs)
+        fig = ax.get_figure()
+        assert fig is not None  # the axes are on a figure
+        return fig.legend(*args, loc="outside lower left", **kwargs)
     return ax.legend(*args, loc="upper left", bbox_to_anchor=(-0.02, anchor), borderaxespad=0.0, **kwargs)
 
 
@@ -445,7 +448,7 @@ def log_ticks(axis, subs=(1.0, 2.0, 5.0)) -> None:
 
     axis.set_major_locator(LogLocator(subs=subs, numticks=15))
     axis.set_major_formatter(FuncFormatter(lambda x, _p: f"{x:g}"))
-    axis.set_minor_locator(LogLocator(subs=np.arange(2, 10), numticks=15))
+    axis.set_minor_locator(LogLocator(subs=[float(k) for k in range(2, 10)], numticks=15))
     axis.set_minor_formatter(NullFormatter())
 
 
@@ -564,6 +567,7 @@ def _tick_lines_class() -> type:
                 return
             locs = self.locations()
             fig = self.get_figure(root=False)
+            assert fig is not None  # drawn, so on a figure
             if self.grid is not None:
                 # One line of segments [loc, loc] x [0, 1], split by NaN: the grid lines of the Ticks
                 seg = np.repeat(locs, 3)
@@ -611,7 +615,7 @@ def _in_view_class() -> type:
             locs = np.asarray(self.base())
             if self.axis is None or locs.size == 0:
                 return locs
-            tr = self.axis.get_transform()
+            tr = cast(Any, self.axis).get_transform()  # an Axis here, never a dummy one
             lo, hi = sorted(tr.transform(np.asarray(self.axis.get_view_interval(), dtype=float)))
             tol = 1e-6 * (hi - lo)  # matplotlib draws a tick within 1e-10 of the span: keep every one of those
             with np.errstate(invalid="ignore", divide="ignore"):

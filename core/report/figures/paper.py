@@ -300,7 +300,7 @@ def fig67_constant(ctx: FigureContext, key: str) -> Figure | str:
     a0 = ctx.alpha0()
     joint = ctx.pset is not None
     ind0 = ctx.camp.indenters[group[0]]
-    if joint:
+    if ctx.pset is not None:
         # The paper's "other computed curves": the same model for indenters outside the group.
         vals = [getattr(ctx.camp.indenters[n], other) for n in group]
         for val, ls in ((min(vals) / 2.0, (0, (1, 1.5))), (max(vals) * 2.0, (0, (6, 1.5, 1, 1.5, 1, 1.5)))):
@@ -467,6 +467,7 @@ def _fig5_psi_line(ctx: FigureContext, ax: Any) -> tuple[Any, str]:
     proc = ctx.proc
     ds = np.array([ctx.camp.indenters[n].diameter for n in proc.psi_indenters])
     grid = np.geomspace(ds.min() / 1.12, ds.max() * 1.12, 50)
+    assert proc.psi.value is not None and proc.psi_intercept is not None  # drawn only where ψ was fitted
     lab = rf"regression $\psi$ = {pm(proc.psi.value, proc.psi.stderr)}"
     if proc.n_from_psi.value is not None:
         lab += f"\n→ $n$ = {pm(proc.n_from_psi.value, proc.n_from_psi.stderr)} (Eq 19)"
@@ -550,6 +551,7 @@ def fig8_master_curve(ctx: FigureContext) -> Figure | str:
     lines = []
     if proc.beta.value is not None:
         b, a = proc.beta.value, proc.master_intercept.value
+        assert a is not None  # a fitted β has its intercept
         lab = rf"regression: $\beta$ = {pm(b, proc.beta.stderr)}"
         if proc.n_from_beta.value is not None:
             lab += f" → $n$ = {pm(proc.n_from_beta.value, proc.n_from_beta.stderr)} (Eq 26)"

@@ -30,6 +30,7 @@ def residuals(ctx: FigureContext) -> Figure | str:
     adjust(fig, left=0.075, right=0.85, bottom=0.15, top=0.91, wspace=0.3)
     ax = axes[1]
     if has_master:
+        assert m is not None and ctx.proc.beta.value is not None and ctx.proc.master_intercept.value is not None
         u = m.used
         lx, ly = np.log(m.x[u]), np.log(m.y[u])
         pred = math.log(ctx.proc.master_intercept.value) + ctx.proc.beta.value * lx
