@@ -491,3 +491,55 @@ def coverage_campaign(seed: int, errors: ErrorModel | None = None) -> Campaign:
         errors=errors,
         seed=seed,
     )
+
+
+def synthetic_sequences(
+    params: ParameterSet = PAPER,
+    indenters: Sequence[str | Indenter] = ("ball2", "ball3", "ball5"),
+    *,
+    release_factors: Sequence[float] = (2.0, 4.0, 8.0, 15.0, 30.0),
+    max_bounces: int = 8,
+    max_height: float = 2.0,
+    sigma_b: float = 0.02,
+    sigma_r: float = 1e-3,
+    seed: int = 0,
+) -> Any:
+    """Bounce sequences drawn from the closed-form model with both kinds of noise (video apexes).
+
+    Each release (``release_factors`` × the indenter's true h_c, capped at ``max_height`` [m]) bounces
+    ``H_{k+1} = f(H_k)·(1 + σ_b ε)`` (Eq 22) until it sticks (``H_k ≤ h_c``: the apex after is 0) or
+    ``max_bounces`` apexes; every apex but the release is read with an absolute error σ_r [m]
+    (a read apex is never below 0.1·σ_r).  Returns :class:`reboundfit.campaign.sequence.Sequences`.
+    """
+    from reboundfit.campaign.read import objects
+    from reboundfit.campaign.sequence import Sequences
+
+    rng = np.random.default_rng(seed)
+    table = {ind.name: ind for ind in map(_resolve, indenters)}
+    names, apexes, releases = [], [], []
+    for name, ind in table.items():
+        hc = indenter_critical_height(ind, params)
+        for j, factor in enumerate(release_factors):
+            h = min(factor * hc, max_height)
+            true, seen = h, [h]
+            for _ in range(max_bounces):
+                if true <= hc:
+                    seen.append(0.0)
+                    break
+                true = float(rebound_height(true, hc, params.alpha0, params.n)) * (
+                    1.0 + sigma_b * rng.standard_normal()
+                )
+                seen.append(max(true + sigma_r * rng.standard_normal(), 0.1 * sigma_r))
+            names.append(name)
+            apexes.append(np.array(seen))
+            releases.append(str(j + 1))
+    n = len(names)
+    return Sequences(
+        indenter=objects(names),
+        surface=objects(["clean"] * n),
+        release=objects(releases),
+        source=objects(["<simulated>"] * n),
+        apex=apexes,
+        row=[np.arange(len(a)) for a in apexes],
+        indenters=table,
+    )
