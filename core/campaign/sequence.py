@@ -633,8 +633,8 @@ def write_sequences(seq: Sequences, path: str | Path) -> None:
         ind = seq.indenters[seq.indenter[i]]
         for k, a in enumerate(apex):
             lines.append(
-                f'"{ind.name}",{ind.diameter * 1e3!r},{ind.mass * 1e3!r},{seq.surface[i]},"{seq.release[i]}",'
-                f"{k},{a * 1e3!r}"
+                f'"{ind.name}",{float(ind.diameter * 1e3)!r},{float(ind.mass * 1e3)!r},{seq.surface[i]},"{seq.release[i]}",'
+                f"{k},{float(a * 1e3)!r}"
             )
     with open(path, "x", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
