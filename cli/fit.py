@@ -232,6 +232,15 @@ def fit_cmd(
     ball_density: float | None = typer.Option(
         None, "--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."
     ),
+    timing_error_s: float | None = typer.Option(
+        None, "--timing-error-s", help="Hold σ of an acoustic flight time [s] (default: estimated from the scatter)."
+    ),
+    air_drag: float | None = typer.Option(
+        None, "--air-drag", help="Drag coefficient C_d of the balls: correct acoustic apexes for air drag (0.47)."
+    ),
+    air_density: float | None = typer.Option(
+        None, "--air-density", help="Air density of the --air-drag correction [kg m^-3] (default 1.204)."
+    ),
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
@@ -263,6 +272,9 @@ def fit_cmd(
         "screen_outliers": False if no_outlier_screen else None,
         "adhesion_level": adhesion_level,
         "ball_density": ball_density,
+        "timing_error": timing_error_s,
+        "air_drag": air_drag,
+        "air_density": air_density,
     }
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound))

@@ -22,6 +22,9 @@ The TOML grammar (units as the CLI flags name them, converted to SI on reading):
     screen_outliers = true
     adhesion_level = 0.01         # p of the test against h' = alpha0 h
     ball_density = 7800.0         # kg/m^3, balls the CSV does not describe (optional)
+    timing_error = 0.001          # s, sigma of an acoustic flight time (optional: estimated)
+    air_drag = 0.47               # drag coefficient of the balls (optional: no drag correction)
+    air_density = 1.204           # kg/m^3, of the drag correction
 
     [parameters.n]                # alpha0, n, kw (SI), sigma_abs_mm [mm], sigma_rel [1]
     value = 0.55
@@ -191,6 +194,9 @@ KEYS: dict[str, Key] = {
     "screen_outliers": Key(_flag, "look for outlying rebounds and report the fit without them"),
     "adhesion_level": Key(_level, "p below which the test against h' = α0·h declares adhesion [1]"),
     "ball_density": Key(_optional_positive, "mean density of balls the CSV does not describe (unit checks) [kg m^-3]"),
+    "timing_error": Key(_optional_positive, "σ of an acoustic flight time, held (none: estimated from the scatter) [s]"),
+    "air_drag": Key(_optional_positive, "drag coefficient C_d of the balls: correct acoustic apexes for air drag [1]"),
+    "air_density": Key(_positive, "air density of the air-drag correction [kg m^-3]"),
 }
 
 
@@ -220,6 +226,11 @@ class FitSettings:
         p below which the likelihood-ratio test against h' = α0·h declares adhesion [1].
     ball_density
         Mean density of balls the CSV does not describe [kg m^-3] (for the unit checks), or None.
+    timing_error
+        σ_T of an acoustic flight time [s], held; None: estimated with the fit from the scatter.
+    air_drag, air_density
+        Drag coefficient C_d [1] of the balls (None: no drag correction of acoustic apexes) and the air
+        density ρ [kg m^-3] (20 °C, 1013 hPa by default).
     fix
         Held parameters ``{name: value}``: ``alpha0`` [1], ``n`` [1], ``kw`` [J m^-2 (m/s)^-n],
         ``sigma_abs`` [m], ``sigma_rel`` [1].
@@ -242,6 +253,9 @@ class FitSettings:
     screen_outliers: bool = True
     adhesion_level: float = 0.01
     ball_density: float | None = None
+    timing_error: float | None = None
+    air_drag: float | None = None
+    air_density: float = 1.204
     fix: Mapping[str, float] = field(default_factory=dict)
     bounds: Mapping[str, tuple[float | None, float | None]] = field(default_factory=dict)
 

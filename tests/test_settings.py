@@ -40,6 +40,9 @@ CASES = {
     "screen_outliers": ("screen_outliers = false", ["--no-outlier-screen"], False, False),
     "adhesion_level": ("adhesion_level = 0.05", ["--adhesion-level", "0.05"], 0.05, 0.05),
     "ball_density": ("ball_density = 1100.0", ["--ball-density", "1100"], 1100.0, 1100.0),
+    "timing_error": ("timing_error = 0.002", ["--timing-error-s", "0.002"], 0.002, 0.002),
+    "air_drag": ("air_drag = 0.5", ["--air-drag", "0.5"], 0.5, 0.5),
+    "air_density": ("air_density = 1.1", ["--air-density", "1.1"], 1.1, 1.1),
 }
 #: parameter tables: TOML, CLI, library (fix, bounds), expected (fix, bounds) in SI
 PARAMETER_CASE = (
