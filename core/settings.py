@@ -194,7 +194,7 @@ KEYS: dict[str, Key] = {
     "screen_outliers": Key(_flag, "look for outlying rebounds and report the fit without them"),
     "adhesion_level": Key(_level, "p below which the test against h' = α0·h declares adhesion [1]"),
     "ball_density": Key(_optional_positive, "mean density of balls the CSV does not describe (unit checks) [kg m^-3]"),
-    "timing_error": Key(_optional_positive, "σ of an acoustic flight time, held (none: estimated from the scatter) [s]"),
+    "timing_error": Key(_optional_positive, "σ of an acoustic flight time, held (none: from the scatter) [s]"),
     "air_drag": Key(_optional_positive, "drag coefficient C_d of the balls: correct acoustic apexes for air drag [1]"),
     "air_density": Key(_positive, "air density of the air-drag correction [kg m^-3]"),
 }
