@@ -143,3 +143,38 @@ def test_talc_only_leaves_n_and_kw_null(tmp_path):
     assert fit.parameters["n"].value is None and "no clean" in fit.parameters["n"].note
     assert fit.parameters["kw"].value is None
     assert abs(fit.parameters["alpha0"].value - 0.62) < 0.02
+
+
+def test_rebound_fit_on_a_sequence_file(tmp_path):
+    from typer.testing import CliRunner
+
+    from reboundfit.cli.app import register_commands
+
+    app = register_commands()
+    path = tmp_path / "seq.csv"
+    write_sequences(synthetic_sequences(seed=5), path)
+    out = tmp_path / "rep"
+    res = CliRunner().invoke(app, ["fit", str(path), "--out", str(out), "--no-plots", "--quiet"])
+    assert res.exit_code == 0, res.output
+    import json
+
+    rep = json.loads((out / "report.json").read_text())
+    eiv = rep["sequence_fit"]["errors_in_variables"]
+    assert eiv["method"] == "errors in variables" and rep["sequence_fit"]["naive_pairs"]["method"] == "naive pairs"
+    assert abs(eiv["parameters"]["alpha0"]["value"] - PAPER.alpha0) < 5 * eiv["parameters"]["alpha0"]["stderr"]
+    assert rep["data"]  # the standard report, of the pairs
+    assert "## Bounce sequences" in (out / "report.md").read_text()
+
+
+def test_rebound_fit_refuses_a_bad_sequence_file_in_one_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from reboundfit.cli.app import register_commands
+
+    app = register_commands()
+    path = tmp_path / "bad.csv"
+    path.write_text(HEADER + "b,10,4.1,clean,1,0,100\nb,10,4.1,clean,1,1,0\nb,10,4.1,clean,1,2,10\n")
+    res = CliRunner().invoke(app, ["fit", str(path), "--out", str(tmp_path / "rep"), "--no-plots"])
+    assert res.exit_code == 2
+    assert "row 3" in res.output and "Traceback" not in res.output
+    assert not (tmp_path / "rep").exists()

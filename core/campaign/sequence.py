@@ -259,11 +259,21 @@ def sequence_kind(header: Sequence[str]) -> str | None:
 
 
 def file_kind(path: str | Path) -> str | None:
-    """The :func:`sequence_kind` of a CSV file's header (``None`` for a drops or critical-heights file)."""
-    text = _read_text(str(path), shown=str(path))
-    for line in text.splitlines():
-        if line.strip() and not line.startswith("#"):
-            return sequence_kind(_cells(line, _delimiter(line), str(path), None))
+    """The :func:`sequence_kind` of a CSV file's header (``None`` for a drops or critical-heights file).
+
+    Reads the first lines only; a file it cannot read is ``None`` (the drops reader then names the problem).
+    """
+    try:
+        with open(path, encoding="utf-8-sig", errors="replace") as fh:
+            for _ in range(1000):
+                line = fh.readline(1 << 16)
+                if not line:
+                    return None
+                if line.strip() and not line.startswith("#"):
+                    line = line.rstrip("\r\n")
+                    return sequence_kind(_cells(line, _delimiter(line), str(path), None))
+    except (OSError, InputError):
+        return None
     return None
 
 
@@ -633,8 +643,8 @@ def write_sequences(seq: Sequences, path: str | Path) -> None:
         ind = seq.indenters[seq.indenter[i]]
         for k, a in enumerate(apex):
             lines.append(
-                f'"{ind.name}",{float(ind.diameter * 1e3)!r},{float(ind.mass * 1e3)!r},{seq.surface[i]},"{seq.release[i]}",'
-                f"{k},{float(a * 1e3)!r}"
+                f'"{ind.name}",{float(ind.diameter * 1e3)!r},{float(ind.mass * 1e3)!r},{seq.surface[i]},'
+                f'"{seq.release[i]}",{k},{float(a * 1e3)!r}'
             )
     with open(path, "x", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")

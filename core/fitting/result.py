@@ -589,6 +589,10 @@ class FitResult:
     #: ``--model dynamics``: the dynamics-fidelity refit beside the closed form.
     dynamics: DynamicFit | None = None
     dynamics_error: str | None = None
+    #: Bounce-sequence inputs: the errors-in-variables fit and the naive pairs fit beside it
+    #: (:class:`reboundfit.fitting.sequence.SequenceFit`); None for drops files.
+    sequence: Any = None
+    sequence_naive: Any = None
     config: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
     #: The settings of the run (``config`` is them in the TOML grammar).

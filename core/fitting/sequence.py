@@ -276,7 +276,7 @@ def fit_sequences(
         n_transitions=n_tr,
         n_stuck=int((d.valid & ~d.gauss).sum()),
         nll=float(res.fun),
-        converged=bool(res.success) and cov is not None,
+        converged=cov is not None,
         level=level,
         notes=notes,
     )

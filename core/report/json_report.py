@@ -183,6 +183,11 @@ def report_dict(result: FitResult) -> dict[str, Any]:
         out["dynamics_fit"] = (
             result.dynamics.to_dict() if result.dynamics is not None else {"error": result.dynamics_error}
         )
+    if result.sequence is not None:
+        out["sequence_fit"] = {
+            "errors_in_variables": result.sequence.to_dict(),
+            "naive_pairs": None if result.sequence_naive is None else result.sequence_naive.to_dict(),
+        }
     out["config"] = dict(result.config)
     out["provenance"] = dict(result.provenance)
     out["figures"] = dict(result.figure_files)

@@ -31,7 +31,7 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
         f"Rubber: E = {result.young_modulus / 1e6:.4g} MPa, ν = {result.poisson:.4g}; "
         f"k = {result.k:.4g} m^-n s^n (w = ⟨k·w⟩/k). All values SI unless a unit says otherwise."
     )
-    for section in (_data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
+    for section in (_data, _results, _joint, _models, _sequences, _critical_heights, _figures, _warnings_and_files):
         L += section(result, rep)
     return "\n".join(L)
 
@@ -229,6 +229,47 @@ def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
     elif result.dynamics_error:
         L += ["", f"The dynamics fit could not run: {md_text(result.dynamics_error)}"]
     return L
+
+
+def _sequences(result: FitResult, rep: dict[str, Any]) -> list[str]:
+    """Bounce-sequence inputs: the errors-in-variables fit beside the naive pairs fit (the tables above: the pairs')."""
+    seq = rep.get("sequence_fit")
+    if not seq:
+        return []
+    eiv, naive = seq["errors_in_variables"], seq["naive_pairs"]
+    L = [
+        "",
+        "## Bounce sequences",
+        "",
+        f"{eiv['sequences']} sequences, {eiv['transitions']} bounces, {eiv['stuck']} stuck. The analyses above "
+        "take every impact as an independent drop (h = apex k, h' = apex k+1). The errors-in-variables fit models "
+        "the reading error of each apex once (it is the rebound of one impact and the drop of the next) and the "
+        f"bounce-to-bounce variability σ_b apart; {eiv['level']:.0%} Wald intervals.",
+        "",
+        "| parameter | errors in variables | naive pairs |",
+        "|---|---|---|",
+    ]
+    for name in eiv["parameters"]:
+        cells = [_seq_cell(fit["parameters"].get(name)) if fit else "—" for fit in (eiv, naive)]
+        L.append(f"| {name} [{_SEQ_UNITS.get(name, '1')}] | {cells[0]} | {cells[1]} |")
+    for name, b in eiv["brackets_m"].items():
+        hc = eiv["critical_heights_m"].get(name)
+        above = "—" if b["above"] is None else f"{b['above'] * 1e3:.4g}"
+        below = "—" if b["below"] is None else f"{b['below'] * 1e3:.4g}"
+        fitted = "null" if hc is None else f"{hc * 1e3:.4g}"
+        L.append(f"\n{md_text(name)}: sticking brackets h_c between {above} and {below} mm; fitted h_c {fitted} mm.")
+    return L
+
+
+_SEQ_UNITS = {"kw": "J m^-(2+n) s^n", "sigma_r": "m", "sigma_t": "s"}
+
+
+def _seq_cell(p: dict[str, Any] | None) -> str:
+    if p is None or p["value"] is None:
+        return "null" + ("" if p is None else f" ({md_text(p['note'])})")
+    if p["stderr"] is None:
+        return f"{p['value']:.4g} ({md_text(p['note'])})"
+    return f"{p['value']:.4g} ± {p['stderr']:.2g} [{p['low']:.4g}, {p['high']:.4g}]"
 
 
 def adhesion_paragraph(adh: dict[str, Any]) -> str:

@@ -86,6 +86,14 @@ def _model_lines(result: FitResult) -> list[str]:
     """One or two lines per opt-in model (``--bulk-loss viscoelastic``, ``--model dynamics``)."""
     L: list[str] = []
     bl, dyn = result.bulk_loss, result.dynamics
+    for label, fit in (("sequence fit (errors in variables)", result.sequence), ("naive pairs", result.sequence_naive)):
+        if fit is not None:
+            ps = fit.parameters
+            vals = ", ".join(
+                f"{_SYMBOL[n]} = {_pm(ps[n].value, ps[n].stderr)}" if ps[n].value is not None else f"{_SYMBOL[n]} null"
+                for n in ("alpha0", "n", "kw")
+            )
+            L.append(f"{label}: {vals}")
     if bl is not None:
         v = bl.viscoelastic
         L.append(

@@ -42,6 +42,7 @@ from reboundfit.settings import FitSettings, keyword_layer, read_settings
 from reboundfit.validate import young_modulus_diagnostic
 
 if TYPE_CHECKING:
+    from reboundfit.campaign.sequence import Sequences
     from reboundfit.fitting.variants import BulkLossFit, DynamicFit
 
     pass
@@ -281,6 +282,9 @@ def run_fit(
     timings: dict[str, float] = {}
     _tell(stage, "reading")
     t = time.perf_counter()
+    seq = _sequence_input(paths, s)
+    if seq is not None:  # the pairs as drops for the standard analyses; the sequence fit after them
+        paths, files, warnings = seq.to_campaign(), sorted(set(seq.source.tolist())), [*warnings, *seq.warnings]
     campaign, names, notes = _read(paths, files, warnings, s.young_modulus, s.ball_density)
     timings["read"] = time.perf_counter() - t
     if out is not None:
@@ -331,6 +335,8 @@ def run_fit(
         why = "; ".join([*procedure.notes[:3], *([joint_error] if joint_error else [])])
         raise NothingFitted(f"nothing could be fitted from {', '.join(result.files) or 'the data'}: {why}")
     _opt_in_models(result, s.bulk_loss, s.model)
+    if seq is not None:
+        _sequence_fits(result, seq, s)
     if out is not None:
         result.write(out, force=force, plots=plots, formats=formats, stage=stage)
     return result
@@ -372,6 +378,47 @@ def _read(
         campaign, names = read_campaign(list(paths), warnings=notes, ball_density=ball_density), [str(p) for p in paths]
     notes += [d for d in (young_modulus_diagnostic(E),) if d is not None]
     return campaign, names, notes
+
+
+def _sequence_input(paths: Any, s: FitSettings) -> Sequences | None:
+    """Bounce sequences, when the inputs are sequence or acoustic files (or :class:`Sequences`); else None."""
+    from reboundfit.campaign.sequence import Sequences, file_kind, read_sequences
+
+    if isinstance(paths, Sequences):
+        return paths
+    if isinstance(paths, Campaign) or not paths:
+        return None
+    items = [paths] if isinstance(paths, str | Path) else list(paths)
+    if any(not isinstance(p, str | Path) or str(p) == "-" for p in items):
+        return None
+    kinds = [file_kind(p) if Path(p).is_file() else None for p in items]
+    if all(k is None for k in kinds):
+        return None
+    if any(k in (None, "phyphox") for k in kinds):
+        bad = next(p for p, k in zip(items, kinds, strict=True) if k in (None, "phyphox"))
+        why = (
+            "a phyphox export names no ball, surface nor release height: read it with "
+            "reboundfit.campaign.sequence.read_phyphox and fit the result"
+            if file_kind(bad) == "phyphox"
+            else "bounce-sequence or acoustic files are fitted on their own, not with drops or critical-height files"
+        )
+        raise ReboundError(f"{bad}: {why}")
+    return read_sequences(items, air_drag=s.air_drag, air_density=s.air_density)
+
+
+def _sequence_fits(result: FitResult, seq: Sequences, s: FitSettings) -> None:
+    """The errors-in-variables fit of the sequences and the naive pairs fit beside it, timed; notes as warnings."""
+    from reboundfit.fitting.sequence import fit_sequences
+
+    t = time.perf_counter()
+    opts = {"young_modulus": s.young_modulus, "poisson": s.poisson, "timing_error": s.timing_error}
+    result.sequence = fit_sequences(seq, **opts)
+    result.sequence_naive = fit_sequences(seq, naive=True, **opts)
+    result.timings["sequence"] = time.perf_counter() - t
+    for note in result.sequence.notes:
+        result.warnings.append(Diagnostic("underdetermined", f"sequence fit: {note}"))
+    if not result.sequence.converged:
+        result.warnings.append(Diagnostic("fit_failed", "sequence fit: no covariance at the minimum"))
 
 
 def _opt_in_models(result: FitResult, bulk_loss: str, model: str) -> None:
