@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from reboundfit.campaign.read import CsvText, as_sources, is_frame, read_campaign
+from reboundfit.campaign.sequence import Sequences, file_kind
 from reboundfit.catalog import resolve_indenter
 from reboundfit.diagnostics import Diagnostic, InputError
 from reboundfit.fitting.prediction import Prediction
@@ -54,7 +55,10 @@ def fit(
     ----------
     drops
         The drops: a DataFrame with the columns of a drops CSV file (e.g. ``indenter, diameter_mm,
-        mass_g, surface, drop_height_mm, rebound_height_mm``), a CSV path, or a list of them.
+        mass_g, surface, drop_height_mm, rebound_height_mm``), a CSV path, or a list of them; or bounce
+        sequences: :class:`~reboundfit.campaign.sequence.Sequences` (e.g. from
+        :func:`~reboundfit.campaign.sequence.read_phyphox`) or bounce-sequence / acoustic CSV paths
+        (``critical`` then None), fitted as ``rebound fit`` fits them (``result.sequence``).
     critical
         Measured critical heights (DataFrame with ``indenter, critical_height_mm``, or a path), or None.
     settings
@@ -88,11 +92,24 @@ def fit(
     resolved = resolve_settings(settings, config, options)  # a bad option is named before any reading
     if progress is not None and not callable(progress):
         raise InputError(f"fit(): progress must be callable or None, got {type(progress).__name__}")
+    if critical is None and _sequences(drops):  # bounce sequences or acoustic impact times: their own reader
+        paths = drops if isinstance(drops, Sequences) else [str(x) for x in _as_list(drops)]
+        return run_fit(paths, None, settings=resolved, progress=progress)
     sources = as_sources(_as_list(drops), "drops") + as_sources(_as_list(critical), "critical")
     notes: list[Diagnostic | str] = []
     campaign = read_campaign(sources, warnings=notes, ball_density=resolved.ball_density)
     names = [s.name if isinstance(s, CsvText) else str(s) for s in sources]
     return run_fit(campaign, None, settings=resolved, progress=progress, warnings=notes, files=names)
+
+
+def _sequences(drops: Any) -> bool:
+    """Whether ``drops`` is :class:`Sequences` or bounce-sequence / acoustic CSV paths (by their header)."""
+    if isinstance(drops, Sequences):
+        return True
+    items = _as_list(drops)
+    return bool(items) and all(
+        isinstance(x, str | Path) and Path(x).is_file() and file_kind(x) in ("sequence", "acoustic") for x in items
+    )
 
 
 def _parameters(params: Any) -> ParameterSet:

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import reboundfit
 from reboundfit.campaign.sequence import (
     PHYPHOX_TIME_COLUMNS,
     apex_from_flight_time,
@@ -18,6 +19,7 @@ from reboundfit.campaign.sequence import (
 )
 from reboundfit.catalog import CATALOG
 from reboundfit.diagnostics import InputError
+from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.sequence import fit_sequences
 from reboundfit.params import PAPER
@@ -178,3 +180,37 @@ def test_rebound_fit_refuses_a_bad_sequence_file_in_one_line(tmp_path):
     assert res.exit_code == 2
     assert "row 3" in res.output and "Traceback" not in res.output
     assert not (tmp_path / "rep").exists()
+
+
+def _acoustic_campaign(path, seed: int, sigma_time: float = 7e-4, sigma_b: float = 0.02) -> None:
+    """Impact times of simulated bounces (ball2, ball3, ball5), each impact time read with error σ [s]."""
+    rng = np.random.default_rng(seed)
+    lines = ["indenter,surface,release,drop_height_mm,impact,impact_time_s"]
+    for name in ("ball2", "ball3", "ball5"):
+        hc = indenter_critical_height(CATALOG[name], PAPER)
+        for j, factor in enumerate((2.0, 4.0, 8.0, 15.0, 30.0)):
+            h0 = min(factor * hc, 2.0)
+            apex, h = [], h0
+            while h > hc and len(apex) < 8:
+                h = float(rebound_height(h, hc, PAPER.alpha0, PAPER.n)) * (1 + sigma_b * rng.standard_normal())
+                apex.append(h)
+            times = np.concatenate([[0.5], 0.5 + np.cumsum(flight_time(np.array(apex)))])
+            times += sigma_time * rng.standard_normal(times.size)
+            lines += [f"{name},clean,{j},{h0 * 1e3!r},{k + 1},{float(t)!r}" for k, t in enumerate(times)]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_acoustic_fit_through_the_api(tmp_path):
+    path = tmp_path / "acoustic.csv"
+    _acoustic_campaign(path, seed=21)
+    result = reboundfit.fit(str(path))
+    fit = result.sequence
+    assert fit.method == "errors in variables" and result.sequence_naive is not None
+    for name, true in (("alpha0", PAPER.alpha0), ("n", PAPER.n)):
+        p = fit.parameters[name]
+        assert abs(p.value - true) < 3.5 * p.stderr, (name, p)
+    kw = fit.parameters["kw"]
+    assert abs(math.log(kw.value / PAPER.kw)) < 3.5 * kw.stderr / kw.value
+    st = fit.parameters["sigma_t"]  # σ of a flight time: √2 × that of an impact time
+    assert st.value is None or st.low < math.sqrt(2) * 7e-4 < st.high or "bound" in st.note
+    assert all(b[0] is None for b in fit.brackets.values())  # impact times say nothing of sticking
