@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=200)
     ap.add_argument("--sigma-b", type=float, default=0.02, help="bounce-to-bounce variability [1]")
     ap.add_argument("--sigma-r-mm", type=float, default=1.0, help="reading error of an apex [mm]")
+    ap.add_argument("--every", type=int, default=25, help="print the table so far every this many seeds")
     args = ap.parse_args()
     truth = {"alpha0": PAPER.alpha0, "n": PAPER.n, "kw": PAPER.kw}
     hits = {m: {k: 0 for k in truth} for m in ("eiv", "naive")}
@@ -45,16 +46,22 @@ def main() -> None:
                     continue
                 hits[method][k] += p.low <= true <= p.high
                 z[method][k].append((p.value - true) / p.stderr)
-    n = args.seeds
+        if (seed + 1) % args.every == 0 or seed + 1 == args.seeds:
+            _table(seed + 1, args, hits, z, failed, time.perf_counter() - t0)
+
+
+def _table(n: int, args: argparse.Namespace, hits: dict, z: dict, failed: dict, seconds: float) -> None:
+    """Print the coverage table of the first ``n`` seeds (flushed: a long run shows its progress)."""
     print(f"# {n} seeds, sigma_b = {args.sigma_b}, sigma_r = {args.sigma_r_mm} mm, load {os.getloadavg()[0]:.2f}")
-    print(f"# {time.perf_counter() - t0:.0f} s in all; parameters left null: {failed}")
+    print(f"# {seconds:.0f} s in all; parameters left null: {failed}")
     print("| fit | parameter | coverage of the 95 % interval | mean (estimate − truth)/stderr |")
     print("|---|---|---|---|")
     for method, label in (("eiv", "errors in variables"), ("naive", "naive (h, h') pairs")):
-        for k in truth:
+        for k in hits[method]:
             c = hits[method][k] / n
             se = math.sqrt(c * (1 - c) / n)
             print(f"| {label} | {k} | {c:.3f} ± {se:.3f} | {np.mean(z[method][k]):+.2f} |")
+    print(flush=True)
 
 
 if __name__ == "__main__":
