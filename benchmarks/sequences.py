@@ -34,11 +34,13 @@ def main() -> None:
     hits = {m: {k: 0 for k in truth} for m in ("eiv", "naive")}
     z = {m: {k: [] for k in truth} for m in ("eiv", "naive")}
     failed = {"eiv": 0, "naive": 0}
+    noted = {"eiv": 0, "naive": 0}  # fits with an `underdetermined` note (a σ at its bound): false alarms here
     t0 = time.perf_counter()
     for seed in range(args.seeds):
         seq = synthetic_sequences(sigma_b=args.sigma_b, sigma_r=args.sigma_r_mm * 1e-3, seed=seed)
         for method, naive in (("eiv", False), ("naive", True)):
             fit = fit_sequences(seq, naive=naive)
+            noted[method] += bool(fit.notes)
             for k, true in truth.items():
                 p = fit.parameters[k]
                 if p.value is None:
@@ -48,19 +50,21 @@ def main() -> None:
                 z[method][k].append((p.value - true) / p.stderr)
         if (seed + 1) % args.every == 0 or seed + 1 == args.seeds:
             _table(seed + 1, args, hits, z, failed, time.perf_counter() - t0)
+            print(f"# fits with an underdetermined note: {noted}\n", flush=True)
 
 
 def _table(n: int, args: argparse.Namespace, hits: dict, z: dict, failed: dict, seconds: float) -> None:
     """Print the coverage table of the first ``n`` seeds (flushed: a long run shows its progress)."""
     print(f"# {n} seeds, sigma_b = {args.sigma_b}, sigma_r = {args.sigma_r_mm} mm, load {os.getloadavg()[0]:.2f}")
     print(f"# {seconds:.0f} s in all; parameters left null: {failed}")
-    print("| fit | parameter | coverage of the 95 % interval | mean (estimate − truth)/stderr |")
-    print("|---|---|---|---|")
+    print("| fit | parameter | coverage of the 95 % interval | mean of (estimate − truth)/stderr | its sd |")
+    print("|---|---|---|---|---|")
     for method, label in (("eiv", "errors in variables"), ("naive", "naive (h, h') pairs")):
         for k in hits[method]:
             c = hits[method][k] / n
             se = math.sqrt(c * (1 - c) / n)
-            print(f"| {label} | {k} | {c:.3f} ± {se:.3f} | {np.mean(z[method][k]):+.2f} |")
+            zz = np.asarray(z[method][k])
+            print(f"| {label} | {k} | {c:.3f} ± {se:.3f} | {zz.mean():+.2f} | {zz.std():.2f} |")
     print(flush=True)
 
 

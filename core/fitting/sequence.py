@@ -23,7 +23,9 @@ takes each (h, h′) pair as independent with error in h′ only, ``C = diag(σ_
 the pairs as a drops file, shown beside for comparison.
 
 Intervals are Wald intervals from the observed information (numerical Hessian of −ln L) in
-(α0, n, ln⟨k·w⟩); their coverage is measured by ``benchmarks/sequences.py`` (docs/inputs.md).
+(α0, n, ln⟨k·w⟩), with the Student-t quantile of (Gaussian residuals − free parameters) degrees of
+freedom, since σ_b and σ_r are estimated from the same residuals; their coverage is measured by
+``benchmarks/sequences.py`` (docs/inputs.md).
 """
 
 from __future__ import annotations
@@ -262,7 +264,8 @@ def fit_sequences(
         notes.append(f"{what} is at its lower bound: the data do not separate it from the other noise")
     use = [i for i in free if i not in at_bound]
     cov = _covariance(obj, x, use)
-    z = NormalDist().inv_cdf(0.5 + level / 2)
+    dof = int(d.gauss.sum()) - len(use)
+    z = _t_quantile(0.5 + level / 2, dof) if dof > 0 else NormalDist().inv_cdf(0.5 + level / 2)
     params = _report(x, use, cov, z, fixed, d.acoustic, at_bound, notes, has_clean)
     lhc = _log_hc(d, x[0], x[1], x[2])
     hcs = {nm: (float(math.exp(lhc[i])) if has_clean else None) for i, nm in enumerate(d.names)}
@@ -280,6 +283,13 @@ def fit_sequences(
         level=level,
         notes=notes,
     )
+
+
+def _t_quantile(p: float, dof: int) -> float:
+    """Student-t quantile with ``dof`` degrees of freedom (the σ's are estimated from the same residuals)."""
+    from scipy.special import stdtrit
+
+    return float(stdtrit(dof, p))
 
 
 def _start(d: _Data, naive: bool, fixed: float | None, censor: float) -> np.ndarray:
@@ -347,6 +357,9 @@ def _report(x, use, cov, z, fixed, acoustic, at_bound, notes, has_clean) -> dict
             continue
         se = float(math.sqrt(cov[use.index(i), use.index(i)]))
         v = float(x[i])
+        if log and z * se > 20.0:  # the likelihood is flat over decades: no number to give
+            out[name] = SequenceParameter(name, None, None, None, None, "not determined: the likelihood is flat")
+            continue
         if log:
             out[name] = SequenceParameter(
                 name, math.exp(v), math.exp(v) * se, math.exp(v - z * se), math.exp(v + z * se)
