@@ -23,7 +23,7 @@ from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 from reboundfit.campaign.data import Campaign
 from reboundfit.campaign.read import read_campaign
@@ -42,11 +42,11 @@ from reboundfit.settings import FitSettings, keyword_layer, read_settings
 from reboundfit.validate import young_modulus_diagnostic
 
 if TYPE_CHECKING:
-    from reboundfit.fitting.variants import BulkLossFit, DynamicFit
-
-    pass
     import pandas as pd
     from matplotlib.figure import Figure
+
+    from reboundfit.campaign.sequence import Sequences
+    from reboundfit.fitting.variants import BulkLossFit, DynamicFit
 
 #: Values of ``bulk_loss`` (``--bulk-loss``).
 BULK_LOSS_MODELS: tuple[str, ...] = ("constant", "viscoelastic")
@@ -222,7 +222,7 @@ class FitReport(FitResult):
 
 
 def run_fit(
-    paths: Sequence[str | Path] | Campaign,
+    paths: Sequence[str | Path] | Campaign | Sequences,
     out: str | Path | None = "rebound-report",
     *,
     settings: FitSettings | None = None,
@@ -283,7 +283,13 @@ def run_fit(
     timings: dict[str, float] = {}
     _tell(stage, "reading")
     t = time.perf_counter()
-    campaign, names, notes = _read(paths, files, warnings, s.young_modulus, s.ball_density)
+    seq = _sequence_input(paths, s)
+    inputs: Sequence[str | Path] | Campaign
+    if seq is not None:  # the pairs as drops for the standard analyses; the sequence fit after them
+        inputs, files, warnings = seq.to_campaign(), sorted(set(seq.source.tolist())), [*warnings, *seq.warnings]
+    else:
+        inputs = cast("Sequence[str | Path] | Campaign", paths)  # _sequence_input takes every Sequences
+    campaign, names, notes = _read(inputs, files, warnings, s.young_modulus, s.ball_density)
     timings["read"] = time.perf_counter() - t
     if out is not None:
         check_output_dir(out, force, inputs=names)  # refuse before the fit, after the (cheap) input checks
@@ -333,6 +339,8 @@ def run_fit(
         why = "; ".join([*procedure.notes[:3], *([joint_error] if joint_error else [])])
         raise NothingFitted(f"nothing could be fitted from {', '.join(result.files) or 'the data'}: {why}")
     _opt_in_models(result, s.bulk_loss, s.model)
+    if seq is not None:
+        _sequence_fits(result, seq, s)
     if out is not None:
         result.write(out, force=force, plots=plots, formats=formats, stage=stage)
     return result
@@ -377,6 +385,47 @@ def _read(
         notes += read_notes
     notes += [d for d in (young_modulus_diagnostic(E),) if d is not None]
     return campaign, names, notes
+
+
+def _sequence_input(paths: Any, s: FitSettings) -> Sequences | None:
+    """Bounce sequences, when the inputs are sequence or acoustic files (or :class:`Sequences`); else None."""
+    from reboundfit.campaign.sequence import Sequences, file_kind, read_sequences
+
+    if isinstance(paths, Sequences):
+        return paths
+    if isinstance(paths, Campaign) or not paths:
+        return None
+    items = [paths] if isinstance(paths, str | Path) else list(paths)
+    if any(not isinstance(p, str | Path) or str(p) == "-" for p in items):
+        return None
+    kinds = [file_kind(p) if Path(p).is_file() else None for p in items]
+    if all(k is None for k in kinds):
+        return None
+    if any(k in (None, "phyphox") for k in kinds):
+        bad = next(p for p, k in zip(items, kinds, strict=True) if k in (None, "phyphox"))
+        why = (
+            "a phyphox export names no ball, surface nor release height: read it with "
+            "reboundfit.campaign.sequence.read_phyphox and fit the result"
+            if file_kind(bad) == "phyphox"
+            else "bounce-sequence or acoustic files are fitted on their own, not with drops or critical-height files"
+        )
+        raise ReboundError(f"{bad}: {why}")
+    return read_sequences(items, air_drag=s.air_drag, air_density=s.air_density)
+
+
+def _sequence_fits(result: FitResult, seq: Sequences, s: FitSettings) -> None:
+    """Run the errors-in-variables fit of the sequences and the naive pairs fit beside it; notes as warnings."""
+    from reboundfit.fitting.sequence import fit_sequences
+
+    t = time.perf_counter()
+    E, nu, dt = s.young_modulus, s.poisson, s.timing_error
+    result.sequence = fit_sequences(seq, young_modulus=E, poisson=nu, timing_error=dt)
+    result.sequence_naive = fit_sequences(seq, naive=True, young_modulus=E, poisson=nu, timing_error=dt)
+    result.timings["sequence"] = time.perf_counter() - t
+    for note in result.sequence.notes:
+        result.warnings.append(Diagnostic("underdetermined", f"sequence fit: {note}"))
+    if not result.sequence.converged:
+        result.warnings.append(Diagnostic("fit_failed", "sequence fit: no covariance at the minimum"))
 
 
 def _opt_in_models(result: FitResult, bulk_loss: str, model: str) -> None:
