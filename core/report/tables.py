@@ -310,7 +310,8 @@ def parameters_tex(result: FitResult) -> str:
     from reboundfit.report.format import fmt_g, format_pm
 
     joint = result.joint
-    rows, notes = [], {}
+    rows: list[str] = []
+    notes: dict[str, str] = {}
     why_null = (
         f"the joint fit could not run ({result.joint_error})"
         if joint is None
