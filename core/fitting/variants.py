@@ -64,7 +64,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -459,6 +459,8 @@ _LOWER = np.array([0.02, 0.05, -math.inf])
 _UPPER = np.array([0.999, 2.5, math.inf])
 #: Relative bracket of the dynamics' h_c search: far below the change a finite-difference step makes.
 CRITICAL_TOLERANCE = 1e-6
+#: Ratio of the first trial heights of a warm-started h_c search: one θ, several (finite differences).
+WARM_SPACING = (2.0 ** (1 / 16), 2.0 ** (1 / 256))
 #: Relative finite-difference step of ``least_squares`` in θ = (α0, n, ln⟨k·w⟩).
 DIFF_STEP = 1e-3
 
@@ -534,6 +536,8 @@ class _Model:
         self.g = g
         self.inds = [campaign.indenters[n] for n in problem.names]
         self.starts: list[float] | None = None
+        self.last_hc = np.full(len(self.inds), math.nan)
+        self.warm = False
         self.evaluations = 0
 
     def models(self, theta: np.ndarray, adhesive: bool) -> list[dynamics.DropModel]:
@@ -553,36 +557,60 @@ class _Model:
             for i in self.inds
         ]
 
-    def critical_heights(self, theta: np.ndarray) -> np.ndarray:
-        adhesive = self.models(theta, True)
-        found = dynamics.critical_heights(adhesive, CRITICAL_TOLERANCE, self.starts)
-        hc = np.array([s.critical_height for s in found])
-        self.starts = [float(x) for x in hc]
+    def critical_heights(self, thetas: list[np.ndarray]) -> np.ndarray:
+        """The dynamics' h_c [m], shape (len(thetas), indenters): every search of every θ in lockstep."""
+        models = [m for theta in thetas for m in self.models(theta, True)]
+        starts = None if self.starts is None else self.starts * len(thetas)
+        # a finite-difference batch moves h_c by < 1 %, a step of the optimiser by up to tens of %
+        spacing = WARM_SPACING[len(thetas) > 1] if self.warm else 2.0
+        found = dynamics.critical_heights(models, CRITICAL_TOLERANCE, starts, spacing)
+        self.warm = True
+        hc = np.array([s.critical_height for s in found]).reshape(len(thetas), len(self.inds))
+        self.starts = [float(x) for x in hc[-1]]
+        self.last_hc = hc[-1]
         return hc
 
-    def rebounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Simulated h' of the talc drops and the clean bounces, in one batch."""
+    def rebounds(self, thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Simulated h' [m] of the talc drops and the clean bounces for every θ, in one batch."""
         p = self.prob
-        talc_m, adh_m = self.models(theta, False), self.models(theta, True)
-        models = [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
-        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])]
+        models: list[dynamics.DropModel] = []
+        for theta in thetas:
+            talc_m, adh_m = self.models(theta, False), self.models(theta, True)
+            models += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
+        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
         drops = dynamics.simulate_drops(models, heights) if models else []
-        hp = np.array([d.rebound_height for d in drops], dtype=float)
-        return hp[: len(p.talc_h)], hp[len(p.talc_h) :]
+        hp = np.array([d.rebound_height for d in drops], dtype=float).reshape(len(thetas), -1)
+        return hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
+
+    def residuals_many(self, thetas: list[np.ndarray]) -> list[np.ndarray]:
+        """The residuals at each θ, the drops of all of them simulated together."""
+        self.evaluations += len(thetas)
+        p = self.prob
+        lhcs = np.log(self.critical_heights(thetas))
+        talcs, cleans = self.rebounds(thetas)
+        out = []
+        for lhc, talc, clean in zip(lhcs[:, None, :], talcs, cleans, strict=True):
+            rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]
+            if len(p.bounce_h):
+                rs.append(p.censoring(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], -1.0)[0][0])
+            if len(p.stuck_h):
+                rs.append(p.censoring(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], 1.0)[0][0])
+            if len(p.crit_lnhc):
+                rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
+            out.append(np.concatenate(rs))
+        return out
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        self.evaluations += 1
-        p = self.prob
-        lhc = np.log(self.critical_heights(theta))[None, :]
-        talc, clean = self.rebounds(theta)
-        rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]
-        if len(p.bounce_h):
-            rs.append(p.censoring(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], -1.0)[0][0])
-        if len(p.stuck_h):
-            rs.append(p.censoring(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], 1.0)[0][0])
-        if len(p.crit_lnhc):
-            rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
-        return np.concatenate(rs)
+        """The residuals at one θ."""
+        return self.residuals_many([theta])[0]
+
+    def map(self, fun: Callable[[np.ndarray], np.ndarray], thetas: Iterable[np.ndarray]) -> list[np.ndarray]:
+        """``map(fun, thetas)`` for ``least_squares(workers=...)``: the finite-difference points together.
+
+        ``fun`` is scipy's wrapper of :meth:`residuals`; the points' residuals are computed here in one
+        batch instead, the numbers ``fun`` would return (``x`` copied, 1-d float arrays).
+        """
+        return [np.atleast_1d(np.asarray(r, dtype=float)) for r in self.residuals_many([np.array(t) for t in thetas])]
 
 
 def _residual_rows(prob: Problem, names: list[str], r: np.ndarray) -> list[dict[str, Any]]:
@@ -668,11 +696,12 @@ def fit_dynamics(
         xtol=xtol,
         ftol=1e-8,
         max_nfev=max_evaluations,
+        workers=model.map,
     )
     seconds = time.perf_counter() - t
     theta = sol.x
     r = model.residuals(theta)
-    hc = np.exp(np.log(model.critical_heights(theta)))
+    hc = model.last_hc
     chi2 = float(np.sum(r**2))
     jtj = sol.jac.T @ sol.jac
     try:

@@ -373,8 +373,9 @@ def critical_height(model: DropModel, tolerance: float = 1e-6, start: float | No
 class _Search:
     """One critical-height search: the bracket first (octaves around the start), then the bisection."""
 
-    def __init__(self, model: DropModel, start: float | None) -> None:
+    def __init__(self, model: DropModel, start: float | None, spacing: float = 2.0) -> None:
         self.model = model
+        self.spacing = spacing
         self.estimate = eq17_estimate(model)
         self.start = self.estimate if start is None else start
         self.points = SEARCH_POINTS if model.method == AUTO_METHOD else 1
@@ -392,9 +393,9 @@ class _Search:
     def trials(self) -> np.ndarray:
         if self.bracketed():
             return self.low * (self.high / self.low) ** (np.arange(1, self.points + 1) / (self.points + 1))
-        if abs(self.first) > _BRACKET_OCTAVES:
+        if abs(self.first) * math.log2(self.spacing) > _BRACKET_OCTAVES:
             raise DomainError("h_c", "no drop height within 2^±200 of the start at which the ball sticks and bounces")
-        return self.start * 2.0 ** np.arange(self.first, self.first + self.width, dtype=float)
+        return self.start * self.spacing ** np.arange(self.first, self.first + self.width, dtype=float)
 
     def update(self, trial: np.ndarray, bounces: np.ndarray) -> None:
         self.evals += trial.size
@@ -412,15 +413,22 @@ class _Search:
 
 
 def critical_heights(
-    models: Sequence[DropModel], tolerance: float = 1e-6, starts: Sequence[float] | None = None
+    models: Sequence[DropModel],
+    tolerance: float = 1e-6,
+    starts: Sequence[float] | None = None,
+    spacing: float = 2.0,
 ) -> list[CriticalSearch]:
     """Critical heights of several models, their searches run in lockstep.
 
     Each round simulates the trial heights of every unfinished search together: under ``"auto"``
     :data:`SEARCH_POINTS` heights per search (each round keeps a sixteenth of the bracket), with a
-    solve_ivp method one (a plain bisection).  See :func:`critical_height`.
+    solve_ivp method one (a plain bisection).  See :func:`critical_height`.  The first round tries
+    ``start·spacing^k`` (k = −7 … 7 under ``"auto"``), moving by 14 ratios while it finds no bracket:
+    a ratio closer to 1 for a good start (a warm start) saves a round per factor 16.
     """
-    searches = [_Search(m, None if starts is None else starts[i]) for i, m in enumerate(models)]
+    if not spacing > 1.0:
+        raise DomainError("spacing", f"must be > 1, got {spacing!r}")
+    searches = [_Search(m, None if starts is None else starts[i], spacing) for i, m in enumerate(models)]
     while True:
         live = [s for s in searches if not s.done(tolerance)]
         if not live:
