@@ -78,7 +78,7 @@ from reboundfit.equations import viscoelastic
 from reboundfit.equations.contact import elastic_constant as elastic_constant_of
 from reboundfit.equations.peers import reduced_modulus as reduced_modulus_of
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
-from reboundfit.simulation import dynamics
+from reboundfit.simulation import dynamics, kernel
 from reboundfit.units import STANDARD_GRAVITY
 
 #: Bounds of σ_rel in its ML search [1].
@@ -578,8 +578,8 @@ class _Model:
             talc_m, adh_m = self.models(theta, False), self.models(theta, True)
             models += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
         heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
-        drops = dynamics.simulate_drops(models, heights) if models else []
-        hp = np.array([d.rebound_height for d in drops], dtype=float).reshape(len(thetas), -1)
+        hp = kernel.outcomes(models, heights)[0] if models else np.zeros(0)
+        hp = hp.reshape(len(thetas), -1)
         return hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
 
     def residuals_many(self, thetas: list[np.ndarray]) -> list[np.ndarray]:

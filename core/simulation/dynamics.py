@@ -63,6 +63,7 @@ import numpy as np
 from reboundfit.diagnostics import DomainError
 from reboundfit.equations.heights import log_critical_height
 from reboundfit.simulation import effects as fx
+from reboundfit.simulation import kernel
 from reboundfit.simulation.contact import ContactResult, TimeSeries, crossing_event, simulate_contact, simulate_contacts
 from reboundfit.units import HERTZ_CONSTANT_EXACT
 
@@ -412,6 +413,13 @@ class _Search:
         return CriticalSearch(math.sqrt(self.low * self.high), self.low, self.high, self.evals, self.estimate)
 
 
+def _bounces(models: Sequence[DropModel], heights: list[float]) -> np.ndarray:
+    """Whether each drop bounces: :func:`reboundfit.simulation.kernel.outcomes` when it can, else the drops."""
+    if all(kernel.qualifies(m) for m in models):
+        return kernel.outcomes(models, heights)[1]
+    return np.array([not d.stuck for d in simulate_drops(models, heights)])
+
+
 def critical_heights(
     models: Sequence[DropModel],
     tolerance: float = 1e-6,
@@ -435,8 +443,8 @@ def critical_heights(
             return [s.result() for s in searches]
         trials = [s.trials() for s in live]
         flat_models = [s.model for s, t in zip(live, trials, strict=True) for _ in t]
-        drops = simulate_drops(flat_models, [float(h) for t in trials for h in t])
+        bounces = _bounces(flat_models, [float(h) for t in trials for h in t])
         k = 0
         for s, t in zip(live, trials, strict=True):
-            s.update(t, np.array([not d.stuck for d in drops[k : k + t.size]]))
+            s.update(t, bounces[k : k + t.size])
             k += t.size
