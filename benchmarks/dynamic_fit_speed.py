@@ -1,75 +1,95 @@
-"""Time ``rebound fit --model dynamics`` on a small campaign simulated with the dynamics (prints a line).
+"""Time ``rebound fit --model dynamics --no-plots`` against ``rebound fit --no-plots`` on the sample (prints a table).
 
-3 indenters (balls 2, 4, 6) x 8 clean drops at 0.7-7 h_c (the lowest stick) + 10 talc drops (balls 2, 4),
-rebounds from the dynamics (rtol 1e-8) with the default error model's noise; the fit starts from the
-closed-form joint fit and integrates at rtol 1e-6.
+Whole processes on the bundled sample (252 drops, 10 indenters, 10 measured h_c), alternating in one run
+(closed form, dynamics on the numpy path, dynamics compiled when numba is installed, closed form, ...) so
+that every case sees the same machine load.  Per round the ratio dynamics / closed form is taken of the
+wall times and of the CPU times (user + sys of the child, less sensitive to the load); the table gives
+their median and range over the rounds, with the load average before and after.  It also checks that
+both paths print the same dynamics numbers (report.json at the report's precision).
 
-    python benchmarks/dynamic_fit_speed.py
+    python benchmarks/dynamic_fit_speed.py [--rounds 3]
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-import numpy as np
-
-from reboundfit import catalog
-from reboundfit.campaign.data import Campaign, CriticalHeights, Drops, ErrorModel
-from reboundfit.params import PAPER
-from reboundfit.run.fit import run_fit
-from reboundfit.simulation import dynamics
-
-NAMES = ("ball2", "ball4", "ball6")
-FACTORS = (0.7, 0.9, 1.1, 1.3, 1.8, 2.5, 4.0, 7.0)
-TALC = (0.05, 0.1, 0.2, 0.4, 0.8)
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "sample_data" / "synthetic_paper_campaign"
 
 
-def campaign(seed: int = 0) -> Campaign:
-    rng = np.random.default_rng(seed)
-    inds = {n: catalog.CATALOG[n] for n in NAMES}
-    p = PAPER
+def _run(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """(wall [s], CPU of the child [s]) of one whole process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
-    def model(ind, adhesive):
-        adh = (p.w, p.k, p.n) if adhesive else None
-        return dynamics.DropModel(ind.mass, ind.radius, p.elastic_constant, p.alpha0, adh, rtol=1e-8)
 
-    hcs = [s.critical_height for s in dynamics.critical_heights([model(inds[n], True) for n in NAMES], 1e-8)]
-    rows = [(n, "clean", f * hc) for n, hc in zip(NAMES, hcs, strict=True) for f in FACTORS]
-    rows += [(n, "talc", h) for n in NAMES[:2] for h in TALC]
-    drops = dynamics.simulate_drops([model(inds[n], s == "clean") for n, s, _ in rows], [h for *_, h in rows])
-    hp = np.array([d.rebound_height for d in drops])
-    hp = np.where(hp > 0, np.maximum(hp + ErrorModel().rebound_sigma(hp) * rng.standard_normal(hp.size), 1e-6), 0.0)
-    nd = len(rows)
-    d = Drops(
-        np.array([r[0] for r in rows], dtype=object),
-        np.array([r[1] for r in rows], dtype=object),
-        np.array([r[2] for r in rows]),
-        hp,
-        np.arange(1, nd + 1),
-        np.full(nd, "synthetic", dtype=object),
-    )
-    crit = CriticalHeights(np.array([], dtype=object), np.zeros(0), np.zeros(0, dtype=int), np.zeros(0, dtype=object))
-    return Campaign(d, crit, inds)
+def _printed(report: Path) -> dict[str, str]:
+    """The dynamics fit's numbers at the report's precision (4 significant digits, stderr 2)."""
+    d = json.loads(report.read_text(encoding="utf-8"))["dynamics_fit"]
+    out = {k: f"{p['value']:.4g} ± {p['stderr']:.2g}" for k, p in d["parameters"].items()}
+    out.update({f"h_c {k}": f"{v * 1e3:.4g}" for k, v in d["critical_height_m"].items()})
+    out["aic"] = f"{d['aic']:.4g}"
+    return out
 
 
 def main() -> None:
-    camp = campaign()
-    t = time.perf_counter()
-    r = run_fit(camp, out=None, plots=False, model="dynamics")
-    total = time.perf_counter() - t
-    dyn = r.dynamics
-    assert dyn is not None
-    print(
-        f"{len(camp.drops)} drops: joint fit {r.timings['joint']:.2f} s, dynamics fit {r.timings['dynamics']:.1f} s "
-        f"({dyn.evaluations} evaluations, {r.timings['dynamics'] / dyn.evaluations:.2f} s each), total {total:.1f} s; "
-        f"load average {os.getloadavg()[0]:.2f}"
-    )
-    for n in ("alpha0", "n", "kw"):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rounds", type=int, default=3)
+    a = ap.parse_args()
+    rebound = shutil.which("rebound") or str(Path(sys.executable).with_name("rebound"))
+    files = [str(SAMPLE / "drops.csv"), str(SAMPLE / "critical_heights.csv")]
+    # numba is probed in a child: this folder's coverage.py would shadow the module numba imports
+    probe = subprocess.run([sys.executable, "-c", "import numba"], cwd=ROOT, capture_output=True)
+    paths = ["numpy", "auto"] if probe.returncode == 0 else ["numpy"]
+    cases = {"closed form": ([], "numpy")}
+    cases.update({f"dynamics ({'numba' if p == 'auto' else p})": (["--model", "dynamics"], p) for p in paths})
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in cases}
+    printed: dict[str, dict[str, str]] = {}
+    load0 = os.getloadavg()
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(a.rounds + 1):  # round 0 warms the caches (bytecode, numba's JIT cache) and is dropped
+            for name, (extra, path) in cases.items():
+                out = Path(tmp) / f"{r}-{len(times[name])}-{name.split()[0]}-{path}"
+                env = dict(os.environ, REBOUNDFIT_KERNEL=path)
+                t = _run([rebound, "fit", *files, "--no-plots", "-q", "-o", str(out), *extra], env)
+                if r:
+                    times[name].append(t)
+                if extra:
+                    printed[name] = _printed(out / "report.json")
+    load1 = os.getloadavg()
+    print(f"rebound fit on the sample, --no-plots, whole processes, {a.rounds} alternating rounds")
+    loads = " ".join(f"{x:.2f}" for x in load0), " ".join(f"{x:.2f}" for x in load1)
+    print(f"load average before {loads[0]}, after {loads[1]}")
+    print(f"{'process':<20} {'wall median [s]':>15} {'cpu median [s]':>14} {'wall ratio':>18} {'cpu ratio':>18}")
+    base = times["closed form"]
+    for name, ts in times.items():
+        wr = [w / b[0] for (w, _), b in zip(ts, base, strict=True)]
+        cr = [c / b[1] for (_, c), b in zip(ts, base, strict=True)]
         print(
-            f"  {n}: closed form {r.joint.parameters[n].value:.4g}, dynamics {dyn.values[n]:.4g} ± {dyn.stderr[n]:.2g}"
+            f"{name:<20} {statistics.median(w for w, _ in ts):15.2f} {statistics.median(c for _, c in ts):14.2f} "
+            f"{statistics.median(wr):6.2f} ({min(wr):.2f}-{max(wr):.2f}) {statistics.median(cr):6.2f} "
+            f"({min(cr):.2f}-{max(cr):.2f})"
         )
-    print(f"  AIC closed form {dyn.closed_form_aic:.4g}, dynamics {dyn.aic:.4g}")
+    values = list(printed.values())
+    same = all(v == values[0] for v in values)
+    print("dynamics numbers at the printed precision: " + ("the same on every path" if same else "DIFFER"))
+    for k, v in values[0].items():
+        print(f"  {k}: {v}" + ("" if same else "  vs " + " / ".join(x[k] for x in values[1:])))
 
 
 if __name__ == "__main__":

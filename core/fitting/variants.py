@@ -481,6 +481,9 @@ class DynamicFit:
         ``{"block", "indenter", "drop_height_m", "residual"}`` per residual (clean and talc heights).
     evaluations, seconds
         Residual evaluations and wall time of the fit.
+    kernel
+        The integrator of the receding contacts: ``"numba"`` (compiled) or ``"numpy"``
+        (:func:`reboundfit.simulation.kernel.backend`).
     """
 
     values: dict[str, float]
@@ -500,6 +503,7 @@ class DynamicFit:
     seconds: float = 0.0
     rtol: float = 1e-6
     status: str = ""
+    kernel: str = "numpy"
 
     def to_dict(self) -> dict[str, Any]:
         """The ``"dynamics_fit"`` object of report.json (SI)."""
@@ -521,6 +525,7 @@ class DynamicFit:
             "evaluations": self.evaluations,
             "seconds": self.seconds,
             "rtol": self.rtol,
+            "kernel": self.kernel,
             "status": self.status,
         }
 
@@ -737,6 +742,7 @@ def fit_dynamics(
         seconds=seconds,
         rtol=rtol,
         status=str(sol.message),
+        kernel=kernel.backend(),
     )
 
 

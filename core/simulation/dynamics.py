@@ -242,7 +242,8 @@ def simulate_drops(models: Sequence[DropModel], drop_heights: Sequence[float]) -
             contacts[i] = simulate_contact(scaled[i], m.rtol, m.method)
     if together:
         for rtol, idx in together.items():
-            for i, c in zip(idx, simulate_contacts([scaled[i] for i in idx], rtol), strict=True):
+            contacts_of = simulate_contacts([scaled[i] for i in idx], rtol, kernel.receding_solver())
+            for i, c in zip(idx, contacts_of, strict=True):
                 contacts[i] = c
     return [
         _after_contact(m, h, v, c)  # type: ignore[arg-type]

@@ -149,18 +149,29 @@ def _adhesive(c, idx, v, length, k_unload, ratio, rtol) -> tuple[np.ndarray, np.
 
 def _receding(y0: np.ndarray, params: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Exit ``y`` and end event (0 separation, 1 stuck) of the receding contacts: compiled or numpy."""
-    run = compiled()
-    if run is None:
-        sol = ct.integrate(ct._receding_field, y0, params, ct._RECEDING_END, tol, tol)
-        return sol.y[1], sol.event
+    sol = (receding_solver() or ct.integrate)(ct._receding_field, y0, params, ct._RECEDING_END, tol, tol)
+    return sol.y[1], sol.event
+
+
+def _compiled_integrate(rhs, y0, params, events, rtol, atol, first_step=1e-2) -> ct.BatchSolution:
+    """:func:`reboundfit.simulation.contact.integrate` of the receding contact, compiled, drop by drop."""
+    if rhs is not ct._receding_field or tuple(events) != ct._RECEDING_END or first_step != 1e-2:
+        return ct.integrate(rhs, y0, params, events, rtol, atol, first_step)
+    y0 = np.ascontiguousarray(y0, dtype=float)
     out = np.empty_like(y0)
-    events = np.empty(y0.shape[1], dtype=np.int64)
-    run(y0, params, tol, tol, out, events)
-    if (events == -2).any():
+    ends = np.empty(y0.shape[1], dtype=np.int64)
+    nfev = np.empty(y0.shape[1], dtype=np.int64)
+    compiled()(y0, np.ascontiguousarray(params, dtype=float), rtol, atol, out, ends, nfev)
+    if (ends == -2).any():
         raise DomainError("dynamics", "the step size underflowed before the contact ended")
-    if (events < 0).any():
+    if (ends < 0).any():
         raise DomainError("dynamics", "the contact did not end within 100000 steps")
-    return out[1], events
+    return ct.BatchSolution(out, ends, nfev)
+
+
+def receding_solver() -> Any:
+    """The compiled receding-contact integrator (the signature of ``contact.integrate``), or ``None``."""
+    return None if compiled() is None else _compiled_integrate
 
 
 #: The compiled :func:`_receding_all`, ``False`` until the first call looks (``None``: numpy path).
@@ -182,11 +193,12 @@ def compiled() -> Any:
         if os.environ.get(KERNEL_ENV, "auto").strip().lower() != "numpy":
             try:
                 import numba
-            except ImportError:
+            except Exception:  # absent, or broken: the numpy path (report.json names the path taken)
                 return None
             g = globals()
             for name in ("_rhs", "_dp_step", "_sign", "_locate", "_receding_one", "_receding_all"):
-                g[name] = numba.njit(cache=True)(g[name])
+                if not hasattr(g[name], "py_func"):  # compiled once per process
+                    g[name] = numba.njit(cache=True)(g[name])
             _KERNEL = g["_receding_all"]
     return _KERNEL
 
@@ -278,17 +290,19 @@ def _sign(x):
 
 
 def _locate(y, f0, h, p, index, tol, k, y_t, err, tmp):
-    """The state where ``y[index]`` reaches 0 inside the step ``h`` (Illinois), into ``y_t``."""
+    """The state where ``y[index]`` reaches 0 inside the step ``h`` (Illinois), into ``y_t``; its evaluations."""
     lo, hi = 0.0, h
     g_lo = y[index]
     _dp_step(y, f0, hi, p, k, y_t, err, tmp)
     g_hi = y_t[index]
     side = 0
+    nfev = 6
     for _ in range(30):
         trial = lo - g_lo * (hi - lo) / (g_hi - g_lo)
         if not (math.isfinite(trial) and lo < trial < hi):
             trial = 0.5 * (lo + hi)
         _dp_step(y, f0, trial, p, k, y_t, err, tmp)
+        nfev += 6
         g = y_t[index]
         if abs(g) <= tol:
             break
@@ -304,17 +318,21 @@ def _locate(y, f0, h, p, index, tol, k, y_t, err, tmp):
         side = 1 if same else -1
         g_lo, g_hi = g_lo_new, g_hi_new
     y_t[index] = 0.0
+    return nfev
 
 
 def _receding_one(y0, p, rtol, atol, out):
-    """Integrate one receding contact to its first event (α = 0: 0, stuck: 1); −1 steps, −2 underflow."""
+    """Integrate one receding contact to its first event (α = 0: 0, stuck: 1; −1 steps, −2 underflow)
+    into ``out``; returns the event and the right-hand-side evaluations."""
     m = y0.size
     y, f, y_new = y0.copy(), np.empty(m), np.empty(m)
     k, err, tmp = np.empty((7, m)), np.empty(m), np.empty(m)
     _rhs(y, p, f)
     h = 1e-2
+    fev = 1
     for _ in range(100_000):
         _dp_step(y, f, h, p, k, y_new, err, tmp)
+        fev += 6
         acc = 0.0
         for j in range(m):
             scale = atol + rtol * max(abs(y[j]), abs(y_new[j]))
@@ -331,8 +349,8 @@ def _receding_one(y0, p, rtol, atol, out):
         if a < 0.0 and b >= 0.0 and a / (a - b) < frac:
             which = 1
         if ok and which >= 0:
-            _locate(y, f, h, p, 2 if which == 0 else 1, 1e-3 * rtol, k, out, err, tmp)
-            return which
+            extra = _locate(y, f, h, p, 2 if which == 0 else 1, 1e-3 * rtol, k, out, err, tmp)
+            return which, fev + extra
         if ok:
             y[:] = y_new
             f[:] = k[6]
@@ -340,11 +358,11 @@ def _receding_one(y0, p, rtol, atol, out):
         else:
             h = h * min(factor, 1.0)
         if h < 1e-14:
-            return -2
-    return -1
+            return -2, fev
+    return -1, fev
 
 
-def _receding_all(y0, params, rtol, atol, out, events):
+def _receding_all(y0, params, rtol, atol, out, events, nfev):
     """:func:`_receding_one` for every column of ``y0`` (states, drops) and ``params``."""
     for i in range(y0.shape[1]):
-        events[i] = _receding_one(y0[:, i].copy(), params[:, i].copy(), rtol, atol, out[:, i])
+        events[i], nfev[i] = _receding_one(y0[:, i].copy(), params[:, i].copy(), rtol, atol, out[:, i])
