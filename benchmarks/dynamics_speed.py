@@ -1,10 +1,11 @@
-"""Dynamics speed: a 300-drop adhesive scene of ball 3 at rtol 1e-6, whole processes (prints a table).
+"""Dynamics speed: an adhesive scene of ball 3 (300 drops, --drops 3000 for the target), whole processes.
 
 Compares, in one run and alternating so that both see the same machine load:
 
 ``rebound simulate``
     the whole CLI process on the scene (``method = "auto"``: exact phases, all drops integrated
-    together);
+    together), once as installed (the receding contacts compiled when numba is installed, the
+    ``fast`` extra) and once on the numpy path (``REBOUNDFIT_KERNEL=numpy``, the default install's);
 ``solve_ivp loop``
     a whole Python process that imports scipy and loops over the same 300 drops with one
     ``solve_ivp`` call per integrated phase (DOP853, the library's solve_ivp formulation of the same
@@ -30,6 +31,8 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+
+KERNEL_ENV = "REBOUNDFIT_KERNEL"  # reboundfit.simulation.kernel.KERNEL_ENV (not imported: numpy only here)
 
 SCENE = """[rubber]
 young_modulus = 0.89e6
@@ -67,8 +70,11 @@ out = [dynamics.simulate_drop(model, float(h)).rebound_height for h in np.geomsp
 
 
 def _time(cmd: list[str]) -> float:
+    env = dict(os.environ)
+    if cmd and cmd[0] == "numpy-path":  # the default install's path: no numba
+        env[KERNEL_ENV], cmd = "numpy", cmd[1:]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
     return time.perf_counter() - t0
 
 
@@ -130,6 +136,7 @@ def main() -> None:
             "python -c pass": [sys.executable, "-c", "pass"],
             "python -c 'import numpy'": [sys.executable, "-c", "import numpy"],
             "rebound simulate (auto)": [rebound, "simulate", str(scene), "--no-progress"],
+            "rebound simulate (numpy)": ["numpy-path", rebound, "simulate", str(scene), "--no-progress"],
             "solve_ivp loop (DOP853)": [sys.executable, "-c", LOOP.format(drops=a.drops)],
         }
         load0 = os.getloadavg()
@@ -145,10 +152,11 @@ def main() -> None:
     print(
         "load average before " + " ".join(f"{x:.2f}" for x in load0) + ", after " + " ".join(f"{x:.2f}" for x in load1)
     )
-    print(f"{'process':<28} {'median [s]':>10} {'min [s]':>8} {'loop / this':>12}")
+    print(f"{'process':<28} {'median [s]':>10} {'min [s]':>8} {'loop / this':>12} {'per round':>22}")
     base = med["solve_ivp loop (DOP853)"]
     for k, v in med.items():
-        print(f"{k:<28} {v:10.3f} {min(times[k]):8.3f} {base / v:12.2f}")
+        per = [b / t for b, t in zip(times["solve_ivp loop (DOP853)"], times[k], strict=True)]
+        print(f"{k:<28} {v:10.3f} {min(times[k]):8.3f} {base / v:12.2f} {min(per):10.2f} - {max(per):.2f}")
     floor = med["python -c 'import numpy'"]
     print(
         f"minus the numpy floor: rebound simulate {med['rebound simulate (auto)'] - floor:.3f} s, "

@@ -460,7 +460,7 @@ _UPPER = np.array([0.999, 2.5, math.inf])
 #: Relative bracket of the dynamics' h_c search: far below the change a finite-difference step makes.
 CRITICAL_TOLERANCE = 1e-6
 #: Ratio of the first trial heights of a warm-started h_c search: one θ, several (finite differences).
-WARM_SPACING = (2.0 ** (1 / 16), 2.0 ** (1 / 256))
+WARM_SPACING = (2.0 ** (1 / 256), 2.0 ** (1 / 4096))
 #: Relative finite-difference step of ``least_squares`` in θ = (α0, n, ln⟨k·w⟩).
 DIFF_STEP = 1e-3
 
@@ -543,6 +543,7 @@ class _Model:
         self.starts: list[float] | None = None
         self.last_hc = np.full(len(self.inds), math.nan)
         self.warm = False
+        self.last17 = np.zeros(len(self.inds))  # ln h_c of Eq 17 where ``starts`` were found
         self.evaluations = 0
 
     def models(self, theta: np.ndarray, adhesive: bool) -> list[dynamics.DropModel]:
@@ -563,32 +564,37 @@ class _Model:
         ]
 
     def critical_heights(self, thetas: list[np.ndarray]) -> np.ndarray:
-        """The dynamics' h_c [m], shape (len(thetas), indenters): every search of every θ in lockstep."""
+        """Find the dynamics' h_c [m], shape (len(thetas), indenters): every search of every θ in lockstep."""
         models = [m for theta in thetas for m in self.models(theta, True)]
-        starts = None if self.starts is None else self.starts * len(thetas)
-        # a finite-difference batch moves h_c by < 1 %, a step of the optimiser by up to tens of %
+        # warm start: the last h_c of the dynamics moved as Eq 17's h_c moves from there to each θ
+        lhc17, _ = self.prob.log_critical_heights(np.array(thetas))
+        starts = None
+        if self.starts is not None:
+            starts = (np.array(self.starts)[None, :] * np.exp(lhc17 - self.last17[None, :])).ravel().tolist()
+        # predicted so, h_c is within 1e-3 for a finite-difference point, a few % after a step of the optimiser
         spacing = WARM_SPACING[len(thetas) > 1] if self.warm else 2.0
-        found = dynamics.critical_heights(models, CRITICAL_TOLERANCE, starts, spacing)
+        found = dynamics.critical_heights(models, CRITICAL_TOLERANCE, starts, spacing, compiled=True)
         self.warm = True
+        self.last17 = lhc17[-1]
         hc = np.array([s.critical_height for s in found]).reshape(len(thetas), len(self.inds))
         self.starts = [float(x) for x in hc[-1]]
         self.last_hc = hc[-1]
         return hc
 
     def rebounds(self, thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Simulated h' [m] of the talc drops and the clean bounces for every θ, in one batch."""
+        """Simulate h' [m] of the talc drops and the clean bounces for every θ, in one batch."""
         p = self.prob
         models: list[dynamics.DropModel] = []
         for theta in thetas:
             talc_m, adh_m = self.models(theta, False), self.models(theta, True)
             models += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
         heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
-        hp = kernel.outcomes(models, heights)[0] if models else np.zeros(0)
+        hp = kernel.outcomes(models, heights, compiled=True)[0] if models else np.zeros(0)
         hp = hp.reshape(len(thetas), -1)
         return hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
 
     def residuals_many(self, thetas: list[np.ndarray]) -> list[np.ndarray]:
-        """The residuals at each θ, the drops of all of them simulated together."""
+        """Compute the residuals at each θ, the drops of all of them simulated together."""
         self.evaluations += len(thetas)
         p = self.prob
         lhcs = np.log(self.critical_heights(thetas))
@@ -606,11 +612,11 @@ class _Model:
         return out
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        """The residuals at one θ."""
+        """Compute the residuals at one θ."""
         return self.residuals_many([theta])[0]
 
     def map(self, fun: Callable[[np.ndarray], np.ndarray], thetas: Iterable[np.ndarray]) -> list[np.ndarray]:
-        """``map(fun, thetas)`` for ``least_squares(workers=...)``: the finite-difference points together.
+        """Map ``fun`` over ``thetas`` for ``least_squares(workers=...)``: the finite-difference points together.
 
         ``fun`` is scipy's wrapper of :meth:`residuals`; the points' residuals are computed here in one
         batch instead, the numbers ``fun`` would return (``x`` copied, 1-d float arrays).
@@ -689,6 +695,7 @@ def fit_dynamics(
     model = _Model(campaign, prob, K, k, rtol, g)
     # the dynamics' h_c sits below Eq 17's by ~0.64: start each search there
     model.starts = [0.64 * math.exp(x) for x in closed_lhc[0]]
+    model.last17 = np.asarray(closed_lhc[0], dtype=float)
     x0 = np.clip(theta0, _LOWER + 1e-9, _UPPER - 1e-9)
     t = time.perf_counter()
     sol = least_squares(

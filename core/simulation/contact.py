@@ -943,7 +943,7 @@ def _hertz_unloading(scs, turns, idx, rtol, nfev) -> dict[int, ContactEnd]:
     return ends
 
 
-def _receding(scs, turns, idx, rtol, nfev, solver=None) -> dict[int, ContactEnd]:
+def _receding(scs, turns, idx, rtol, nfev) -> dict[int, ContactEnd]:
     """Adhesive unloading: the exact pinned phase, then every receding contact integrated together."""
     ends: dict[int, ContactEnd] = {}
     starts = []
@@ -956,7 +956,7 @@ def _receding(scs, turns, idx, rtol, nfev, solver=None) -> dict[int, ContactEnd]
     if starts:
         live = [i for i, _ in starts]
         y0 = np.array([s for _, s in starts], dtype=float).T
-        sol = (solver or integrate)(
+        sol = integrate(
             _receding_field,
             y0,
             _receding_params([scs[i] for i in live]),
@@ -972,9 +972,7 @@ def _receding(scs, turns, idx, rtol, nfev, solver=None) -> dict[int, ContactEnd]
     return ends
 
 
-def simulate_contacts(
-    scs: Sequence[fx.ScaledContact], rtol: float, receding: Callable[..., BatchSolution] | None = None
-) -> list[ContactResult]:
+def simulate_contacts(scs: Sequence[fx.ScaledContact], rtol: float) -> list[ContactResult]:
     """Every contact of ``scs`` from the impact to separation or sticking, integrated together.
 
     Parameters
@@ -984,29 +982,25 @@ def simulate_contacts(
         effects.
     rtol
         Relative tolerance (absolute tolerance = rtol on the O(1) scaled states).
-    receding
-        The integrator of the (non-viscous) receding contacts, with the signature of :func:`integrate`
-        (default :func:`integrate`; :func:`reboundfit.simulation.kernel.receding_solver` gives the
-        compiled one).
     """
     visc = [i for i, sc in enumerate(scs) if sc.damping > 0.0]
     if not visc:
-        return _elastic_contacts(scs, rtol, receding)
+        return _elastic_contacts(scs, rtol)
     out: list[ContactResult | None] = [None] * len(scs)
     rest = [i for i, sc in enumerate(scs) if sc.damping == 0.0]
     for i, c in zip(visc, _viscous_contacts([scs[i] for i in visc], rtol), strict=True):
         out[i] = c
     if rest:
-        for i, c in zip(rest, _elastic_contacts([scs[i] for i in rest], rtol, receding), strict=True):
+        for i, c in zip(rest, _elastic_contacts([scs[i] for i in rest], rtol), strict=True):
             out[i] = c
     return out  # type: ignore[return-value]
 
 
-def _elastic_contacts(scs: Sequence[fx.ScaledContact], rtol: float, receding=None) -> list[ContactResult]:
+def _elastic_contacts(scs: Sequence[fx.ScaledContact], rtol: float) -> list[ContactResult]:
     """The contacts without ``viscoelastic_loss`` (exact phases where they have a closed form)."""
     turns, nfev = _loading(scs, rtol)
     plain = [i for i, sc in enumerate(scs) if sc.adhesion is None]
     sticky = [i for i, sc in enumerate(scs) if sc.adhesion is not None]
     ends = _hertz_unloading(scs, turns, plain, rtol, nfev)
-    ends.update(_receding(scs, turns, sticky, rtol, nfev, receding))
+    ends.update(_receding(scs, turns, sticky, rtol, nfev))
     return [finish_contact(sc, turns[i], ends[i], int(nfev[i])) for i, sc in enumerate(scs)]

@@ -242,8 +242,7 @@ def simulate_drops(models: Sequence[DropModel], drop_heights: Sequence[float]) -
             contacts[i] = simulate_contact(scaled[i], m.rtol, m.method)
     if together:
         for rtol, idx in together.items():
-            contacts_of = simulate_contacts([scaled[i] for i in idx], rtol, kernel.receding_solver())
-            for i, c in zip(idx, contacts_of, strict=True):
+            for i, c in zip(idx, simulate_contacts([scaled[i] for i in idx], rtol), strict=True):
                 contacts[i] = c
     return [
         _after_contact(m, h, v, c)  # type: ignore[arg-type]
@@ -414,10 +413,10 @@ class _Search:
         return CriticalSearch(math.sqrt(self.low * self.high), self.low, self.high, self.evals, self.estimate)
 
 
-def _bounces(models: Sequence[DropModel], heights: list[float]) -> np.ndarray:
-    """Whether each drop bounces: :func:`reboundfit.simulation.kernel.outcomes` when it can, else the drops."""
+def _bounces(models: Sequence[DropModel], heights: list[float], compiled: bool) -> np.ndarray:
+    """Tell whether each drop bounces: :func:`reboundfit.simulation.kernel.outcomes` when it can."""
     if all(kernel.qualifies(m) for m in models):
-        return kernel.outcomes(models, heights)[1]
+        return kernel.outcomes(models, heights, compiled)[1]
     return np.array([not d.stuck for d in simulate_drops(models, heights)])
 
 
@@ -426,6 +425,7 @@ def critical_heights(
     tolerance: float = 1e-6,
     starts: Sequence[float] | None = None,
     spacing: float = 2.0,
+    compiled: bool = False,
 ) -> list[CriticalSearch]:
     """Critical heights of several models, their searches run in lockstep.
 
@@ -433,7 +433,10 @@ def critical_heights(
     :data:`SEARCH_POINTS` heights per search (each round keeps a sixteenth of the bracket), with a
     solve_ivp method one (a plain bisection).  See :func:`critical_height`.  The first round tries
     ``start·spacing^k`` (k = −7 … 7 under ``"auto"``), moving by 14 ratios while it finds no bracket:
-    a ratio closer to 1 for a good start (a warm start) saves a round per factor 16.
+    a ratio closer to 1 for a good start (a warm start) saves a round per factor 16.  With ``compiled``
+    the receding contacts take numba's kernel when it is installed
+    (:func:`reboundfit.simulation.kernel.outcomes`): worth its import and cache load (about 0.9 s of
+    CPU) only over tens of thousands of drops, as in the dynamics fit.
     """
     if not spacing > 1.0:
         raise DomainError("spacing", f"must be > 1, got {spacing!r}")
@@ -444,7 +447,7 @@ def critical_heights(
             return [s.result() for s in searches]
         trials = [s.trials() for s in live]
         flat_models = [s.model for s, t in zip(live, trials, strict=True) for _ in t]
-        bounces = _bounces(flat_models, [float(h) for t in trials for h in t])
+        bounces = _bounces(flat_models, [float(h) for t in trials for h in t], compiled)
         k = 0
         for s, t in zip(live, trials, strict=True):
             s.update(t, bounces[k : k + t.size])

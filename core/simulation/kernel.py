@@ -28,7 +28,7 @@ from reboundfit.simulation import contact as ct
 
 
 def qualifies(model: Any) -> bool:
-    """Whether :func:`outcomes` can simulate ``model`` (a ``DropModel``): the simple kind above."""
+    """Tell whether :func:`outcomes` can simulate ``model`` (a ``DropModel``): the simple kind above."""
     return (
         model.method == "auto"
         and not model.gravity_in_contact
@@ -38,7 +38,7 @@ def qualifies(model: Any) -> bool:
 
 
 def _columns(models: Sequence[Any]) -> dict[str, np.ndarray]:
-    """Per-drop arrays of the models' constants (each distinct model validated once)."""
+    """Collect per-drop arrays of the models' constants (each distinct model validated once)."""
     seen: dict[int, Any] = {}
     for m in models:
         if id(m) not in seen:
@@ -59,8 +59,10 @@ def _columns(models: Sequence[Any]) -> dict[str, np.ndarray]:
     }
 
 
-def outcomes(models: Sequence[Any], drop_heights: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    """Rebound heights [m] and whether each drop separated, for drops of the kind :func:`qualifies` names.
+def outcomes(
+    models: Sequence[Any], drop_heights: Sequence[float], compiled: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate rebound heights [m] and separation of drops of the kind :func:`qualifies` names.
 
     Parameters
     ----------
@@ -69,6 +71,8 @@ def outcomes(models: Sequence[Any], drop_heights: Sequence[float]) -> tuple[np.n
         drops of one ``rtol`` are integrated together, as in ``simulate_drops``.
     drop_heights
         h [m] of each drop (from rest; the impact speed is ``√(2gh)``, the flights are exact).
+    compiled
+        Integrate the receding contacts with numba's kernel when it is installed (:func:`backend`).
 
     Returns
     -------
@@ -80,12 +84,12 @@ def outcomes(models: Sequence[Any], drop_heights: Sequence[float]) -> tuple[np.n
     out_h, out_sep = np.zeros(len(models)), np.zeros(len(models), dtype=bool)
     for rtol in dict.fromkeys(rtols.tolist()):
         idx = np.flatnonzero(rtols == rtol)
-        out_h[idx], out_sep[idx] = _outcomes([models[i] for i in idx], heights[idx], rtol)
+        out_h[idx], out_sep[idx] = _outcomes([models[i] for i in idx], heights[idx], rtol, compiled)
     return out_h, out_sep
 
 
-def _outcomes(models: Sequence[Any], h: np.ndarray, rtol: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`outcomes` for drops of one ``rtol``."""
+def _outcomes(models: Sequence[Any], h: np.ndarray, rtol: float, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Simulate :func:`outcomes` for drops of one ``rtol``."""
     c = _columns(models)
     v = np.sqrt(2.0 * c["g"] * h)
     s = np.sqrt(c["alpha0"])
@@ -96,14 +100,14 @@ def _outcomes(models: Sequence[Any], h: np.ndarray, rtol: float) -> tuple[np.nda
     separated = ~c["adhesive"]
     sticky = np.flatnonzero(c["adhesive"])
     if sticky.size:
-        y_s, sep_s = _adhesive(c, sticky, v[sticky], length[sticky], k_unload[sticky], ratio[sticky], rtol)
+        y_s, sep_s = _adhesive(c, sticky, v[sticky], length[sticky], k_unload[sticky], ratio[sticky], rtol, compiled)
         y_out[sticky], separated[sticky] = y_s, sep_s
     v_out = -y_out * v
     return np.where(separated, v_out * v_out / (2.0 * c["g"]), 0.0), separated
 
 
-def _adhesive(c, idx, v, length, k_unload, ratio, rtol) -> tuple[np.ndarray, np.ndarray]:
-    """Exit ``y`` (scaled) and separation of the adhesive drops ``idx``: pinned phase, then receding."""
+def _adhesive(c, idx, v, length, k_unload, ratio, rtol, compiled) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the adhesive drops ``idx``: exit ``y`` (scaled) and separation; pinned phase, then receding."""
     radius = c["radius"][idx]
     time = length / v
     a_s = np.sqrt(radius * length)
@@ -142,19 +146,20 @@ def _adhesive(c, idx, v, length, k_unload, ratio, rtol) -> tuple[np.ndarray, np.
             lam0,
         ]
     )
-    y[L], ends = _receding(y0, params, rtol * ct.TOL_FACTOR)
+    y[L], ends = _receding(y0, params, rtol * ct.TOL_FACTOR, compiled)
     sep[L] = ends == 0
     return y, sep
 
 
-def _receding(y0: np.ndarray, params: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exit ``y`` and end event (0 separation, 1 stuck) of the receding contacts: compiled or numpy."""
-    sol = (receding_solver() or ct.integrate)(ct._receding_field, y0, params, ct._RECEDING_END, tol, tol)
+def _receding(y0: np.ndarray, params: np.ndarray, tol: float, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Integrate the receding contacts: exit ``y`` and end event (0 separation, 1 stuck)."""
+    solver = (receding_solver() if compiled else None) or ct.integrate
+    sol = solver(ct._receding_field, y0, params, ct._RECEDING_END, tol, tol)
     return sol.y[1], sol.event
 
 
 def _compiled_integrate(rhs, y0, params, events, rtol, atol, first_step=1e-2) -> ct.BatchSolution:
-    """:func:`reboundfit.simulation.contact.integrate` of the receding contact, compiled, drop by drop."""
+    """Integrate like :func:`reboundfit.simulation.contact.integrate`, the receding contact compiled, drop by drop."""
     if rhs is not ct._receding_field or tuple(events) != ct._RECEDING_END or first_step != 1e-2:
         return ct.integrate(rhs, y0, params, events, rtol, atol, first_step)
     y0 = np.ascontiguousarray(y0, dtype=float)
@@ -170,7 +175,7 @@ def _compiled_integrate(rhs, y0, params, events, rtol, atol, first_step=1e-2) ->
 
 
 def receding_solver() -> Any:
-    """The compiled receding-contact integrator (the signature of ``contact.integrate``), or ``None``."""
+    """Return the compiled receding-contact integrator (the signature of ``contact.integrate``), or ``None``."""
     return None if compiled() is None else _compiled_integrate
 
 
@@ -181,7 +186,7 @@ KERNEL_ENV = "REBOUNDFIT_KERNEL"
 
 
 def compiled() -> Any:
-    """The numba-compiled receding-contact kernel, or ``None`` (numba absent, or ``REBOUNDFIT_KERNEL=numpy``).
+    """Return the numba-compiled receding-contact kernel, or ``None`` (no numba, or ``REBOUNDFIT_KERNEL=numpy``).
 
     numba is imported on the first call only (``import reboundfit`` stays light); ``njit(cache=True)``
     writes the machine code beside this file (or, if that is read-only, in numba's user-wide cache, or
@@ -204,7 +209,7 @@ def compiled() -> Any:
 
 
 def backend() -> str:
-    """``"numba"`` or ``"numpy"``: the path :func:`outcomes` takes in this process."""
+    """Name the compiled path of this process: ``"numba"`` or ``"numpy"``."""
     return "numpy" if compiled() is None else "numba"
 
 
@@ -229,7 +234,7 @@ _E_ROW = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22
 
 
 def _rhs(y, p, out):
-    """Scalar twin of ``contact._receding_field`` (one drop): writes d(state)/dσ into ``out``."""
+    """Write d(state)/dσ of one drop into ``out``: the scalar twin of ``contact._receding_field``."""
     x, u, al = y[0], y[1], y[2]
     w_hat, ln_speed, ln_wk, inv_n, ln_cap, force, gamma, ce, lam0 = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
     attached = al > 0.0
@@ -255,7 +260,7 @@ def _rhs(y, p, out):
 
 
 def _dp_step(y, f0, h, p, k, y_new, err, tmp):
-    """One DP5(4) step of size ``h``: fills ``y_new``, ``k[6]`` (its derivative) and ``err``."""
+    """Take one DP5(4) step of size ``h``: fill ``y_new``, ``k[6]`` (its derivative) and ``err``."""
     m = y.size
     for j in range(m):
         k[0, j] = f0[j]
@@ -290,7 +295,7 @@ def _sign(x):
 
 
 def _locate(y, f0, h, p, index, tol, k, y_t, err, tmp):
-    """The state where ``y[index]`` reaches 0 inside the step ``h`` (Illinois), into ``y_t``; its evaluations."""
+    """Locate where ``y[index]`` reaches 0 inside the step ``h`` (Illinois), state into ``y_t``; its evaluations."""
     lo, hi = 0.0, h
     g_lo = y[index]
     _dp_step(y, f0, hi, p, k, y_t, err, tmp)
@@ -322,8 +327,10 @@ def _locate(y, f0, h, p, index, tol, k, y_t, err, tmp):
 
 
 def _receding_one(y0, p, rtol, atol, out):
-    """Integrate one receding contact to its first event (α = 0: 0, stuck: 1; −1 steps, −2 underflow)
-    into ``out``; returns the event and the right-hand-side evaluations."""
+    """Integrate one receding contact to its first event, the state into ``out``.
+
+    Returns the event (α = 0: 0, stuck: 1; −1 too many steps, −2 step underflow) and the evaluations.
+    """
     m = y0.size
     y, f, y_new = y0.copy(), np.empty(m), np.empty(m)
     k, err, tmp = np.empty((7, m)), np.empty(m), np.empty(m)
@@ -363,6 +370,6 @@ def _receding_one(y0, p, rtol, atol, out):
 
 
 def _receding_all(y0, params, rtol, atol, out, events, nfev):
-    """:func:`_receding_one` for every column of ``y0`` (states, drops) and ``params``."""
+    """Run :func:`_receding_one` for every column of ``y0`` (states, drops) and ``params``."""
     for i in range(y0.shape[1]):
         events[i], nfev[i] = _receding_one(y0[:, i].copy(), params[:, i].copy(), rtol, atol, out[:, i])
