@@ -4,8 +4,7 @@ Compares, in one run and alternating so that both see the same machine load:
 
 ``rebound simulate``
     the whole CLI process on the scene (``method = "auto"``: exact phases, all drops integrated
-    together), once as installed (the receding contacts compiled when numba is installed, the
-    ``fast`` extra) and once on the numpy path (``REBOUNDFIT_KERNEL=numpy``, the default install's);
+    together; numpy only: numba's import and cache load would cost more than it saves here);
 ``solve_ivp loop``
     a whole Python process that imports scipy and loops over the same 300 drops with one
     ``solve_ivp`` call per integrated phase (DOP853, the library's solve_ivp formulation of the same
@@ -31,8 +30,6 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-
-KERNEL_ENV = "REBOUNDFIT_KERNEL"  # reboundfit.simulation.kernel.KERNEL_ENV (not imported: numpy only here)
 
 SCENE = """[rubber]
 young_modulus = 0.89e6
@@ -70,11 +67,8 @@ out = [dynamics.simulate_drop(model, float(h)).rebound_height for h in np.geomsp
 
 
 def _time(cmd: list[str]) -> float:
-    env = dict(os.environ)
-    if cmd and cmd[0] == "numpy-path":  # the default install's path: no numba
-        env[KERNEL_ENV], cmd = "numpy", cmd[1:]
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
 
@@ -136,7 +130,6 @@ def main() -> None:
             "python -c pass": [sys.executable, "-c", "pass"],
             "python -c 'import numpy'": [sys.executable, "-c", "import numpy"],
             "rebound simulate (auto)": [rebound, "simulate", str(scene), "--no-progress"],
-            "rebound simulate (numpy)": ["numpy-path", rebound, "simulate", str(scene), "--no-progress"],
             "solve_ivp loop (DOP853)": [sys.executable, "-c", LOOP.format(drops=a.drops)],
         }
         load0 = os.getloadavg()
