@@ -563,8 +563,12 @@ class _Model:
             for i in self.inds
         ]
 
-    def critical_heights(self, thetas: list[np.ndarray]) -> np.ndarray:
-        """Find the dynamics' h_c [m], shape (len(thetas), indenters): every search of every θ in lockstep."""
+    def simulate(self, thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Find h_c [m] (θ, indenter) and simulate h' [m] of the talc drops and clean bounces, in lockstep.
+
+        Every search of every θ runs together, the rebounds in its first round.
+        """
+        p = self.prob
         models = [m for theta in thetas for m in self.models(theta, True)]
         # warm start: the last h_c of the dynamics moved as Eq 17's h_c moves from there to each θ
         lhc17, _ = self.prob.log_critical_heights(np.array(thetas))
@@ -573,32 +577,28 @@ class _Model:
             starts = (np.array(self.starts)[None, :] * np.exp(lhc17 - self.last17[None, :])).ravel().tolist()
         # predicted so, h_c is within 1e-3 for a finite-difference point, a few % after a step of the optimiser
         spacing = WARM_SPACING[len(thetas) > 1] if self.warm else 2.0
-        found = dynamics.critical_heights(models, CRITICAL_TOLERANCE, starts, spacing, compiled=True)
+        drops: list[dynamics.DropModel] = []
+        for theta in thetas:
+            talc_m, adh_m = self.models(theta, False), self.models(theta, True)
+            drops += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
+        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
+        found, hp = dynamics.critical_heights_and_rebounds(
+            models, CRITICAL_TOLERANCE, starts, spacing, compiled=True, drops=(drops, heights)
+        )
         self.warm = True
         self.last17 = lhc17[-1]
         hc = np.array([s.critical_height for s in found]).reshape(len(thetas), len(self.inds))
         self.starts = [float(x) for x in hc[-1]]
         self.last_hc = hc[-1]
-        return hc
-
-    def rebounds(self, thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Simulate h' [m] of the talc drops and the clean bounces for every θ, in one batch."""
-        p = self.prob
-        models: list[dynamics.DropModel] = []
-        for theta in thetas:
-            talc_m, adh_m = self.models(theta, False), self.models(theta, True)
-            models += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
-        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
-        hp = kernel.outcomes(models, heights, compiled=True)[0] if models else np.zeros(0)
         hp = hp.reshape(len(thetas), -1)
-        return hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
+        return hc, hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
 
     def residuals_many(self, thetas: list[np.ndarray]) -> list[np.ndarray]:
         """Compute the residuals at each θ, the drops of all of them simulated together."""
         self.evaluations += len(thetas)
         p = self.prob
-        lhcs = np.log(self.critical_heights(thetas))
-        talcs, cleans = self.rebounds(thetas)
+        hcs, talcs, cleans = self.simulate(thetas)
+        lhcs = np.log(hcs)
         out = []
         for lhc, talc, clean in zip(lhcs[:, None, :], talcs, cleans, strict=True):
             rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]

@@ -427,7 +427,7 @@ def critical_heights(
     spacing: float = 2.0,
     compiled: bool = False,
 ) -> list[CriticalSearch]:
-    """Critical heights of several models, their searches run in lockstep.
+    """Find the critical heights of several models, their searches run in lockstep.
 
     Each round simulates the trial heights of every unfinished search together: under ``"auto"``
     :data:`SEARCH_POINTS` heights per search (each round keeps a sixteenth of the bracket), with a
@@ -438,16 +438,41 @@ def critical_heights(
     (:func:`reboundfit.simulation.kernel.outcomes`): worth its import and cache load (about 0.9 s of
     CPU) only over tens of thousands of drops, as in the dynamics fit.
     """
+    return critical_heights_and_rebounds(models, tolerance, starts, spacing, compiled)[0]
+
+
+def critical_heights_and_rebounds(
+    models: Sequence[DropModel],
+    tolerance: float = 1e-6,
+    starts: Sequence[float] | None = None,
+    spacing: float = 2.0,
+    compiled: bool = False,
+    drops: tuple[Sequence[DropModel], Sequence[float]] = ((), ()),
+) -> tuple[list[CriticalSearch], np.ndarray]:
+    """Run :func:`critical_heights` and simulate ``drops`` (models, heights [m]) in its first round.
+
+    Returns the searches and the drops' rebound heights h' [m] (0 when stuck): one batch fewer than
+    simulating them apart.  The drops' models must be of the kind of
+    :func:`reboundfit.simulation.kernel.qualifies`, as must ``models`` when there are drops.
+    """
     if not spacing > 1.0:
         raise DomainError("spacing", f"must be > 1, got {spacing!r}")
     searches = [_Search(m, None if starts is None else starts[i], spacing) for i, m in enumerate(models)]
+    extra_models, extra_heights = list(drops[0]), [float(h) for h in drops[1]]
+    rebounds = np.zeros(0)
     while True:
         live = [s for s in searches if not s.done(tolerance)]
         if not live:
-            return [s.result() for s in searches]
+            return [s.result() for s in searches], rebounds
         trials = [s.trials() for s in live]
         flat_models = [s.model for s, t in zip(live, trials, strict=True) for _ in t]
-        bounces = _bounces(flat_models, [float(h) for t in trials for h in t], compiled)
+        heights = [float(h) for t in trials for h in t]
+        if extra_models:
+            hp, sep = kernel.outcomes(flat_models + extra_models, heights + extra_heights, compiled)
+            bounces, rebounds = sep[: len(heights)], hp[len(heights) :]
+            extra_models, extra_heights = [], []
+        else:
+            bounces = _bounces(flat_models, heights, compiled)
         k = 0
         for s, t in zip(live, trials, strict=True):
             s.update(t, bounces[k : k + t.size])
