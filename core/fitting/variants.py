@@ -5,21 +5,22 @@ from Eq 17 (the crack speed replaced by ⟨V⟩ = a_max/τ) and h'(h) from Eq 22
 the contact dynamics of :mod:`reboundfit.simulation.dynamics` (the ``bulk_loss`` + ``adhesion``
 effects, the batch integrator ``method="auto"``):
 
-* the model h' of every talc drop and clean bounce is the simulated rebound height, all drops of
-  the campaign integrated together in one :func:`~reboundfit.simulation.dynamics.simulate_drops`
-  call (a bounce that the dynamics say sticks has h' = 0);
+* the model h' of every talc drop and clean bounce is the simulated rebound height (a bounce that
+  the dynamics say sticks has h' = 0);
 * each indenter's h_c is the dynamics' own critical height, found by the lockstep search
-  :func:`~reboundfit.simulation.dynamics.critical_heights` (all indenters together, warm-started
-  from the previous evaluation's values).
+  :func:`~reboundfit.simulation.dynamics.critical_heights_and_rebounds` (all indenters together,
+  warm-started from the previous evaluation's values moved as Eq 17's h_c moves), the rebounds
+  simulated in its first round, all through :func:`reboundfit.simulation.kernel.outcomes` (numba's
+  compiled receding contact when it is installed, the numpy batch integrator otherwise).
 
 The residuals are those of the closed-form likelihood, block for block (talc, clean, the probit
 censoring ``sqrt(−2 ln Φ(·/s))`` of bounces and of stuck drops, measured critical heights), with
 the same σ: the weights are those of the closed-form problem reweighted at the closed-form joint
 fit's optimum and then frozen, so the two models' χ² (= −2 ln L + const) and AIC = χ² + 2k, BIC =
 χ² + k ln N (k = 3) are comparable term by term.  ``scipy.optimize.least_squares`` minimises χ² over
-θ = (α0, n, ln⟨k·w⟩) with forward finite differences (each residual evaluation is one batch of drop
-simulations plus the critical-height search); the standard errors are from ``(JᵀJ)^(-1)`` at the
-optimum (σ known, no χ² rescaling, as the closed-form fit).
+θ = (α0, n, ln⟨k·w⟩) with forward finite differences, the three points of a Jacobian simulated
+together (``least_squares(workers=...)``: one lockstep search for all of them); the standard errors
+are from ``(JᵀJ)^(-1)`` at the optimum (σ known, no χ² rescaling, as the closed-form fit).
 
 Bulk-loss convention of the dynamics: loading with ``K/√α0``, unloading with ``√α0·K`` (the
 switch at maximum compression, :func:`reboundfit.simulation.effects.bulk_loss_moduli`), so that
