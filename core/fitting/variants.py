@@ -544,6 +544,7 @@ class _Model:
         self.starts: list[float] | None = None
         self.last_hc = np.full(len(self.inds), math.nan)
         self.warm = False
+        self.seen: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # θ → (residuals, h_c [m])
         self.last17 = np.zeros(len(self.inds))  # ln h_c of Eq 17 where ``starts`` were found
         self.evaluations = 0
 
@@ -610,6 +611,8 @@ class _Model:
             if len(p.crit_lnhc):
                 rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
             out.append(np.concatenate(rs))
+        if len(thetas) == 1:  # a point the optimiser may accept: its result is reused at the end
+            self.seen[np.asarray(thetas[0], dtype=float).tobytes()] = (out[0], hcs[0])
         return out
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
@@ -713,8 +716,10 @@ def fit_dynamics(
     )
     seconds = time.perf_counter() - t
     theta = sol.x
-    r = model.residuals(theta)
-    hc = model.last_hc
+    key = np.asarray(theta, dtype=float).tobytes()
+    if key not in model.seen:
+        model.residuals(theta)
+    r, hc = model.seen[key]
     chi2 = float(np.sum(r**2))
     jtj = sol.jac.T @ sol.jac
     try:
