@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from reboundfit.campaign.write import write_critical_csv, write_drops_csv
+from reboundfit.campaign.data import write_critical_csv, write_drops_csv
 from reboundfit.catalog import CATALOG
 from reboundfit.equations import contact
 from reboundfit.equations import impact as energy

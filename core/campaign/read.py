@@ -39,7 +39,7 @@ fields (``"a, b"``, with ``""`` for a quote inside one), and European spreadshee
 decimal commas, read correctly).
 
 A line is a comment only if its very first character is ``#``: a name that starts with ``#`` is
-written quoted (``"#2 steel"``, as :mod:`reboundfit.campaign.write` does) and read whole.
+written quoted (``"#2 steel"``, as :mod:`reboundfit.campaign.data` does) and read whole.
 Lines end at ``
 ``, ``
 `` or ``

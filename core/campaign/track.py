@@ -703,8 +703,7 @@ def sequence_rows(result: TrackResult, indenter: Indenter, surface: str, release
     release
         The release number written on every row.
     """
-    from reboundfit.campaign.data import SURFACES
-    from reboundfit.campaign.write import format_number, quote_field
+    from reboundfit.campaign.data import SURFACES, format_number, quote_field
 
     if surface not in SURFACES:
         raise ReboundError(f"--surface must be clean or talc, got '{surface}'")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from reboundfit.campaign.write import write_critical_csv, write_drops_csv
+from reboundfit.campaign.data import write_critical_csv, write_drops_csv
 from reboundfit.outputs import json_safe
 from reboundfit.report.figures.context import save_figure
 from reboundfit.report.figures.simulation import timeseries_figure
