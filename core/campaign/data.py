@@ -46,7 +46,12 @@ DROP_OPTIONAL_COLUMNS: dict[str, str] = {
     "density": "density",
     "shell_thickness": "length",
     "hollow": "text",
+    "rebound_height_sd": "length",
 }
+#: The optional column of a known reading error of each rebound height (``rebound_height_sd_mm``): a
+#: standard deviation [m] added in quadrature to the estimated error model's σ(h'), var = σ_model² + sd²
+#: (an empty cell: none known for that row; ignored on a stuck row, h' = 0).
+KNOWN_SD_COLUMN = "rebound_height_sd"
 #: Units of a density column, to kg m^-3 (``density_kg_m3``, ``density_g_cm3``).
 DENSITY_SUFFIXES: dict[str, float] = {"kg_m3": 1.0, "g_cm3": 1e3}
 #: Values of the ``status`` column: ``stuck`` (rebound 0 or empty), ``bounced`` (rebound > 0, or empty:
@@ -197,6 +202,10 @@ class Drops:
         1-based data row in the source file, for messages (0 if synthetic).
     source
         Source file of each row (object array of str).
+    rebound_sd
+        Known reading error of h' [m], >= 0, NaN where none is known (default: none); 0 on a stuck row.
+    rebound_sd_column
+        The header(s) it was read from, as written (``""``: no such column).
     """
 
     indenter: np.ndarray
@@ -205,6 +214,8 @@ class Drops:
     rebound_height: np.ndarray
     row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     source: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=object))
+    rebound_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rebound_sd_column: str = ""
 
     def __post_init__(self) -> None:
         n = len(self.drop_height)
@@ -216,7 +227,13 @@ class Drops:
             object.__setattr__(self, "row", np.zeros(n, dtype=int))
         if len(self.source) == 0:
             object.__setattr__(self, "source", np.full(n, "", dtype=object))
+        sd = np.asarray(self.rebound_sd, dtype=float).reshape(-1)
+        sd = np.full(n, np.nan) if sd.size == 0 else sd
+        if np.any(~np.isnan(sd) & ~(np.isfinite(sd) & (sd >= 0))):
+            raise DomainError("rebound_sd", "a known reading error must be finite and >= 0")
+        object.__setattr__(self, "rebound_sd", sd)
         lengths = {len(self.indenter), len(self.surface), n, len(self.rebound_height), len(self.row), len(self.source)}
+        lengths.add(len(sd))
         if len(lengths) != 1:
             raise ReboundError("drops: columns have different lengths")
         if not set(self.surface) <= set(SURFACES):
@@ -235,6 +252,8 @@ class Drops:
             self.rebound_height[mask],
             self.row[mask],
             self.source[mask],
+            self.rebound_sd[mask],
+            self.rebound_sd_column,
         )
 
     def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
@@ -248,6 +267,12 @@ class Drops:
     def stuck(self) -> np.ndarray:
         """True where the ball stuck (h' = 0)."""
         return self.rebound_height == 0
+
+    @property
+    def known_variance(self) -> np.ndarray:
+        """Known reading variance sd² of each h' [m²]: 0 where none is known and on a stuck row."""
+        sd = np.where(self.stuck | np.isnan(self.rebound_sd), 0.0, self.rebound_sd)
+        return sd * sd
 
 
 def name_codes(values: np.ndarray, names: Sequence[str]) -> np.ndarray:
@@ -440,11 +465,13 @@ class ErrorModel:
         """Scale s of the censoring probit in ln h [1]."""
         return self.critical_rel if self.censor_rel is None else self.censor_rel
 
-    def rebound_sigma(self, rebound_height, talc: bool = False):
-        """σ(h') = sqrt(σ_abs² + (σ_rel h')²) [m]."""
+    def rebound_sigma(self, rebound_height, talc: bool = False, known=None):
+        """Return σ(h') = sqrt(σ_abs² + (σ_rel h')² + sd²) [m], ``known`` = sd² [m²] (None: 0)."""
         h = np.asarray(rebound_height, dtype=float)
         a, r = (self.talc_sigma_abs, self.talc_sigma_rel) if talc else (self.rebound_abs, self.rebound_rel)
-        return np.sqrt(a * a + (r * h) ** 2)
+        if known is None:
+            return np.sqrt(a * a + (r * h) ** 2)
+        return np.sqrt(a * a + (r * h) ** 2 + known)
 
     def to_dict(self) -> dict[str, float | str]:
         """JSON-ready dict of the resolved standard deviations (SI)."""

@@ -75,6 +75,7 @@ from reboundfit.campaign.data import (
     DROP_FORMS,
     DROP_OPTIONAL_COLUMNS,
     FORM_COLUMNS,
+    KNOWN_SD_COLUMN,
     OPTIONAL_COLUMNS,
     SPEED_SUFFIXES,
     STATUSES,
@@ -132,6 +133,8 @@ class DropBlock:
     rebound_height: np.ndarray  # [m]
     row: np.ndarray  # int, 1-based data row
     path: str
+    rebound_sd: np.ndarray | None = None  # [m], NaN where none is known; None: no such column
+    sd_header: str = ""  # the header of that column, as written
 
     def __len__(self) -> int:
         return len(self.drop_height)
@@ -249,6 +252,8 @@ class _Columns:
     row: np.ndarray
     paths: list[str]
     path_code: np.ndarray
+    rebound_sd: np.ndarray
+    sd_header: str
 
 
 def _concatenated(blocks: list[DropBlock]) -> _Columns:
@@ -265,6 +270,8 @@ def _concatenated(blocks: list[DropBlock]) -> _Columns:
         np.concatenate([b.row for b in blocks]),
         paths,
         path_code,
+        np.concatenate([np.full(len(b), np.nan) if b.rebound_sd is None else b.rebound_sd for b in blocks]),
+        ", ".join(dict.fromkeys(b.sd_header for b in blocks if b.sd_header)),
     )
 
 
@@ -335,6 +342,8 @@ def build(col: Collected, indenters: dict[str, Indenter]) -> Campaign:
             c.rebound_height[order],
             c.row[order],
             objects(c.paths)[c.path_code[order]],
+            c.rebound_sd[order],
+            c.sd_header,
         )
     else:
         warn_duplicates(col)
@@ -711,7 +720,7 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
     if fast and fast_drops(body, delimiter, ncols, columns, path, col):
         return
     data_rows = 0
-    pending: list[tuple[str, str, float, float, int]] = []
+    pending: list[tuple[str, str, float, float, int, float]] = []
     unread: list[tuple[str, str, float, str, int, str]] = []
     for row_no, line in enumerate(body, start=1):
         if not line.strip() or line.startswith("#"):
@@ -730,7 +739,7 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
             if hp is None:
                 unread.append((name, surface, h, status, row_no, path))
             else:
-                pending.append((name, surface, h, hp, row_no))
+                pending.append((name, surface, h, hp, row_no, _known_sd(cells, columns, path, row_no, decimal_comma)))
         else:
             _critical_row(cells, columns, path, row_no, decimal_comma, col)
     if data_rows == 0:
@@ -748,6 +757,8 @@ def _parse_text(text: str, path: str, col: Collected) -> None:
             rebound_height=np.array([r[3] for r in pending], dtype=float),
             row=np.array([r[4] for r in pending], dtype=int),
             path=path,
+            rebound_sd=np.array([r[5] for r in pending], dtype=float) if KNOWN_SD_COLUMN in columns else None,
+            sd_header=columns[KNOWN_SD_COLUMN].header if KNOWN_SD_COLUMN in columns else "",
         )
         col.drops.append(block)
         if "drop_height" in columns:  # the unit checks of a height column (a speeds file has none)
@@ -820,7 +831,8 @@ def _columns(header: list[str], path: str) -> tuple[str, dict[str, Column], list
             raise InputError(f"column given twice (also as '{parsed[stem].header}')", file=path, column=raw)
         parsed[stem] = Column(i, raw, stem, factor)
     if "critical_height" in parsed:
-        ball = {k: u for k, u in DROP_OPTIONAL_COLUMNS.items() if k != "status"}  # what the ball is made of
+        # what the ball is made of
+        ball = {k: u for k, u in DROP_OPTIONAL_COLUMNS.items() if k not in ("status", KNOWN_SD_COLUMN)}
         kind, wanted = "critical", {**CRITICAL_COLUMNS, **ball}
     elif {"surface", "drop_height", "rebound_height", *FORM_COLUMNS} & set(parsed):
         kind, wanted = "drops", {**DROP_COLUMNS, **DROP_OPTIONAL_COLUMNS, **FORM_COLUMNS}
@@ -1039,6 +1051,18 @@ def _drop_row(cells, columns, path, row, decimal_comma, col: Collected) -> tuple
             column=hpcol,
         )
     return name, surface, h, hp, status
+
+
+def _known_sd(cells, columns, path: str, row: int, decimal_comma: bool) -> float:
+    """Known reading error of a row's rebound height [m] (``rebound_height_sd_*``); NaN if none is given."""
+    c = columns.get(KNOWN_SD_COLUMN)
+    x = None if c is None else _number(cells[c.index], path, row, c.header, decimal_comma)
+    if x is None:
+        return math.nan
+    if not (math.isfinite(x) and x >= 0):
+        msg = f"a reading error must be a finite number >= 0, got {x:g}"
+        raise InputError(msg, file=path, row=row, column=c.header)
+    return x * c.factor
 
 
 def _form_heights(cells, columns, path: str, row: int, decimal_comma: bool) -> tuple[float, float | None, str]:

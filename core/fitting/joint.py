@@ -365,7 +365,7 @@ def alpha0_start(c: Campaign, errors: ErrorModel) -> float:
     t = (d.surface == "talc") & (d.rebound_height > 0)
     if np.any(t):
         h, y = d.drop_height[t], d.rebound_height[t]
-        w = 1.0 / errors.rebound_sigma(y, talc=True) ** 2
+        w = 1.0 / errors.rebound_sigma(y, talc=True, known=d.known_variance[t] if d.rebound_sd_column else None) ** 2
         return float(np.clip(np.sum(w * h * y) / np.sum(w * h * h), 0.01, 1.0))
     b = (d.surface == "clean") & (d.rebound_height > 0)
     if np.any(b):
@@ -555,6 +555,26 @@ def _rebound_parts(prob: Problem, theta: np.ndarray) -> tuple[np.ndarray, np.nda
     return e, np.concatenate([talc, np.maximum(clean, 0.0)])
 
 
+def known_errors(campaign: Campaign, prob: Problem) -> dict[str, Any] | None:
+    """``report.json``'s ``error_model.known_errors``: the ``rebound_height_sd`` column and its use, or None.
+
+    ``rows``: the fitted rebound heights (talc and clean bounces) with a known sd, ``median_m`` their median
+    sd [m] (None without any); each enters as var = σ_model(h')² + sd².
+    """
+    d = campaign.drops
+    if not d.rebound_sd_column:
+        return None
+    nt, nb = len(prob.talc_h), len(prob.bounce_h)
+    rows = prob.obs_src[: nt + nb] if len(prob.obs_src) else np.zeros(0, dtype=int)
+    sd = d.rebound_sd[rows]
+    sd = sd[~np.isnan(sd)]
+    return {
+        "column": d.rebound_sd_column,
+        "rows": int(sd.size),
+        "median_m": float(np.median(sd)) if sd.size else None,
+    }
+
+
 def n_rebounds(prob: Problem) -> int:
     """Rebound heights of a problem (talc and clean bounces)."""
     return len(prob.talc_h) + len(prob.bounce_h)
@@ -593,7 +613,8 @@ def fit_errors(
     th = theta.copy()
     for _ in range(max_rounds):
         e, m = _rebound_parts(prob, th)
-        x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, (settings.abs_bounds, settings.rel_bounds)))
+        bnds = (settings.abs_bounds, settings.rel_bounds)
+        x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, bnds, known=prob.rebound_known()))
         err = replace(
             err,
             rebound_abs=err.rebound_abs if hold[0] else math.exp(x_new[0]),
@@ -621,7 +642,10 @@ def fit_errors(
             if abs(x[j] - math.log(b)) <= 1e-6:
                 floors[j] = True
                 if b == default[side]:
-                    log.add("fit_note", f"the estimated {nm} is negligible (at its floor {b * unit:g}): held there")
+                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
+                    log.add(
+                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
+                    )
                 else:
                     log.add(
                         "at_bound",
@@ -707,7 +731,9 @@ def fit_student_t(
     for rounds in range(1, IRLS_ROUNDS + 1):  # noqa: B007 - the count is returned
         if not all(hold):
             e, m = _rebound_parts(plain, th)
-            x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds))
+            # sqrt(w)·e has variance σ² at weight w; the known sd² is part of σ², fixed
+            known = prob.rebound_known()
+            x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds, known=known))
             err = replace(err, rebound_abs=math.exp(x_new[0]), rebound_rel=math.exp(x_new[1]))
             plain = prob.reweighted(th, err)  # the E step's weights, the M step's σ
         else:
@@ -747,19 +773,27 @@ def gaussian_scale_ratio(nu: float) -> float:
     return math.sqrt(s2)
 
 
-def _sigma_objective(e2: np.ndarray, m2: np.ndarray, a: float, r: float, c: float) -> float:
-    s = a * a + r * r * m2
+def _sigma_objective(
+    e2: np.ndarray, m2: np.ndarray, a: float, r: float, c: float, known: np.ndarray | float = 0.0
+) -> float:
+    s = a * a + r * r * m2 + known
     return float(np.sum(e2 / s + c * np.log(s)))
 
 
-def _abs_upper_limit(e: np.ndarray, m: np.ndarray, x: np.ndarray, c: float, settings: ErrorSettings) -> float:
-    """Return the largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %)."""
+def _abs_upper_limit(
+    e: np.ndarray, m: np.ndarray, x: np.ndarray, c: float, settings: ErrorSettings, known: np.ndarray | float = 0.0
+) -> float:
+    """Return the largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %).
+
+    ``known``: the rebounds' known reading variance sd² [m²] (:meth:`Problem.rebound_known`).
+    """
     e2, m2 = e * e, m * m
-    f_min = _sigma_objective(e2, m2, math.exp(x[0]), math.exp(x[1]), c)
+    f_min = _sigma_objective(e2, m2, math.exp(x[0]), math.exp(x[1]), c, known)
     best = settings.abs_bounds[0]
+    bnds = (settings.abs_bounds, settings.rel_bounds)
     for a in np.geomspace(settings.abs_bounds[0], settings.abs_bounds[1], 121):
-        lr = ml_sigma(e, m, (math.log(a), x[1]), (True, False), c, (settings.abs_bounds, settings.rel_bounds))[1]
-        if _sigma_objective(e2, m2, float(a), math.exp(lr), c) <= f_min + CHI2_95:
+        lr = ml_sigma(e, m, (math.log(a), x[1]), (True, False), c, bnds, known=known)[1]
+        if _sigma_objective(e2, m2, float(a), math.exp(lr), c, known) <= f_min + CHI2_95:
             best = float(a)
     return best
 
@@ -780,6 +814,7 @@ def full_covariance(
     """
     talc_m, clean_m = prob.model_rebounds(theta)
     m2 = np.concatenate([talc_m, np.maximum(clean_m, 0.0)]) ** 2
+    known = prob.rebound_known()
     nt = len(prob.talc_h)
     c = ee.dof_factor
     x0 = np.log([ee.errors.rebound_abs, ee.errors.rebound_rel])
@@ -797,7 +832,7 @@ def full_covariance(
         th[ti] = z[:k]
         x = x0.copy()
         x[si] = z[k:]
-        s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m2
+        s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m2 + known
         sig = np.sqrt(s2)
         key = th.tobytes()
         if key not in raw:
@@ -1069,7 +1104,10 @@ def _student_t_stage(
             if abs(x[j] - math.log(b)) <= 1e-6:
                 floors[j] = True
                 if b == default[side]:
-                    log.add("fit_note", f"the estimated {nm} is negligible (at its floor {b * unit:g}): held there")
+                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
+                    log.add(
+                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
+                    )
                 else:
                     log.add("at_bound", f"{nm} is at its bound {b * unit:g}: its stderr is not reported")
     estimated = np.array([free[0] and not floors[0], free[1] and not floors[1]])
@@ -1250,7 +1288,9 @@ SIGMA_PROFILE_MAX = 400
 def _full_objective(prob: Problem, theta: np.ndarray, err: ErrorModel, c: float) -> float:
     """−2 ln L + const with σ estimated: Σ r² + c Σ ln σ² over the rebound heights (σ at the model's h')."""
     talc, clean = prob.model_rebounds(theta)
-    s2 = err.rebound_sigma(np.concatenate([talc, np.maximum(clean, 0.0)])) ** 2
+    known = prob.rebound_known()
+    s2 = err.rebound_sigma(np.concatenate([talc, np.maximum(clean, 0.0)]), known=None if np.ndim(known) == 0 else known)
+    s2 = s2**2
     return float(prob.objective(theta[None, :])[0]) + c * float(np.sum(np.log(s2)))
 
 
@@ -1285,7 +1325,7 @@ def _sigma_profiled(
         res = solve(p_cur, th[None, :], mask, lo, hi, max_iter=200, stop_on_prediction=True)
         th2 = res.theta[0]
         e, m = _rebound_parts(p_cur, th2)
-        x = ml_sigma(e, m, x, hold, c, bnds)
+        x = ml_sigma(e, m, x, hold, c, bnds, known=p_cur.rebound_known())
         err2 = replace(ee.errors, rebound_abs=math.exp(x[0]), rebound_rel=math.exp(x[1]))
         p2 = prob.reweighted(th2, err2)
         state[side] = (p2, x)
@@ -2075,7 +2115,7 @@ def fit_joint(
         young_modulus=e_mod,
         poisson=nu,
         k=kk,
-        error_model=sol.errors.to_dict(),
+        error_model={**sol.errors.to_dict(), "known_errors": known_errors(campaign, prob)},
         bootstrap=unc.bootstrap,
         likelihood={"kind": likelihood, "nu": nu_fit},
         without_outliers=without,
@@ -2480,8 +2520,8 @@ def neg2_loglik(prob: Problem, theta: np.ndarray, err: ErrorModel, settings: Err
     x = (math.log(err.rebound_abs), math.log(err.rebound_rel))
     if settings.estimating and len(e):
         hold = (settings.sigma_abs is not None, settings.sigma_rel is not None)
-        x = ml_sigma(e, m, x, hold, 1.0, (settings.abs_bounds, settings.rel_bounds))
-    s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m * m
+        x = ml_sigma(e, m, x, hold, 1.0, (settings.abs_bounds, settings.rel_bounds), known=prob.rebound_known())
+    s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m * m + prob.rebound_known()
     return float(np.sum(e * e / s2 + np.log(s2)) + other)
 
 
@@ -2492,7 +2532,7 @@ def null_campaign(campaign: Campaign) -> Campaign:
     d = campaign.drops
     surface = np.where(d.rebound_height > 0, "talc", d.surface).astype(object)
     return Campaign(
-        Drops(d.indenter, surface, d.drop_height, d.rebound_height, d.row, d.source),
+        Drops(d.indenter, surface, d.drop_height, d.rebound_height, d.row, d.source, d.rebound_sd, d.rebound_sd_column),
         campaign.critical,
         campaign.indenters,
     )

@@ -141,15 +141,18 @@ def ml_sigma(
     hold: tuple[bool, bool],
     dof_factor: float = 1.0,
     bounds: tuple[tuple[float, float], tuple[float, float]] = (SIGMA_ABS_BOUNDS, SIGMA_REL_BOUNDS),
+    known: np.ndarray | None = None,
 ) -> tuple[float, float]:
     """Maximum-likelihood ln σ_abs, ln σ_rel of residuals ``resid`` [m] at model heights ``model`` [m].
 
-    Minimises ``Σ e²/σ² + c ln σ²`` with ``σ² = σ_abs² + (σ_rel·h')²``; ``c = dof_factor`` = (N − p)/N
+    Minimises ``Σ e²/σ² + c ln σ²`` with ``σ² = σ_abs² + (σ_rel·h')² + sd²``; ``c = dof_factor`` = (N − p)/N
     makes the estimate of a constant σ the unbiased ``Σe²/(N − p)`` (a REML-like correction for the p
-    physics parameters fitted to the same residuals).  Held components stay at their start.
+    physics parameters fitted to the same residuals).  Held components stay at their start.  ``known``:
+    each residual's known reading variance sd² [m²] (the ``rebound_height_sd`` column; None: 0), fixed.
     """
     e2 = np.asarray(resid, dtype=float) ** 2
     m2 = np.asarray(model, dtype=float) ** 2
+    k2 = 0.0 if known is None else np.asarray(known, dtype=float)
     c = float(dof_factor)
     lo = np.log([bounds[0][0], bounds[1][0]])
     hi = np.log([bounds[0][1], bounds[1][1]])
@@ -159,7 +162,7 @@ def ml_sigma(
     def parts(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         a = math.exp(2 * x[0])
         r = math.exp(2 * x[1]) * m2
-        s = a + r
+        s = a + r + k2
         f = float(np.sum(e2 / s + c * np.log(s)))
         g1 = -e2 / (s * s) + c / s
         g2 = 2 * e2 / s**3 - c / (s * s)
@@ -594,6 +597,10 @@ class Problem:
     power: bool = False
     #: ½ ln(2g) − ln v_ref [ln(m^-1/2)]: ln(v/v_ref) = ½ ln h + this, for v = sqrt(2 g h).
     speed_offset: float = 0.0
+    #: Known reading variance sd² [m²] of each talc rebound and clean bounce (the ``rebound_height_sd``
+    #: column; 0 where none), added to the error model's σ² wherever it is formed.
+    talc_known: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    bounce_known: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def n_params(self) -> int:
@@ -609,6 +616,16 @@ class Problem:
     def n_gaussian(self) -> int:
         """Number of Gaussian residuals (talc, clean heights, critical heights)."""
         return len(self.talc_h) + len(self.bounce_h) + len(self.crit_lnhc)
+
+    def rebound_known(self) -> np.ndarray | float:
+        """Known reading variance sd² [m²] of every rebound height, talc then clean (0 where none is known).
+
+        The scalar 0.0 when the campaign has no ``rebound_height_sd`` column, so that every σ² formed with
+        it is, bit for bit, the σ² without it.
+        """
+        if not len(self.talc_known) and not len(self.bounce_known):
+            return 0.0
+        return np.concatenate([self.talc_known, self.bounce_known])
 
     def residual_obs(self) -> np.ndarray:
         """Observation index of each residual (a bounce has two residuals)."""
@@ -889,6 +906,8 @@ class Problem:
             bounce_ind=self.bounce_ind[b],
             stuck_h=self.stuck_h[s],
             stuck_ind=self.stuck_ind[s],
+            talc_known=self.talc_known[t] if len(self.talc_known) else self.talc_known,
+            bounce_known=self.bounce_known[b] if len(self.bounce_known) else self.bounce_known,
             obs_block=np.zeros(0, dtype=object),
             obs_src=np.zeros(0, dtype=int),
         )
@@ -911,7 +930,12 @@ class Problem:
         from dataclasses import replace
 
         talc, clean = self.model_rebounds(theta)
-        return replace(self, talc_sig=errors.rebound_sigma(talc, talc=True), bounce_sig=errors.rebound_sigma(clean))
+        kt, kb = self.talc_known, self.bounce_known
+        return replace(
+            self,
+            talc_sig=errors.rebound_sigma(talc, talc=True, known=kt if len(kt) else None),
+            bounce_sig=errors.rebound_sigma(clean, known=kb if len(kb) else None),
+        )
 
     def downweighted(self, weights: np.ndarray) -> Problem:
         """Return a copy whose talc and clean rebound σ are divided by sqrt(w): weights ``w`` ``(n_talc + n_bounce,)``.
@@ -1035,6 +1059,7 @@ def build_problem(
     crit = campaign.critical
     crit_codes = name_codes(crit.indenter, all_names)
     ci = np.flatnonzero(crit_codes >= 0)
+    known = d.known_variance if d.rebound_sd_column else None  # None: every σ exactly as without the column
 
     return Problem(
         kind=kind,
@@ -1043,11 +1068,11 @@ def build_problem(
         q=np.asarray(q, dtype=float).reshape(-1),
         talc_h=d.drop_height[ti],
         talc_y=d.rebound_height[ti],
-        talc_sig=errors.rebound_sigma(d.rebound_height[ti], talc=True),
+        talc_sig=errors.rebound_sigma(d.rebound_height[ti], talc=True, known=None if known is None else known[ti]),
         talc_ind=codes[ti],
         bounce_h=d.drop_height[bi],
         bounce_y=d.rebound_height[bi],
-        bounce_sig=errors.rebound_sigma(d.rebound_height[bi]),
+        bounce_sig=errors.rebound_sigma(d.rebound_height[bi], known=None if known is None else known[bi]),
         bounce_ind=codes[bi],
         stuck_h=d.drop_height[si],
         stuck_ind=codes[si],
@@ -1059,4 +1084,6 @@ def build_problem(
             ["talc"] * len(ti) + ["clean"] * len(bi) + ["stuck"] * len(si) + ["critical"] * len(ci), dtype=object
         ),
         obs_src=np.concatenate([ti, bi, si, ci]).astype(int),
+        talc_known=np.zeros(0) if known is None else known[ti],
+        bounce_known=np.zeros(0) if known is None else known[bi],
     )

@@ -54,11 +54,15 @@ def replicate_sigma(campaign: Campaign, prob: Problem) -> checks.PureError | che
 
     Returns the :class:`~reboundfit.fitting.checks.PureError` when it can stand in for the residual
     estimate: both components determinable and at least :data:`MIN_REPLICATE_DOF` replicate dof;
-    otherwise :class:`~reboundfit.fitting.checks.Untested` with the reason.
+    otherwise :class:`~reboundfit.fitting.checks.Untested` with the reason.  With known reading errors
+    (``rebound_height_sd``) the pure error is σ_model² + sd², not the error model alone: untested, and σ
+    is estimated from the residuals with the known sd² added.
     """
     rows = rebound_rows(prob)
     if rows.size == 0:
         return checks.Untested("pure_error", "no rebound heights")
+    if np.any(np.asarray(prob.rebound_known()) > 0):
+        return checks.Untested("pure_error", "known reading errors given: σ is estimated from the residuals")
     pe = checks.pure_error(rebound_groups(campaign, prob), campaign.drops.rebound_height[rows])
     if not pe:
         return pe

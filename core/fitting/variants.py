@@ -273,8 +273,12 @@ def _fit_one(
     hp: np.ndarray,
     sigma_abs_floor: float,
     log_param: bool,
+    known: np.ndarray | float = 0.0,
 ) -> ModelFit:
-    """ML fit of (θ, ln σ_abs, ln σ_rel); ``predict(θ)`` gives the model h' and ∂h'/∂θ [m]."""
+    """ML fit of (θ, ln σ_abs, ln σ_rel); ``predict(θ)`` gives the model h' and ∂h'/∂θ [m].
+
+    ``known``: each h''s known reading variance sd² [m²], added to σ_abs² + (σ_rel·h')² (fixed).
+    """
     mu0, _ = predict(x0)
     rms = float(np.sqrt(np.mean((hp - mu0) ** 2)))
     lo_sa, hi_sa = math.log(sigma_abs_floor), math.log(max(float(np.max(hp)), 10.0 * sigma_abs_floor))
@@ -285,7 +289,7 @@ def _fit_one(
         """nll, its gradient, the expected Fisher information, V and μ at p = (θ, ln σ_abs, ln σ_rel)."""
         mu, dmu = predict(float(p[0]))
         sa2, sr2 = math.exp(2.0 * p[1]), math.exp(2.0 * p[2])
-        var = sa2 + sr2 * mu * mu
+        var = sa2 + sr2 * mu * mu + known
         r = hp - mu
         zero = np.zeros_like(mu)
         dm = np.stack([dmu, zero, zero])  # ∂μ/∂p
@@ -370,6 +374,7 @@ def fit_bulk_loss(
     resolution: float | None = None,
     indenter: ArrayLike | None = None,
     g: float = STANDARD_GRAVITY,
+    reading_sd: ArrayLike | None = None,
 ) -> BulkLossFit:
     """Fit the viscoelastic A [s] and, for comparison, a constant α0 to talc drops (module docstring).
 
@@ -388,6 +393,9 @@ def fit_bulk_loss(
         Names of the drops' indenters (for the α0(h) table); default one group.
     g
         Gravity [m s^-2].
+    reading_sd
+        Known reading error of each h' [m] (the ``rebound_height_sd`` column; NaN: none), added in
+        quadrature to the fitted σ_abs, σ_rel; ``None``: none.
 
     Raises
     ------
@@ -406,9 +414,13 @@ def fit_bulk_loss(
         raise DomainError("drop_height", "the bulk-loss fit needs talc drops at >= 2 distinct impact speeds")
     es = float(reduced_modulus_of(young_modulus, poisson))
     names = np.broadcast_to(np.asarray(["all"] if indenter is None else indenter, dtype=object), h.shape)
+    known: np.ndarray | float = 0.0
+    if reading_sd is not None:
+        sd = np.broadcast_to(np.asarray(reading_sd, dtype=float), h.shape)
+        known = np.where(np.isnan(sd), 0.0, sd) ** 2
 
     ratio = float(np.sum(hp * h) / np.sum(h * h))
-    constant = _fit_one("constant", lambda a0: (a0 * h, h), ratio, (1e-9, 10.0), hp, floor, log_param=False)
+    constant = _fit_one("constant", lambda a0: (a0 * h, h), ratio, (1e-9, 10.0), hp, floor, False, known)
 
     c = _x2_per_a(h, r, m, es, g)  # x² = A c
 
@@ -421,7 +433,7 @@ def fit_bulk_loss(
     # ln A keeps every drop on the tabulated curve (e >= 0.025) and above e = 1 − 1e-7
     bounds = (math.log(1e-7 / float(c.max())), math.log(viscoelastic.MASTER_X2_RANGE[1] / float(c.max())))
     ln_a0 = _start_ln_a(h, c, min(max(ratio, 0.01), 0.9999))
-    vfit = _fit_one("viscoelastic", visc, ln_a0, bounds, hp, floor, log_param=True)
+    vfit = _fit_one("viscoelastic", visc, ln_a0, bounds, hp, floor, True, known)
 
     rows = []
     for name in dict.fromkeys(names.tolist()):

@@ -312,8 +312,21 @@ def error_model_text(em: dict[str, Any]) -> str:
         f"σ_abs = {_sigma(em['sigma_abs_m'], 1e3, ' mm')} and σ_rel = {_sigma(em['sigma_rel'], 100, ' %')} "
         f"(talc and clean rebounds alike, {em.get('n_rebounds')} rebound heights). A measured critical height has a "
         f"relative σ of {_g(100 * (crit.get('value') or 0), 3)} %, {crit_txt}; the stuck/bounce threshold is "
-        f"smeared by the same {_g(100 * (em.get('censor_rel') or 0), 3)} % in ln h. Every stderr and interval above "
-        "depends on this model."
+        f"smeared by the same {_g(100 * (em.get('censor_rel') or 0), 3)} % in ln h.{_known_errors_text(em)} Every "
+        "stderr and interval above depends on this model."
+    )
+
+
+def _known_errors_text(em: dict[str, Any]) -> str:
+    """Return how the known reading errors combine with the error model (a leading space), or ``""``."""
+    ke = em.get("known_errors")
+    if not ke:
+        return ""
+    med = "" if ke.get("median_m") is None else f" (median {_g(ke['median_m'] * 1e3, 3)} mm)"
+    return (
+        f" Known reading errors: σ² = σ_model² + sd², with sd from column {ke['column']} for {ke['rows']} rows{med}; "
+        "σ_abs and σ_rel above are the error model fitted on top of them (at their floor when the known errors "
+        "explain the scatter)."
     )
 
 

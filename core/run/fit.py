@@ -73,6 +73,7 @@ def run_bulk_loss(result: FitResult) -> tuple[BulkLossFit | None, str | None]:
             young_modulus=result.young_modulus,
             poisson=result.poisson,
             indenter=names,
+            reading_sd=d.rebound_sd[talc] if d.rebound_sd_column else None,
         )
     except ReboundError as exc:
         return None, f"bulk loss: {exc}"

@@ -1,0 +1,169 @@
+"""Known per-point reading errors (``rebound_height_sd_<unit>``, issue 19 item 1): read, combined, recovered.
+
+var_i = σ_model(h'_i)² + sd_i² wherever the rebound variance is formed; the estimated error model is
+fitted on top.  The round trips draw rebounds with the known sd only (or the known sd and a σ_rel) and
+fit; a few seeds here, the coverage over 200 seeds in ``benchmarks/known_errors.py`` (docs/fit.md).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from reboundfit.campaign.data import Campaign, Drops
+from reboundfit.campaign.read import read_campaign
+from reboundfit.diagnostics import InputError
+from reboundfit.fitting.joint import fit_joint
+from reboundfit.fitting.likelihood import ml_sigma
+from reboundfit.params import PAPER
+from reboundfit.simulation.closed_form import synthetic_campaign
+
+MATERIAL = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
+HEADER = "indenter,surface,drop_height_mm,rebound_height_mm,rebound_height_sd_mm"
+
+
+def _csv(tmp_path, rows: list[str], header: str = HEADER) -> str:
+    path = tmp_path / "drops.csv"
+    path.write_text("\n".join([header, *rows]) + "\n", encoding="utf-8")
+    return str(path)
+
+
+def test_the_column_is_read_in_si_empty_is_none_and_stuck_is_ignored(tmp_path):
+    path = _csv(tmp_path, ["ball3,talc,500,300,1.5", "ball3,talc,250,150,", "ball2,clean,100,0,2"])
+    d = read_campaign(path).drops
+    assert d.rebound_sd_column == "rebound_height_sd_mm"
+    by_h = dict(zip(d.drop_height.round(6), d.rebound_sd, strict=True))
+    assert by_h[0.5] == pytest.approx(1.5e-3)
+    assert math.isnan(by_h[0.25])
+    assert np.all(d.known_variance[d.stuck] == 0)  # stuck (h' = 0): ignored
+    assert d.known_variance[d.drop_height == 0.5][0] == pytest.approx(1.5e-3**2)
+
+
+def test_another_length_unit_is_converted(tmp_path):
+    header = HEADER.replace("rebound_height_sd_mm", "rebound_height_sd_cm")
+    d = read_campaign(_csv(tmp_path, ["ball3,talc,500,300,0.2"], header)).drops
+    assert d.rebound_sd[0] == pytest.approx(2e-3)
+
+
+@pytest.mark.parametrize("cell", ["-1", "nan", "inf", "abc"])
+def test_a_bad_sd_is_refused_naming_file_row_and_column(tmp_path, cell):
+    path = _csv(tmp_path, ["ball3,talc,500,300,1", f"ball3,talc,250,150,{cell}"])
+    with pytest.raises(InputError) as exc:
+        read_campaign(path)
+    msg = str(exc.value)
+    assert "drops.csv" in msg and "row 2" in msg and "rebound_height_sd_mm" in msg
+
+
+def test_a_dataframe_carries_the_column():
+    pd = pytest.importorskip("pandas")
+    from reboundfit.campaign.read import as_sources
+
+    df = pd.DataFrame(
+        {"indenter": ["ball3"] * 2, "surface": ["talc"] * 2, "drop_height_mm": [500.0, 250.0]}
+        | {"rebound_height_mm": [300.0, 150.0], "rebound_height_sd_mm": [1.0, None]}
+    )
+    d = read_campaign(as_sources([df], "drops")).drops
+    assert sorted(np.nan_to_num(d.rebound_sd).tolist()) == [0.0, pytest.approx(1e-3)]
+
+
+def test_ml_sigma_adds_the_known_variance():
+    rng = np.random.default_rng(1)
+    m = np.full(4000, 0.1)
+    known = np.full(4000, 2e-3**2)
+    e = rng.normal(0.0, math.sqrt(1e-3**2 + known[0]), 4000)
+    la, _ = ml_sigma(e, m, (math.log(1e-3), math.log(1e-6)), (False, True), known=known)
+    assert math.exp(la) == pytest.approx(1e-3, rel=0.15)  # the model's share, not the total 2.2 mm
+    la0, _ = ml_sigma(e, m, (math.log(1e-3), math.log(1e-6)), (False, True))
+    assert math.exp(la0) == pytest.approx(math.sqrt(5) * 1e-3, rel=0.05)
+
+
+def with_known_sd(seed: int, sigma_rel: float = 0.0) -> tuple[Campaign, np.ndarray]:
+    """A campaign whose rebounds carry a known sd each (0.3-3 mm), plus a relative σ if given; exact otherwise."""
+    from reboundfit.campaign.data import ErrorModel
+
+    exact = ErrorModel(rebound_abs=1e-12, rebound_rel=1e-12)
+    c = synthetic_campaign(
+        PAPER,
+        ("ball2", "ball4", "projectile1"),
+        talc_indenters=("ball3",),
+        talc_heights=(0.03, 0.06, 0.12, 0.25, 0.5, 1.0),
+        clean_factors=(0.6, 0.9, 1.5, 2.5, 4.0, 7.0, 12.0),
+        measured_critical=True,
+        errors=exact,
+        seed=seed,
+    )
+    d = c.drops
+    rng = np.random.default_rng(10_000 + seed)
+    sd = rng.uniform(0.3e-3, 3e-3, len(d))
+    y, h = d.rebound_height, d.drop_height
+    total = np.sqrt(sd**2 + (sigma_rel * y) ** 2)
+    z = np.where(y > 0, y + total * rng.standard_normal(len(y)), 0.0)
+    for _ in range(100):  # redraw what the noise pushed out of (0, h): a bounce stays a bounce
+        bad = (y > 0) & ((z <= 0) | (z >= h))
+        if not bad.any():
+            break
+        z[bad] = y[bad] + total[bad] * rng.standard_normal(int(bad.sum()))
+    new = Drops(d.indenter, d.surface, h, z, d.row, d.source, sd, "sd_mm")
+    return Campaign(new, c.critical, c.indenters), sd
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_known_sd_only_chi2_near_one_sigma_at_floor_truth_covered(seed):
+    c, _ = with_known_sd(seed)
+    fit = fit_joint(c, intervals="covariance", compare_free_hc=False, **MATERIAL)
+    assert fit.success
+    dof = fit.ndata - fit.nvarys
+    assert abs(fit.chi2_red - 1.0) < 3.0 * math.sqrt(2.0 / dof)  # within 3 sd of its sampling spread
+    em = fit.error_model
+    # the model σ collapses beside the known errors: well below the known sd (0.3-3 mm, median 1.65 mm)
+    total = math.hypot(em["sigma_abs_m"]["value"], em["sigma_rel"]["value"] * 0.05)
+    assert total < 0.6e-3
+    assert em["known_errors"]["column"] == "sd_mm"
+    assert em["known_errors"]["rows"] == int(np.sum(c.drops.rebound_height > 0))
+    for name in ("alpha0", "n"):
+        p = fit.parameters[name]
+        true = getattr(PAPER, name)
+        assert p.ci_low - 3 * p.stderr <= true <= p.ci_high + 3 * p.stderr  # gross check; coverage in the benchmark
+
+
+def test_known_sd_and_estimated_sigma_rel_recovers_sigma_rel():
+    hits = 0
+    for seed in range(4):
+        c, _ = with_known_sd(seed, sigma_rel=0.05)
+        fit = fit_joint(c, intervals="covariance", compare_free_hc=False, **MATERIAL)
+        rel = fit.error_model["sigma_rel"]
+        assert rel["stderr"] is not None
+        hits += abs(rel["value"] - 0.05) <= 2.0 * rel["stderr"]
+    assert hits >= 3
+
+
+def test_without_the_column_the_variance_is_unchanged():
+    c = synthetic_campaign(PAPER, ("ball2", "ball4"), talc_indenters=("ball3",), seed=3)
+    d = c.drops
+    zero = Drops(d.indenter, d.surface, d.drop_height, d.rebound_height, d.row, d.source)
+    assert zero.rebound_sd_column == "" and np.all(np.isnan(zero.rebound_sd))
+    f1 = fit_joint(c, intervals="covariance", compare_free_hc=False, **MATERIAL)
+    assert f1.error_model["known_errors"] is None
+    # an all-empty column (header given, no values): the same σ² and numbers, the column named
+    named = Campaign(
+        Drops(d.indenter, d.surface, d.drop_height, d.rebound_height, d.row, d.source, np.full(len(d), np.nan), "x"),
+        c.critical,
+        c.indenters,
+    )
+    f2 = fit_joint(named, intervals="covariance", compare_free_hc=False, **MATERIAL)
+    assert f2.value("n") == f1.value("n") and f2.value("alpha0") == f1.value("alpha0")
+    assert f2.error_model["known_errors"] == {"column": "x", "rows": 0, "median_m": None}
+
+
+def test_report_md_says_how_the_two_combine():
+    from reboundfit.report.markdown import error_model_text
+
+    em = {"kind": "estimated", "sigma_abs_m": {"value": 1e-6, "stderr": None, "fitted": True}}
+    em |= {"sigma_rel": {"value": 1e-4, "stderr": None, "fitted": True}, "n_rebounds": 30}
+    em |= {"known_errors": {"column": "rebound_height_sd_mm", "rows": 28, "median_m": 1.2e-3}}
+    text = error_model_text(em)
+    assert "σ² = σ_model² + sd², with sd from column rebound_height_sd_mm for 28 rows" in text
+    assert "median 1.2 mm" in text
+    assert "sd from column" not in error_model_text(em | {"known_errors": None})
