@@ -50,9 +50,11 @@ def one(args: tuple[str, int, str]) -> dict:
         p = fit.parameters[name]
         true = getattr(PAPER, name)
         out[name] = p.ci_low is not None and p.ci_high is not None and p.ci_low <= true <= p.ci_high
-    dof = fit.ndata - fit.nvarys
+    dof = fit.chi2 / fit.chi2_red if fit.chi2_red else math.nan  # the dof the fit divides by
     out["chi2_red"] = fit.chi2_red
     out["chi2_ok"] = fit.chi2_red is not None and abs(fit.chi2_red - 1.0) <= 2.0 * math.sqrt(2.0 / dof)
+    out["rebound_chi2"] = fit.chi2_blocks["talc"] + fit.chi2_blocks["clean"]
+    out["n_rebounds"] = fit.error_model["n_rebounds"]
     em = fit.error_model
     out["abs_floor"] = not em["sigma_abs_m"]["fitted"] or em["sigma_abs_m"]["stderr"] is None
     out["rel_floor"] = not em["sigma_rel"]["fitted"] or em["sigma_rel"]["stderr"] is None
@@ -81,10 +83,12 @@ def main() -> None:
         n = len(rows)
         codes = Counter(c for r in rows for c in r["codes"])
         chi = [r["chi2_red"] for r in rows if r["chi2_red"] is not None]
+        # the rebound heights' χ² summed over seeds, over their count less 3 physics parameters each
+        reb = sum(r["rebound_chi2"] for r in rows) / sum(r["n_rebounds"] - 3 for r in rows)
         print(
             f"{cell}: converged {sum(r['success'] for r in rows)}/{n}; coverage alpha0 "
             f"{100 * np.mean([r['alpha0'] for r in rows]):.1f} %, n {100 * np.mean([r['n'] for r in rows]):.1f} %; "
-            f"median chi2_red {np.median(chi):.3f}, "
+            f"median chi2_red {np.median(chi):.3f}, pooled rebound chi2/(N-3) {reb:.3f}, "
             f"within 2 sd of 1 in {100 * np.mean([r['chi2_ok'] for r in rows]):.1f} %; "
             f"sigma_abs at floor {sum(r['abs_floor'] for r in rows)}/{n}, sigma_rel at floor "
             f"{sum(r['rel_floor'] for r in rows)}/{n}; median sigma_rel {np.median([r['rel'] for r in rows]):.4f}"

@@ -56,16 +56,23 @@ def test_a_bad_sd_is_refused_naming_file_row_and_column(tmp_path, cell):
     assert "drops.csv" in msg and "row 2" in msg and "rebound_height_sd_mm" in msg
 
 
-def test_a_dataframe_carries_the_column():
+def test_a_dataframe_given_to_fit_carries_the_column():
     pd = pytest.importorskip("pandas")
-    from reboundfit.campaign.read import as_sources
+    import reboundfit
 
+    c, sd = with_known_sd(0)
+    d = c.drops
     df = pd.DataFrame(
-        {"indenter": ["ball3"] * 2, "surface": ["talc"] * 2, "drop_height_mm": [500.0, 250.0]}
-        | {"rebound_height_mm": [300.0, 150.0], "rebound_height_sd_mm": [1.0, None]}
+        {"indenter": d.indenter, "surface": d.surface, "drop_height_mm": d.drop_height * 1e3}
+        | {"rebound_height_mm": d.rebound_height * 1e3, "rebound_height_sd_mm": sd * 1e3}
     )
-    d = read_campaign(as_sources([df], "drops")).drops
-    assert sorted(np.nan_to_num(d.rebound_sd).tolist()) == [0.0, pytest.approx(1e-3)]
+    df.loc[0, "rebound_height_sd_mm"] = None  # an empty cell: no known error for that row
+    res = reboundfit.fit(df)
+    ke = res.joint.error_model["known_errors"]
+    assert ke["column"] == "rebound_height_sd_mm"
+    bounced = d.rebound_height > 0
+    assert ke["rows"] == int(bounced.sum()) - int(bounced[0])
+    assert ke["median_m"] == pytest.approx(float(np.median(sd[bounced][1:] if bounced[0] else sd[bounced])))
 
 
 def test_ml_sigma_adds_the_known_variance():

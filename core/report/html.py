@@ -250,6 +250,11 @@ def _joint(result: FitResult, rep: Mapping[str, Any]) -> list[str]:
             ],
             ["stuck/bounce smearing in ln h", "%", fmt_g(100 * (em.get("censor_rel") or 0), 3), "—", "assumed"],
         ]
+        ke = em.get("known_errors")
+        if ke:  # σ² = σ_model² + sd²: the known reading errors of the rebound_height_sd column
+            med = fmt_g(None if ke.get("median_m") is None else ke["median_m"] * 1e3, 3)
+            how = f"known, column {esc(ke['column'])}, {esc(ke['rows'])} rows (median); σ² = σ_model² + sd²"
+            rows.append(["sd of h′ (known reading error)", "mm", med, "—", how])
         out += [
             f"<h3>Error model ({esc(kind)})</h3>",
             "<p>σ(h′)² = σ<sub>abs</sub>² + (σ<sub>rel</sub>·h′)², talc and clean rebounds alike "
