@@ -2,7 +2,9 @@
 
 var_i = σ_model(h'_i)² + sd_i² wherever the rebound variance is formed; the estimated error model is
 fitted on top.  The round trips draw rebounds with the known sd only (or the known sd and a σ_rel) and
-fit; a few seeds here, the coverage over 200 seeds in ``benchmarks/known_errors.py`` (docs/fit.md).
+fit; a few seeds here, the coverage over 200 seeds in ``benchmarks/known_errors.py`` (docs/fit.md: known
+sd only, α0 97.5 % and n 98.5 % covered, median χ²_red 0.89; known sd + σ_rel = 5 %, σ_rel within 1.96
+stderr in 88.5 %).
 """
 
 from __future__ import annotations
