@@ -176,3 +176,23 @@ def test_report_md_says_how_the_two_combine():
     assert "σ² = σ_model² + sd², with sd from column rebound_height_sd_mm for 28 rows" in text
     assert "median 1.2 mm" in text
     assert "sd from column" not in error_model_text(em | {"known_errors": None})
+
+
+def test_bulk_loss_fit_adds_the_known_variance():
+    from reboundfit.fitting.variants import fit_bulk_loss
+
+    rng = np.random.default_rng(5)
+    h = np.repeat(np.geomspace(0.03, 1.0, 8), 4)
+    sd = rng.uniform(0.3e-3, 3e-3, h.size)
+    y = PAPER.alpha0 * h + sd * rng.standard_normal(h.size)
+    args = (h, y, 2e-3, 0.262e-3)
+    kw = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson}
+    with_sd = fit_bulk_loss(*args, **kw, reading_sd=sd)
+    without = fit_bulk_loss(*args, **kw)
+    c = with_sd.constant
+    assert abs(c.value - PAPER.alpha0) <= 3 * c.stderr
+    # the known sd explain the scatter: the model σ at its floors (without them, σ_abs takes ~1.7 mm)
+    assert c.sigma_abs_at_floor and c.sigma_rel_at_floor
+    assert without.constant.sigma_abs > 1e-3
+    assert "+ sd^2 (known, 32 drops)" in with_sd.to_dict()["error_model"]
+    assert "sd^2" not in without.to_dict()["error_model"]

@@ -168,6 +168,8 @@ class BulkLossFit:
     n_drops: int
     heights: list[dict[str, Any]] = field(default_factory=list)
     reduced_modulus: float = math.nan
+    #: Talc drops with a known reading sd (``reading_sd``), added as + sd² to σ² (0: none).
+    n_known: int = 0
 
     @property
     def delta_aic(self) -> float:
@@ -197,8 +199,9 @@ class BulkLossFit:
                 "(within 1e-6); alpha0(h) = e(sqrt(2 g h))^2"
             ),
             "error_model": (
-                "sigma^2 = sigma_abs^2 + (sigma_rel h'_model)^2, sigma_abs and sigma_rel by ML per model "
-                "(k = 3), stderr from the full Fisher information"
+                "sigma^2 = sigma_abs^2 + (sigma_rel h'_model)^2"
+                + (f" + sd^2 (known, {self.n_known} drops)" if self.n_known else "")
+                + ", sigma_abs and sigma_rel by ML per model (k = 3), stderr from the full Fisher information"
             ),
             "dissipative_constant": self.viscoelastic.to_dict(),
             "constant_alpha0": self.constant.to_dict(),
@@ -415,9 +418,11 @@ def fit_bulk_loss(
     es = float(reduced_modulus_of(young_modulus, poisson))
     names = np.broadcast_to(np.asarray(["all"] if indenter is None else indenter, dtype=object), h.shape)
     known: np.ndarray | float = 0.0
+    n_known = 0
     if reading_sd is not None:
         sd = np.broadcast_to(np.asarray(reading_sd, dtype=float), h.shape)
         known = np.where(np.isnan(sd), 0.0, sd) ** 2
+        n_known = int(np.sum(~np.isnan(sd)))
 
     ratio = float(np.sum(hp * h) / np.sum(h * h))
     constant = _fit_one("constant", lambda a0: (a0 * h, h), ratio, (1e-9, 10.0), hp, floor, False, known)
@@ -449,7 +454,7 @@ def fit_bulk_loss(
                     "n": int(s2.sum()),
                 }
             )
-    return BulkLossFit(vfit, constant, floor, int(h.size), rows, es)
+    return BulkLossFit(vfit, constant, floor, int(h.size), rows, es, n_known)
 
 
 def _start_ln_a(h: np.ndarray, c: np.ndarray, target: float) -> float:
