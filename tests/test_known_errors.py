@@ -118,23 +118,24 @@ def with_known_sd(seed: int, sigma_rel: float = 0.0) -> tuple[Campaign, np.ndarr
     return Campaign(new, c.critical, c.indenters), sd
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_known_sd_only_chi2_near_one_sigma_at_floor_truth_covered(seed):
-    c, _ = with_known_sd(seed)
-    fit = fit_joint(c, intervals="covariance", compare_free_hc=False, **MATERIAL)
-    assert fit.success
-    dof = fit.ndata - fit.nvarys
-    assert abs(fit.chi2_red - 1.0) < 3.0 * math.sqrt(2.0 / dof)  # within 3 sd of its sampling spread
-    em = fit.error_model
-    # the model σ collapses beside the known errors: well below the known sd (0.3-3 mm, median 1.65 mm)
-    total = math.hypot(em["sigma_abs_m"]["value"], em["sigma_rel"]["value"] * 0.05)
-    assert total < 0.6e-3
-    assert em["known_errors"]["column"] == "sd_mm"
-    assert em["known_errors"]["rows"] == int(np.sum(c.drops.rebound_height > 0))
-    for name in ("alpha0", "n"):
-        p = fit.parameters[name]
-        true = getattr(PAPER, name)
-        assert p.ci_low - 3 * p.stderr <= true <= p.ci_high + 3 * p.stderr  # gross check; coverage in the benchmark
+def test_known_sd_only_chi2_near_one_sigma_at_floor_truth_covered():
+    hits = dict.fromkeys(("alpha0", "n"), 0)
+    seeds = range(4)
+    for seed in seeds:
+        c, _ = with_known_sd(seed)
+        fit = fit_joint(c, intervals="covariance", compare_free_hc=False, **MATERIAL)
+        assert fit.success
+        dof = fit.chi2 / fit.chi2_red  # the dof the fit divides by
+        assert abs(fit.chi2_red - 1.0) < 3.0 * math.sqrt(2.0 / dof)  # within 3 sd of its sampling spread
+        em = fit.error_model
+        # the model σ collapses beside the known errors: well below the known sd (0.3-3 mm, median 1.65 mm)
+        assert math.hypot(em["sigma_abs_m"]["value"], em["sigma_rel"]["value"] * 0.05) < 0.6e-3
+        assert em["known_errors"]["column"] == "sd_mm"
+        assert em["known_errors"]["rows"] == int(np.sum(c.drops.rebound_height > 0))
+        for name in hits:
+            p = fit.parameters[name]
+            hits[name] += p.ci_low <= getattr(PAPER, name) <= p.ci_high
+    assert all(h >= len(seeds) - 1 for h in hits.values()), hits  # 97.5 % and 98.5 % over 200 seeds
 
 
 def test_known_sd_and_estimated_sigma_rel_recovers_sigma_rel():
