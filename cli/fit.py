@@ -138,6 +138,7 @@ def columns_help() -> str:
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
         "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
         "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
+        "  Optional rebound_height_sd_mm: a known reading error of each h' (sigma^2 = sigma_model^2 + sd^2).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"
