@@ -197,3 +197,23 @@ def test_bulk_loss_fit_adds_the_known_variance():
     assert without.constant.sigma_abs > 1e-3
     assert "+ sd^2 (known, 32 drops)" in with_sd.to_dict()["error_model"]
     assert "sd^2" not in without.to_dict()["error_model"]
+
+
+def test_problem_variances_carry_the_known_part_through_subset_and_reweighting():
+    from reboundfit.campaign.data import ErrorModel
+    from reboundfit.fitting.likelihood import build_problem
+
+    c, sd = with_known_sd(2)
+    err = ErrorModel(rebound_abs=1e-3, rebound_rel=0.02)
+    prob = build_problem(c, 1e6, err)
+    nt = len(prob.talc_h)
+    rows = prob.obs_src[: nt + len(prob.bounce_h)]
+    y = c.drops.rebound_height[rows]
+    expect = err.rebound_sigma(y) ** 2 + sd[rows] ** 2
+    np.testing.assert_allclose(np.concatenate([prob.talc_sig, prob.bounce_sig]) ** 2, expect, rtol=1e-12)
+    sub = prob.subset(np.arange(0, nt, 2), np.arange(1, len(prob.bounce_h), 2), np.arange(0))
+    np.testing.assert_array_equal(sub.talc_known, sd[rows[:nt][::2]] ** 2)
+    theta = np.array([PAPER.alpha0, PAPER.n, math.log(PAPER.kw)])
+    talc, _ = sub.model_rebounds(theta)
+    rw = sub.reweighted(theta, err)
+    np.testing.assert_allclose(rw.talc_sig**2, err.rebound_sigma(talc) ** 2 + sub.talc_known, rtol=1e-12)
