@@ -141,7 +141,7 @@ def ml_sigma(
     hold: tuple[bool, bool],
     dof_factor: float = 1.0,
     bounds: tuple[tuple[float, float], tuple[float, float]] = (SIGMA_ABS_BOUNDS, SIGMA_REL_BOUNDS),
-    known: np.ndarray | None = None,
+    known: np.ndarray | float | None = None,
 ) -> tuple[float, float]:
     """Maximum-likelihood ln σ_abs, ln σ_rel of residuals ``resid`` [m] at model heights ``model`` [m].
 
