@@ -217,3 +217,13 @@ def test_problem_variances_carry_the_known_part_through_subset_and_reweighting()
     talc, _ = sub.model_rebounds(theta)
     rw = sub.reweighted(theta, err)
     np.testing.assert_allclose(rw.talc_sig**2, err.rebound_sigma(talc) ** 2 + sub.talc_known, rtol=1e-12)
+
+
+def test_too_few_rebounds_say_the_assumed_sigma_adds_to_the_known_sd():
+    from reboundfit.campaign.data import CriticalHeights
+
+    c, _ = with_known_sd(0)
+    talc = Campaign(c.drops.select(c.drops.surface == "talc"), CriticalHeights([], []), c.indenters)
+    fit = fit_joint(talc, intervals="covariance", compare_free_hc=False, **MATERIAL)
+    msgs = [w.message for w in fit.warnings if w.code == "underdetermined" and "error model" in w.message]
+    assert len(msgs) == 1 and msgs[0].endswith("(on top of the known reading errors)")

@@ -606,7 +606,8 @@ def fit_errors(
             "underdetermined",
             f"the error model could not be estimated: {nreb} rebound height(s) for {p_phys + n_est} parameters "
             f"(at least {need} needed); the fixed sigma_abs = {err.rebound_abs * 1e3:g} mm and "
-            f"sigma_rel = {err.rebound_rel:g} are assumed",
+            f"sigma_rel = {err.rebound_rel:g} are assumed"
+            + (" (on top of the known reading errors)" if np.any(np.asarray(prob.rebound_known()) > 0) else ""),
         )
         return prob, theta, err, ErrorEstimate("fixed", err, np.zeros(2, bool), nan2, 0, nreb)
     x = np.log([err.rebound_abs, err.rebound_rel])
