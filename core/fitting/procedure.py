@@ -66,6 +66,8 @@ class Estimate:
 
     value: float | None
     stderr: float | None = None
+    #: Residual degrees of freedom of the regression behind ``stderr`` (None: not a regression's).
+    dof: int | None = None
 
     def to_dict(self) -> dict[str, float | None]:
         """``{"value", "stderr"}`` with None for undefined (never NaN)."""
@@ -201,17 +203,39 @@ PAPER_N: float = 0.55
 SIMILARITY_TOLERANCE: float = 0.10
 
 
+#: Two-sided level of the ``procedure_n_mismatch`` test, shared by the n from ψ and from β (Šidák), as
+#: ``checks.ALARM_P`` of the adequacy tests (checks imports this module, so the value is repeated here).
+N_MISMATCH_P: float = 1e-3
+
+
+def _two_sided_p(gap: float, dof: int | None) -> float:
+    """Two-sided p of a standardised gap: Student t on ``dof`` degrees of freedom, else normal."""
+    from scipy import stats
+
+    return float(2.0 * (stats.t.sf(abs(gap), dof) if dof is not None else stats.norm.sf(abs(gap))))
+
+
 def _n_mismatch(n0: float, n_psi: Estimate, n_beta: Estimate, notes: list[str]) -> None:
-    """Note an n from ψ or β more than 3σ from the n assumed in Eq 17 (⟨k·w⟩ and h_c are then biased)."""
-    for label, est in (("ψ (Eq 19)", n_psi), ("β (Eq 26)", n_beta)):
-        if est.value is None or not est.stderr:
-            continue
+    """Note an n from ψ or β that contradicts the n assumed in Eq 17 (⟨k·w⟩ and h_c are then biased).
+
+    Each estimate's gap (n̂ − n0)/stderr, its stderr combining the regression's and the h_c brackets'
+    (and α0's for β), is a Student t on the regression's residual dof: ψ often rests on 3 balls (1 dof),
+    where a 3σ gap has p = 0.2.  The note is raised when a p falls below :data:`N_MISMATCH_P`, Šidák
+    corrected for the number of estimates tested.  Measured (``paper_procedure`` on the cells of
+    ``benchmarks/coverage.py``, 200 seeds each, docs/coverage.md): 2-82 % of correct-model campaigns
+    with the former |gap| > 3 (normal) rule, 0-0.5 % with this one.
+    """
+    tested = [(lb, e) for lb, e in (("ψ (Eq 19)", n_psi), ("β (Eq 26)", n_beta)) if e.value is not None and e.stderr]
+    level = 1.0 - (1.0 - N_MISMATCH_P) ** (1.0 / max(len(tested), 1))
+    for label, est in tested:
         gap = (est.value - n0) / est.stderr
-        if abs(gap) > 3.0:
+        p = _two_sided_p(gap, est.dof)
+        if p < level:
+            on = "normal" if est.dof is None else f"t on {est.dof} dof"
             notes.append(
                 f"{N_MISMATCH} ({n0:g}) is contradicted by the procedure's own n from {label}: "
-                f"{est.value:.4g} ± {est.stderr:.2g}, {abs(gap):.1f}σ away; its ⟨k·w⟩ and h_c are biased "
-                "(`--procedure-n auto` re-runs it with n from ψ)"
+                f"{est.value:.4g} ± {est.stderr:.2g}, {abs(gap):.1f}σ away (p = {p:.2g}, {on}); its ⟨k·w⟩ and "
+                "h_c are biased (`--procedure-n auto` re-runs it with n from ψ)"
             )
 
 
@@ -272,7 +296,7 @@ def paper_procedure(
             )
     kw_by, kw = _kw(campaign, measured, alpha0, model, notes, brackets)
     w = Estimate(kw.value / kk, None if kw.stderr is None else kw.stderr / kk) if kw.value is not None else UNDEFINED
-    psi, psi_icpt, n_psi, psi_names, psi_excluded = _psi(campaign, measured, tol, notes)
+    psi, psi_icpt, n_psi, psi_names, psi_excluded = _psi(campaign, measured, tol, notes, brackets)
     beta, n_beta, icpt, master, n_excl = _beta(campaign, measured, alpha0, notes, brackets)
     hcs = _critical_heights(campaign, alpha0.value, kw, model)
     _n_mismatch(n0, n_psi, n_beta, notes)
@@ -414,9 +438,19 @@ def _kw(
 
 
 def _psi(
-    campaign: Campaign, measured: dict[str, tuple[float, int]], tol: float, notes: list[str]
+    campaign: Campaign,
+    measured: dict[str, tuple[float, int]],
+    tol: float,
+    notes: list[str],
+    brackets: dict[str, tuple[float, float]] | None = None,
 ) -> tuple[Estimate, float | None, Estimate, list[str], dict[str, str]]:
-    """Step 3: ψ over the geometrically similar balls (Eq 19) and the n it gives."""
+    """Step 3: ψ over the geometrically similar balls (Eq 19) and the n it gives.
+
+    A bracketed h_c (no measured one) is uncertain by its bracket (:func:`_bracket_sigma` in ln h_c),
+    which adds σ_b,i²(x_i − x̄)²/Sxx² to ψ's variance (x = ln D).  Without it, on a design whose brackets
+    do not move from seed to seed the 1-dof regression's scatter said ±0.01 and ``procedure_n_mismatch``
+    fired on 82 % of correct-model campaigns (the ``crowded`` cell).
+    """
     crit = campaign.critical
     psi_names, psi_excluded = similar_balls({n: campaign.indenters[n] for n in measured}, tol)
     psi, psi_icpt, n_psi = UNDEFINED, None, UNDEFINED
@@ -439,7 +473,13 @@ def _psi(
             )
         else:
             fit = _ols(np.log(d), np.log(hc_rows))
-            psi = Estimate(fit[0], fit[1])
+            se_psi = fit[1]
+            if brackets and se_psi is not None:
+                x = np.log(d) - np.log(d).mean()
+                sb = np.array([_bracket_sigma(*brackets[n]) for n in psi_names])
+                se_b = math.sqrt(float((sb**2 * x**2).sum())) / float((x**2).sum())
+                notes.append(f"ψ's standard error includes the h_c brackets': ±{se_b:.2g} (regression: ±{se_psi:.2g})")
+            psi = _combined(fit[0], se_psi, d.size - 2, se_b if brackets and se_psi is not None else 0.0)
             psi_icpt = fit[2]
             if fit[1] is None:
                 notes.append("ψ from two points only: no standard error")
@@ -514,7 +554,8 @@ def _beta(
                         f"±{d_b:.2g} in β, ±{100 * d_i:.2g} % in the intercept"
                     )
                 se_beta, se_licpt = math.hypot(se_beta, d_b), math.hypot(se_licpt, d_i)
-            beta = Estimate(fit[0], se_beta)
+            known = 0.0 if se_beta is None or fit[1] is None else math.sqrt(max(se_beta**2 - fit[1] ** 2, 0.0))
+            beta = _combined(fit[0], fit[1], int(used.sum()) - 2, known)
             icpt = Estimate(math.exp(fit[2]), None if se_licpt is None else math.exp(fit[2]) * se_licpt)
             spread = math.hypot(icpt.stderr or 0.0, alpha0.stderr or 0.0)
             if spread > 0:
@@ -682,6 +723,18 @@ def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float | None, float, floa
     return b, math.sqrt(s2 / sxx), a, math.sqrt(s2 * (1.0 / x.size + xm**2 / sxx))
 
 
+def _combined(value: float, se_fit: float | None, dof: int, se_known: float) -> Estimate:
+    """An estimate whose variance is a regression's (``dof``) plus a known part, with Satterthwaite's dof.
+
+    The known part (an h_c bracket's, α0's propagated error) counts as exact: ν = (s_r² + s_k²)²/(s_r⁴/ν_r).
+    """
+    if se_fit is None:
+        return Estimate(value, None)
+    var = se_fit**2 + se_known**2
+    dof_eff = None if se_fit == 0.0 else int(min(var**2 / (se_fit**4 / dof), 1e6))
+    return Estimate(value, math.sqrt(var), dof_eff)
+
+
 def _invert(func, est: Estimate, derivative, label: str, notes: list[str]) -> Estimate:
     try:
         value = float(func(est.value))
@@ -689,4 +742,4 @@ def _invert(func, est: Estimate, derivative, label: str, notes: list[str]) -> Es
         notes.append(f"n from {label} undefined: {exc}")
         return UNDEFINED
     se = None if est.stderr is None else abs(derivative(est.value)) * est.stderr
-    return Estimate(value, se)
+    return Estimate(value, se, est.dof)
