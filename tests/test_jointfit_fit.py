@@ -78,7 +78,8 @@ def test_dict_has_the_documented_shape_and_no_nan(profile_fit):
     assert d["interval_method"] == "profile" and d["confidence_level"] == 0.95
     for name in ("alpha0", "n", "kw", "w", "beta", "psi"):
         p = d["parameters"][name]
-        assert set(p) == {"value", "stderr", "ci_low", "ci_high", "unit", "reason"} and p["reason"] is None
+        assert set(p) == {"value", "stderr", "ci_low", "ci_high", "unit", "reason", "conditional_on"}
+        assert p["reason"] is None and p["conditional_on"] == []
         assert p["unit"] == PARAMETERS[name].unit
         assert p["ci_low"] < p["value"] < p["ci_high"] and p["stderr"] > 0
     assert d["correlation"]["names"] == ["alpha0", "n", "kw"]

@@ -171,9 +171,28 @@ def test_hard_case_parameter_at_its_bound():
     assert d["parameters"]["alpha0"]["stderr"] is None and d["parameters"]["alpha0"]["ci_low"] is None
     assert any("alpha0 is at its bound 1" in w["message"] for w in d["warnings"])
     assert "alpha0" in d["fitted"]
-    # the others still get (conditional) uncertainties
+    # the others still get uncertainties, marked as conditional on alpha0 held at its bound (issue 18 case 6)
     assert d["parameters"]["n"]["stderr"] > 0 and d["parameters"]["kw"]["stderr"] > 0
+    for name in ("n", "kw", "w", "beta", "psi"):
+        assert d["parameters"][name]["conditional_on"] == ["alpha0"], name
+    assert d["parameters"]["alpha0"]["conditional_on"] == []
     assert d["correlation"]["names"] == ["n", "kw"]
+
+
+def test_hard_case_parameter_at_its_bound_in_the_reports():
+    from reboundfit.report.json_report import report_dict
+    from reboundfit.report.markdown import render_markdown
+    from reboundfit.run.fit import run_fit
+
+    c = synthetic_campaign(PAPER.with_(alpha0=0.999), ("ball2", "ball4"), talc_indenters=(), seed=10)
+    rows = rows_of(c) + [("ball3", "talc", h, 1.02 * h) for h in (0.05, 0.1, 0.2, 0.4, 0.8)]
+    crit = list(zip(c.critical.indenter, c.critical.critical_height, strict=True))
+    res = run_fit(build(rows, crit), None, plots=False, files=["at_bound.csv"], **MATERIAL)
+    rep = report_dict(res)
+    assert rep["alpha0"] is None and rep["null_reasons"]["alpha0"].startswith("at_bound")
+    assert rep["n"]["conditional_on"] == ["alpha0"] and rep["kw"]["conditional_on"] == ["alpha0"]
+    md = render_markdown(res, rep)
+    assert "Conditional on a bound" in md and "hold α0 at its bound" in md
 
 
 def test_hard_case_fit_that_does_not_converge():

@@ -1470,6 +1470,12 @@ def parameters(
         m_why = None if m_known else ("at_bound: m is at a bound of its range" if ab[3] else why[1])
         ordered["m"] = _entry(theta[3] if m_known else None, se[3], ci[3, 0], ci[3, 1], "1", m_why)
         ordered["v_ref"] = _entry(v_ref, None, None, None, "m s^-1")
+    held = tuple(([*THETA_NAMES, "m"][j]) for j in range(npar) if ab[j])
+    if held:  # the others' uncertainties hold these at their bounds: say so beside each measured one
+        ordered = {
+            nm: replace(p, conditional_on=held) if p.value is not None and p.stderr is not None else p
+            for nm, p in ordered.items()
+        }
     return ordered
 
 

@@ -37,6 +37,9 @@ class JointParameter:
 
     ``reason`` says why ``value`` is None when the fit ran but did not determine it: it starts with the
     code (``no_adhesion: ...``, ``at_bound: ...``, ``underdetermined: ...``); None when there is a value.
+    ``conditional_on`` names the parameters that sit at a bound of the fit's range (reported null): this
+    parameter's stderr and interval hold them there, so they are conditional on that bound, not
+    unconditional measurements (empty when nothing is at a bound).
     """
 
     value: float | None
@@ -45,10 +48,11 @@ class JointParameter:
     ci_high: float | None
     unit: str
     reason: str | None = None
+    conditional_on: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"value", "stderr", "ci_low", "ci_high", "unit", "reason"}``."""
-        return asdict(self)
+        """``{"value", "stderr", "ci_low", "ci_high", "unit", "reason", "conditional_on"}``."""
+        return {**asdict(self), "conditional_on": list(self.conditional_on)}
 
 
 #: Verdicts of :class:`AdhesionTest`.

@@ -156,6 +156,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             "unit": PARAMETERS[name].unit,
             "source": "joint fit",
             "fitted": name in joint.fitted,
+            "conditional_on": list(p.conditional_on),
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)

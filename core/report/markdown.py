@@ -14,7 +14,7 @@ from reboundfit.report.format import FIGURE_CAPTIONS, MODEL_FIGURE_CAPTIONS, fmt
 from reboundfit.report.format import fmt_g as _g
 from reboundfit.report.format import fmt_mm as _mm
 from reboundfit.report.format import format_pm as _pm
-from reboundfit.report.json_report import report_dict
+from reboundfit.report.json_report import JOINT_NAMES, report_dict
 from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
@@ -102,6 +102,14 @@ def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
             "Not reported by the joint fit: "
             + "; ".join(f"{', '.join(names)} ({md_text(why)})" for why, names in by_reason.items())
             + "."
+        )
+    held = {nm: tuple(e["conditional_on"]) for nm in JOINT_NAMES if (e := rep.get(nm)) and e.get("conditional_on")}
+    for bound in dict.fromkeys(held.values()):
+        names = ", ".join(_SYMBOL.get(nm, nm) for nm, b in held.items() if b == bound)
+        at = ", ".join(_SYMBOL.get(nm, nm) for nm in bound)
+        L.append(
+            f"Conditional on a bound: the stderr and intervals of {names} hold {at} at its bound (the data put "
+            f"{at} there); they are not unconditional measurements (report.json `conditional_on`)."
         )
     if proc.psi_indenters:
         L.append(
