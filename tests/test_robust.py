@@ -231,3 +231,26 @@ def test_predict_carries_m_into_eq17_and_eq22():
 
         cov = ParameterCovariance(("alpha0",), np.eye(1) * 1e-6)
         predict(ball, PAPER, [0.2], covariance=cov, alpha0_rate=(0.1, 2.0))
+
+
+def test_student_t_profile_intervals_are_not_collapsed():
+    # The sigma-profiled inner fit is Gaussian: with Student-t rebounds its minimum did not match the fit's,
+    # and every profile interval came out 1e-9 wide (coverage 0 % in benchmarks/coverage.py 3x5-t4-student).
+    from reboundfit.params import PAPER
+    from reboundfit.simulation.closed_form import synthetic_campaign
+
+    c = synthetic_campaign(
+        PAPER,
+        ("ball2", "ball4", "ball6"),
+        talc_indenters=("ball3",),
+        talc_heights=(0.05, 0.1, 0.25, 0.5, 1.0),
+        clean_factors=(0.8, 1.5, 3.0, 6.0, 12.0),
+        measured_critical=False,
+        seed=0,
+    )
+    mat = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
+    fit = fit_joint(c, intervals="profile", compare_free_hc=False, likelihood="student_t", **mat)
+    for name in ("alpha0", "n", "kw"):
+        p = fit.parameters[name]
+        assert p.ci_low < p.value < p.ci_high, name
+        assert p.ci_high - p.ci_low > 2.0 * p.stderr, (name, p)

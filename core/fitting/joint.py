@@ -1222,7 +1222,17 @@ def uncertainty(
             ee = sol.errors
             inner = None
             level = z * z
-            if settings is not None and ee is not None and ee.estimated.any() and ee.n_rebounds <= SIGMA_PROFILE_MAX:
+            # Not with Student-t rebounds: the σ-profiled inner fit's −2 ln L is Gaussian in the IRLS-weighted
+            # residuals, and its minimum does not match theirs (the 95 % intervals came out 1e-9 wide in every
+            # campaign of the coverage cell 3x5-t4-student); the profile at the fitted σ, widened, serves.
+            gaussian = nu is None
+            if (
+                gaussian
+                and settings is not None
+                and ee is not None
+                and ee.estimated.any()
+                and ee.n_rebounds <= SIGMA_PROFILE_MAX
+            ):
                 inner, s_min = _sigma_profiled(prob, theta, ee, settings, lo, hi)
                 tq = ee.quantile_residual()
                 level, inflate = np.full(len(theta), tq * tq), guard
