@@ -124,11 +124,18 @@ def golf_adhesive(hc_mm: float) -> Callable[[int], real_like.RealLike]:
     return make
 
 
-def verdict(c: real_like.RealLike, level: float) -> tuple[str, float | None]:
-    """The verdict and p of one campaign."""
+def verdict(c: real_like.RealLike, level: float, alpha0_model: str = "constant") -> tuple[str, float | None]:
+    """The verdict and p of one campaign, fitted with ``alpha0_model`` (the null model follows it)."""
     sources = as_sources([c.drops], "drops") + (as_sources([c.critical], "critical") if c.critical is not None else [])
     camp = read_campaign(sources, warnings=[])
-    fit = fit_joint(camp, intervals="covariance", compare_free_hc=False, adhesion_level=level, **c.fit_options)
+    fit = fit_joint(
+        camp,
+        intervals="covariance",
+        compare_free_hc=False,
+        adhesion_level=level,
+        alpha0_model=alpha0_model,
+        **c.fit_options,
+    )
     return fit.adhesion.verdict, fit.adhesion.p_value
 
 
@@ -144,11 +151,13 @@ def wilson(k: int, n: int) -> tuple[float, float]:
     return max(0.0, c - h), min(1.0, c + h)
 
 
-def row(name: str, make: Callable[[int], real_like.RealLike], seeds: int, level: float) -> None:
+def row(
+    name: str, make: Callable[[int], real_like.RealLike], seeds: int, level: float, alpha0_model: str = "constant"
+) -> None:
     t = time.perf_counter()
     verdicts, ps = [], []
     for s in range(seeds):
-        v, p = verdict(make(s), level)
+        v, p = verdict(make(s), level, alpha0_model)
         verdicts.append(v)
         ps.append(np.nan if p is None else p)
     ps_a = np.array(ps)
@@ -167,10 +176,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, default=200, help="seeds per no-adhesion shape")
     ap.add_argument("--power-seeds", type=int, default=50, help="seeds per adhesive campaign")
     ap.add_argument("--level", type=float, default=ADHESION_P, help="p below which adhesion is declared")
+    ap.add_argument("--alpha0", default="constant", choices=("constant", "power"), help="the fits' alpha0 model")
+    ap.add_argument("--rising-only", action="store_true", help="only the rate-dependent alpha0 rows")
     args = ap.parse_args(argv)
     head = f"{'campaign':<14} {'seeds':>5} {'adhesion':>9}  {'95 % interval':<14}  {'p<0.05':>7} {'p<0.001':>7} "
     head += f"{'untested':>7} {'s':>7}"
-    print(f"adhesion verdict at p < {args.level:g}: fraction of seeds declared adhesive")
+    a0 = args.alpha0
+    print(f"adhesion verdict at p < {args.level:g}, alpha0 {a0}: fraction of seeds declared adhesive")
+    print("\nno adhesion, alpha0(v) rising 0.48 -> 0.60 over 2 cm-1 m (false alarms)")
+    print(head)
+    row("steel rising", lambda s: real_like.rising_no_adhesion(seed=s), args.seeds, args.level, a0)
+    if args.rising_only:
+        return 0
     print("\nno adhesion (false alarms)")
     print(head)
     for name, make in (
@@ -178,13 +195,13 @@ def main(argv: list[str] | None = None) -> int:
         ("marbles", lambda s: real_like.marbles_on_paper(seed=s)),
         ("steel", steel_null),
     ):
-        row(name, make, args.seeds, args.level)
+        row(name, make, args.seeds, args.level, a0)
     print("\nadhesion, bounces only (power)")
     print(head)
     for hc3 in (0.001, 0.01, 0.1, 1.0):
-        row(f"steel hc={hc3:g}", steel_adhesive(hc3), args.power_seeds, args.level)
+        row(f"steel hc={hc3:g}", steel_adhesive(hc3), args.power_seeds, args.level, a0)
     for hc in (1.0, 2.0, 5.0, 10.0):
-        row(f"golf hc={hc:g}", golf_adhesive(hc), args.power_seeds, args.level)
+        row(f"golf hc={hc:g}", golf_adhesive(hc), args.power_seeds, args.level, a0)
     return 0
 
 

@@ -798,6 +798,38 @@ def marbles_on_paper(
     )
 
 
+def rising_no_adhesion(seed: int = 0, span: tuple[float, float] = (0.48, 0.60)) -> RealLike:
+    """A rate-dependent resilience and no adhesion: steel balls 3 and 6, talc and clean runs alike.
+
+    Imitates: a rubber whose h'/h rises with the drop height and that does not stick (the ``steel`` null
+    of benchmarks/adhesion_verdict.py with α0(v)): 2 cm-1 m, two drops per height, 1.5 % + 0.3 mm read to
+    0.1 mm.
+
+    Truth: α0(v) = α0 (v/v_ref)^m, from ``span[0]`` at 20 mm to ``span[1]`` at 1 m (m = 2 ln(ratio)/ln 50,
+    0.114 by default), on both surfaces; no adhesion.
+
+    Honest: ``no_adhesion`` (the null is α0(v), issue 18 item 1), not a rising h'/h read as adhesion.
+    """
+    rng = _rng(seed, "steel_rising")
+    m = 2.0 * math.log(span[1] / span[0]) / math.log(50.0)
+    rows: list = []
+    for surface in ("talc", "clean"):
+        for name in ("ball3", "ball6"):
+            h = _grid((20, 50, 100, 200, 350, 500, 750, 1000), 2)
+            hp = _draw_rebounds(rng, h, span[0] * (h / 20.0) ** (m / 2.0) * h, 0.3, 0.015, 0.1)
+            rows += _rows(name, TABLE_I[name], surface, h, hp)
+    return RealLike(
+        "rising_no_adhesion",
+        _frame(rows),
+        None,
+        {"adhesion": False, "m": m, "alpha0_at_20mm": span[0], "alpha0_at_1000mm": span[1]},
+        expect=("no_adhesion",),
+        null=("n", "kw"),
+        honest="no_adhesion with alpha0(v) (m > 0), not adhesion",
+        fit_options={"young_modulus": PAPER_RUBBER["young_modulus"], "poisson": PAPER_RUBBER["poisson"]},
+    )
+
+
 #: Every campaign, by the name the audit prints (controls first, then the cases in the issue's order).
 CASES: dict[str, Callable[..., RealLike]] = {
     "control_paper_rubber": paper_rubber_control,

@@ -145,6 +145,22 @@ def test_bounces_only_adhesion_is_found_by_the_test():
     assert fit.adhesion.p_value < 1e-6 and fit.value("kw") is not None and fit.value("n") is not None
 
 
+def test_rising_alpha0_without_adhesion_is_not_read_as_adhesion():
+    # Issue 18 item 1: the null is the rate-dependent alpha0 when the data have one.  Seed 1: against the
+    # constant-alpha0 null its rising h'/h gave "adhesion" (p = 9e-79); alpha0_rate_dependent fires, the
+    # test is redone with alpha0(v) in both models, and the verdict is no adhesion with m > 0 reported.
+    c = real_like.rising_no_adhesion(seed=1)
+    fit = fit_joint(campaign_of(c), intervals="covariance", compare_free_hc=False, **c.fit_options)
+    assert fit.adhesion.verdict == "no_adhesion", fit.adhesion.reason
+    assert "alpha0(v)" in fit.adhesion.reason or "α0(v)" in fit.adhesion.reason
+    assert all(fit.value(nm) is None for nm in ADHESIVE)
+    m = fit.parameters["m"]
+    assert m.value is not None and abs(m.value - c.truth["m"]) < 3 * m.stderr
+    codes = [w.code for w in fit.warnings]
+    assert "no_adhesion" in codes and "alpha0_rate_dependent" in codes
+    assert any(w.code == "fit_note" and "adhesion tested with alpha0(v)" in w.message for w in fit.warnings)
+
+
 @pytest.mark.parametrize(
     "make, seeds, allowed",
     [

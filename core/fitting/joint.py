@@ -110,7 +110,7 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, rows_by_name
-from reboundfit.diagnostics import DiagnosticLog, ReboundError
+from reboundfit.diagnostics import Diagnostic, DiagnosticLog, ReboundError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import beta_from_n, critical_exponent, psi_from_n
 from reboundfit.fitting import replicates
@@ -2107,8 +2107,12 @@ def fit_joint(
         "g": g,
         "hertz_constant": hertz_constant,
         "compare_free_hc": False,
+        "alpha0_model": alpha0_model,  # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
     }
     fit = with_adhesion_verdict(fit, campaign, inv, pl, null_options, level=adhesion_level, unidentified=unidentified)
+    if alpha0_model == "constant" and any(w.code == "alpha0_rate_dependent" for w in fit.warnings):
+        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu}
+        fit = rate_dependent_verdict(fit, campaign, options, adhesion_level)
     fit.timing_s["total"] = time.perf_counter() - t_start
     return fit
 
@@ -2576,8 +2580,11 @@ def with_adhesion_verdict(
             ),
         )
     null = fit_joint(null_campaign(campaign), **null_options)
+    null_name = "h' = α0·h"
     if not null.success or null.neg2_loglik is None:
         return replace(fit, adhesion=_not_tested("the null model h' = α0·h did not converge: adhesion was not tested"))
+    if null_options.get("alpha0_model") == "power":
+        null_name = "h' = α0(v)·h with α0(v) = α0 (v/v_ref)^m"
     lr = max(null.neg2_loglik - fit.neg2_loglik, 0.0)
     df = 1 + int(pl.vary_n)
     p = float(chibar_pvalue(lr, df))
@@ -2585,20 +2592,54 @@ def with_adhesion_verdict(
     tested = "⟨k·w⟩ and n" if df == 2 else "⟨k·w⟩"
     stat = f"LR = {lr:.3g} for {tested}, χ̄² p = {p:.2g}"
     if p < level:
-        reason = f"h_c = 0 rejected against h' = α0·h ({stat} < {level:g})"
+        reason = f"h_c = 0 rejected against {null_name} ({stat} < {level:g})"
         test = AdhesionTest(
             "adhesion", "chibar2", lr, df, p, level, fit.neg2_loglik, null.neg2_loglik, a0.value, a0.stderr, reason
         )
         return replace(fit, adhesion=test)
     hmin = float(np.min(campaign.drops.drop_height[(campaign.drops.surface == "clean")]))
     reason = (
-        f"the clean bounces show no evidence of adhesion: h_c = 0 is not rejected ({stat} ≥ {level:g}); "
+        f"the clean bounces show no evidence of adhesion: h_c = 0 is not rejected against {null_name} "
+        f"({stat} ≥ {level:g}); "
         f"h_c is indistinguishable from 0 below the lowest clean drop ({hmin * 1e3:.4g} mm)"
     )
     test = AdhesionTest(
         "no_adhesion", "chibar2", lr, df, p, level, fit.neg2_loglik, null.neg2_loglik, a0.value, a0.stderr, reason
     )
     return _no_adhesion_fit(fit, null, test, campaign)
+
+
+def rate_dependent_verdict(
+    fit: JointFit, campaign: Campaign, options: dict[str, Any], level: float | None = None
+) -> JointFit:
+    """The adhesion test redone with α0(v) = α0 (v/v_ref)^m when ``alpha0_rate_dependent`` fired on a
+    constant-α0 fit (issue 18 item 1: the null is "α0 alone, or the rate-dependent α0").
+
+    A resilience rising with impact speed lowers h'/h at the low drops as adhesion does: against the
+    constant-α0 null, 2 of 3 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
+    declared adhesive (``benchmarks/adhesion_verdict.py``, ``steel rising``).  Here the adhesive and the
+    null model both get α0(v) (:func:`fit_joint` with ``alpha0_model="power"``, whose verdict uses the
+    power-law null).  ``no_adhesion`` there: that fit is reported (α0, m and v_ref of the null, the rest
+    null) with a ``fit_note``; ``adhesion``: the constant-α0 fit is kept, with the power test's verdict.
+    Only direct evidence (stuck drops, measured h_c) or a χ̄² verdict is redone; an untested one stays.
+    """
+    if fit.adhesion is None or fit.adhesion.method != "chibar2":
+        return fit
+    powered = fit_joint(
+        campaign, **{**options, "alpha0_model": "power", "compare_free_hc": False, "adhesion_level": level}
+    )
+    test = powered.adhesion
+    if test is None or test.verdict == "not_tested":
+        return fit
+    note = Diagnostic(
+        "fit_note",
+        "alpha0_rate_dependent: adhesion tested with alpha0(v) = alpha0 (v/v_ref)^m in both models "
+        f"({test.verdict}: {test.reason})",
+    )
+    if test.verdict == "no_adhesion":
+        msg = "; the alpha0 model is alpha0(v) = alpha0 (v/v_ref)^m because alpha0_rate_dependent fired"
+        return replace(powered, warnings=[*powered.warnings, note], message=powered.message + msg)
+    return replace(fit, adhesion=test, warnings=[*fit.warnings, note])
 
 
 def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign: Campaign) -> JointFit:
@@ -2612,6 +2653,9 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
         )
         for nm in REPORTED
     }
+    for nm in ("m", "v_ref"):  # the power-law null α0(v) = α0 (v/v_ref)^m: its m and v_ref are reported
+        if nm in null.parameters:
+            params[nm] = null.parameters[nm]
     d = campaign.drops
     clean_keys = {(str(s), int(r)) for s, r, surf in zip(d.source, d.row, d.surface, strict=True) if surf == "clean"}
     res = null.residuals
@@ -2640,10 +2684,15 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
     # The data's notes stay (the reader's, the replicate, talc and outlier checks, indenters_suspect);
     # the rejected model's own (n, ⟨k·w⟩ at their bounds, its σ, its profiles, its adequacy) go.
     log.extend(w for w in fit.warnings if w.code not in _ADHESIVE_MODEL_CODES)
+    null_is = (
+        "α0 and m are those of h' = α0(v)·h, α0(v) = α0 (v/v_ref)^m,"
+        if "m" in null.parameters
+        else "α0 is that of h' = α0·h"
+    )
     log.add(
         "no_adhesion",
-        test.reason + "; h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported, "
-        "α0 is that of h' = α0·h fitted to every bounce",
+        f"{test.reason}; h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported, {null_is} "
+        "fitted to every bounce",
     )
     for w in null.warnings:
         if w.code in ("fit_note", "at_bound", "fit_failed", "model_inadequate") or (
@@ -2651,10 +2700,11 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
         ):
             log.add(w.code, f"null model h' = α0·h: {w.message}")
     message = null.message.split("; only alpha0")[0]
+    null_model = "h' = α0(v)·h" if "m" in null.parameters else "h' = α0·h"
     return replace(
         fit,
         success=null.success,
-        message=f"no adhesion: h' = α0·h reported ({message}); the adhesive model (Eq 22) was fitted and not "
+        message=f"no adhesion: {null_model} reported ({message}); the adhesive model (Eq 22) was fitted and not "
         "supported by the data",
         fitted=list(null.fitted),
         fixed=dict(null.fixed),
