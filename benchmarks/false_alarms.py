@@ -42,11 +42,25 @@ sys.path.insert(0, str(ROOT / "tests"))
 import real_like  # noqa: E402
 
 from reboundfit.campaign.read import as_sources, read_campaign  # noqa: E402
+from reboundfit.diagnostics import CODES as ALL_CODES  # noqa: E402
 from reboundfit.diagnostics import Diagnostic  # noqa: E402
 from reboundfit.fitting.joint import fit_joint  # noqa: E402
+from reboundfit.fitting.procedure import paper_procedure  # noqa: E402
 
-#: The codes counted (the adequacy and data warnings this benchmark is about).
-CODES = ("model_inadequate", "alpha0_rate_dependent", "alpha0_inconsistent", "stuck_and_bounced", "unit_suspect")
+#: The codes counted: every code of ``reboundfit.diagnostics.CODES`` (issue 18 item 10), the adequacy and
+#: data warnings first; the notes (``*_note``, ``duplicate_rows``) are counted too but are not alarms.
+CODES = tuple(
+    dict.fromkeys(
+        (
+            "model_inadequate",
+            "alpha0_rate_dependent",
+            "alpha0_inconsistent",
+            "stuck_and_bounced",
+            "unit_suspect",
+            *ALL_CODES,
+        )
+    )
+)
 #: Which test raised a model_inadequate, by the start of its message.
 TESTS = {
     "lack-of-fit F test": "lack_of_fit",
@@ -120,8 +134,9 @@ def fired(campaign: real_like.RealLike) -> tuple[set[str], bool]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         fit = fit_joint(c, intervals="covariance", **opts)
+        proc = paper_procedure(c, **opts)  # procedure_n_mismatch, alpha0_conflict, procedure_note
     out: set[str] = set()
-    for d in [*notes, *fit.warnings]:
+    for d in [*notes, *fit.warnings, *proc.diagnostics()]:
         if d.code not in CODES:
             continue
         out.add(d.code)

@@ -22,7 +22,7 @@ CODES: dict[str, str] = {
     "indenters_suspect": "more indenters than half the drops: is the indenter column a per-drop ID?",
     "input_note": "something in the input was read in a way the user should know (skipped, reordered, merged)",
     "procedure_note": "a step of the paper's procedure could not be done or was done with a caveat",
-    "procedure_n_mismatch": "n from ψ or β lies more than 3σ from the n the procedure assumed",
+    "procedure_n_mismatch": "n from ψ or β contradicts the n the procedure assumed (t test on its dof, p < 0.001)",
     "alpha0_conflict": "two estimates of α0 (talc, joint fit, master-curve intercept) disagree by more than 3σ",
     "model_inadequate": "the closed-form model does not describe the data (the test is named)",
     "no_adhesion": "the clean bounces show no evidence of adhesion: h_c = 0 is not rejected (boundary LR test)",
