@@ -29,13 +29,17 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import math
 import os
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import replace
 from multiprocessing import Pool
 
 import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))  # real_like
 
 from reboundfit.campaign.data import Campaign, ErrorModel
 from reboundfit.diagnostics import CODES
@@ -100,13 +104,88 @@ def _crowded(seed: int) -> tuple[Campaign, ParameterSet]:
     return c, PAPER
 
 
+def _student_noise(nu: float) -> Callable[[int], tuple[Campaign, ParameterSet]]:
+    """``3x5`` with Student-t noise of ν dof (scaled to the sd of 1 mm + 3 %), redrawn into (0, h)."""
+    from reboundfit.equations.heights import rebound_height
+    from reboundfit.equations.model import indenter_critical_height
+
+    def draw(seed: int) -> tuple[Campaign, ParameterSet]:
+        c, truth = _three_by_five(ErrorModel(), False)(seed)
+        d = c.drops
+        hc = np.array([indenter_critical_height(c.indenters[nm], truth) for nm in d.indenter])
+        talc = d.surface == "talc"
+        mean = np.where(talc, truth.alpha0 * d.drop_height, 0.0)
+        bounce = ~talc & (d.rebound_height > 0)
+        mean[bounce] = rebound_height(d.drop_height[bounce], hc[bounce], truth.alpha0, truth.n)
+        sigma = np.hypot(1e-3, 0.03 * mean) * math.sqrt((nu - 2.0) / nu)
+        rng = np.random.default_rng(10_000 + seed)
+        y = mean + sigma * rng.standard_t(nu, mean.shape)
+        for _ in range(200):  # into (0, h), as synthetic_campaign does
+            bad = (talc | bounce) & ((y <= 0) | (y >= d.drop_height))
+            if not bad.any():
+                break
+            y[bad] = mean[bad] + sigma[bad] * rng.standard_t(nu, int(bad.sum()))
+        y = np.where(talc | bounce, y, 0.0)
+        return replace(c, drops=replace(d, rebound_height=y)), truth
+
+    return draw
+
+
+#: m of the rate-dependent cells: α0(v) = α0 (v/v_ref)^m, α0 0.58 at 20 mm (0.625 near the middle).
+POWER_M = 0.1
+
+
+def _power_alpha0(seed: int) -> tuple[Campaign, ParameterSet]:
+    """``3x5`` on a rubber with α0(v) = α0 (v/v_ref)^m (tests/real_like.py's steel campaign, Eq 22 and
+    h_c at α0(v)), 1 mm + 3 %, read to 0.01 mm; the truth's α0 is α0 at the fit's v_ref (the geometric
+    mean talc speed)."""
+    import real_like
+
+    from reboundfit.campaign.read import as_sources, read_campaign
+
+    rng = real_like._rng(seed, "coverage_power")
+    talc_mm = (50.0, 100.0, 250.0, 500.0, 1000.0)
+    a20 = 0.58
+
+    def alpha0_of_h(h: np.ndarray) -> np.ndarray:
+        return a20 * (np.asarray(h, dtype=float) / 20.0) ** (POWER_M / 2.0)
+
+    rubber = {**real_like.PAPER_RUBBER, "kw": PAPER.kw, "n": PAPER.n}
+    drops, _, _ = real_like._steel_campaign(
+        rng,
+        rubber=rubber,
+        alpha0_of_h=alpha0_of_h,
+        clean_balls=("ball2", "ball4", "ball6"),
+        talc_balls=("ball3",),
+        talc_heights_mm=talc_mm,
+        clean_factors=(0.8, 1.5, 3.0, 6.0, 12.0),
+        replicates=1,
+        sigma_abs_mm=1.0,
+        sigma_rel=0.03,
+        resolution_mm=0.01,
+        critical_repeats=0,
+        critical_rel=0.03,
+    )
+    c = read_campaign(as_sources([drops], "drops"), warnings=[])
+    h_ref = float(np.exp(np.mean(np.log(talc_mm))))
+    truth = replace(PAPER, alpha0=float(alpha0_of_h(np.array([h_ref]))[0]), name="power")
+    return c, truth
+
+
 #: The issue-18 cells: name -> seed -> (campaign, truth).  Add a noise model or an α0(v) here.
 DESIGNS: dict[str, Callable[[int], tuple[Campaign, ParameterSet]]] = {
     "3x5": _three_by_five(ErrorModel(), False),
     "3x5-relative": _three_by_five(ErrorModel(rebound_abs=0.0, rebound_rel=0.03), False),
     "3x5-measured": _three_by_five(ErrorModel(), True),
     "crowded": _crowded,
+    "3x5-t4": _student_noise(4.0),
+    "3x5-t4-student": _student_noise(4.0),
+    "3x5-power": _power_alpha0,
 }
+#: The options of ``rebound fit`` a cell is fitted with (default: none).
+OPTIONS: dict[str, dict] = {"3x5-t4-student": {"likelihood": "student_t"}, "3x5-power": {"alpha0_model": "power"}}
+#: Truths beyond α0, n, ⟨k·w⟩ whose coverage a cell reports.
+EXTRA_TRUTH: dict[str, dict[str, float]] = {"3x5-power": {"m": POWER_M}}
 
 
 def _grid_design(rubber: str, noise: str, critical: bool) -> Callable[[int], tuple[Campaign, ParameterSet]]:
@@ -121,14 +200,21 @@ def trial(args: tuple[str, int]) -> dict:
     cell, seed = args
     c, truth = cell_design(cell)(seed)
     res = run_fit(
-        c, None, plots=False, files=["synthetic"], young_modulus=truth.young_modulus, poisson=truth.poisson, k=truth.k
+        c,
+        None,
+        plots=False,
+        files=["synthetic"],
+        young_modulus=truth.young_modulus,
+        poisson=truth.poisson,
+        k=truth.k,
+        **OPTIONS.get(cell, {}),
     )
     fit = res.joint
     hits = {}
-    for name in NAMES:
-        e = fit.parameters[name]
+    for name, true in [*((nm, getattr(truth, nm)) for nm in NAMES), *EXTRA_TRUTH.get(cell, {}).items()]:
+        e = fit.parameters.get(name)
         hits[name] = bool(
-            e.ci_low is not None and e.ci_high is not None and e.ci_low <= getattr(truth, name) <= e.ci_high
+            e is not None and e.ci_low is not None and e.ci_high is not None and e.ci_low <= true <= e.ci_high
         )
     codes = sorted({w.code for w in all_warnings(res)} - set(NOTES))
     return {
@@ -154,7 +240,7 @@ def summarise(rows: list[dict]) -> dict:
     n = len(rows)
     out = {
         "converged": sum(r["converged"] for r in rows) / n,
-        "coverage": {nm: sum(r["hits"][nm] for r in rows) / n for nm in NAMES},
+        "coverage": {nm: sum(r["hits"][nm] for r in rows) / n for nm in rows[0]["hits"]},
         "codes": {},
     }
     good = [r for r in rows if r["n"] is not None and r["se_n"]]
@@ -215,6 +301,8 @@ def main() -> None:
     for cell, s in rows:
         cov = " | ".join(f"{100 * s['coverage'][nm]:.1f} %" + (" ✗" if s["coverage"][nm] < 0.9 else "") for nm in NAMES)
         extra = f"{s.get('sd_se', float('nan')):.2f} | {s.get('pull', float('nan')):+.2f}"
+        more = [f"{nm} {100 * x:.1f} %" for nm, x in s["coverage"].items() if nm not in NAMES]
+        extra += f" ({', '.join(more)})" if more else ""
         fa = " | ".join(f"{100 * s['codes'].get(c, 0.0):.1f} %" for c in seen)
         print(f"| {cell} | {100 * s['converged']:.1f} % | {cov} | {extra} |" + (f" {fa} |" if seen else ""))
     others = sorted(set(alarms) - set(seen))
