@@ -91,8 +91,8 @@ def simulated_paper(seed: int) -> real_like.RealLike:
             "diameter_mm": d["diameter_m"] * 1e3,
             "mass_g": d["mass_kg"] * 1e3,
             "surface": d["surface"],
-            "drop_height_mm": (d["measured_drop_height_m"] * 1e3).round(6),
-            "rebound_height_mm": (d["measured_rebound_height_m"] * 1e3).round(6),
+            "drop_height_mm": (d["drop_height_m"] * 1e3).round(6),
+            "rebound_height_mm": (d["rebound_height_m"] * 1e3).round(6),
         }
     )
     critical = pd.DataFrame(
