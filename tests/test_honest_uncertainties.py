@@ -273,3 +273,28 @@ def test_predict_params_propagates_the_covariance(sample, tmp_path):
     plain.write_text(json.dumps({k: rep[k] for k in ("young_modulus", "poisson", "k", "alpha0", "n", "kw")}))
     r = CliRunner().invoke(app, ["predict", "--params", str(plain), "--ball", "3", "--json"])
     assert json.loads(r.stdout)["critical_height_interval_m"] is None
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_procedure_n_mismatch_is_quiet_on_bracketed_three_ball_campaigns(seed):
+    # benchmarks/coverage.py "crowded": balls 2, 3, 4 at 0.9-2 h_c twice, no measured h_c, n assumed = the
+    # truth.  The former 3σ rule fired on 164 of 200 (ψ from 3 bracketed h_c: 1 dof, brackets left out of
+    # its stderr); the t test with the brackets' σ on 0 of 200 (docs/coverage.md).
+    from reboundfit.fitting.procedure import N_MISMATCH, paper_procedure
+
+    c = synthetic_campaign(
+        PAPER,
+        ("ball2", "ball3", "ball4"),
+        talc_indenters=("ball3",),
+        talc_heights=(0.05, 0.1, 0.25, 0.5, 1.0),
+        clean_factors=(0.9, 1.05, 1.1, 1.2, 1.35, 1.5, 2.0),
+        repeats=2,
+        measured_critical=False,
+        seed=seed,
+    )
+    r = paper_procedure(c, n_assumed=PAPER.n)
+    assert r.n_from_psi.stderr is not None and r.n_from_psi.dof is not None
+    assert not [n for n in r.notes if n.startswith(N_MISMATCH)], r.notes
+    # and a grossly wrong assumed n is still caught by β (many bounces, many dof)
+    wrong = paper_procedure(c, n_assumed=1.2)
+    assert any(n.startswith(N_MISMATCH) for n in wrong.notes), (wrong.n_from_beta, wrong.n_from_psi)
