@@ -2612,16 +2612,17 @@ def with_adhesion_verdict(
 def rate_dependent_verdict(
     fit: JointFit, campaign: Campaign, options: dict[str, Any], level: float | None = None
 ) -> JointFit:
-    """The adhesion test redone with α0(v) = α0 (v/v_ref)^m when ``alpha0_rate_dependent`` fired on a
+    """Redo the adhesion test with α0(v) = α0 (v/v_ref)^m when ``alpha0_rate_dependent`` fired on a
     constant-α0 fit (issue 18 item 1: the null is "α0 alone, or the rate-dependent α0").
 
     A resilience rising with impact speed lowers h'/h at the low drops as adhesion does: against the
-    constant-α0 null, 2 of 3 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
-    declared adhesive (``benchmarks/adhesion_verdict.py``, ``steel rising``).  Here the adhesive and the
-    null model both get α0(v) (:func:`fit_joint` with ``alpha0_model="power"``, whose verdict uses the
-    power-law null).  ``no_adhesion`` there: that fit is reported (α0, m and v_ref of the null, the rest
-    null) with a ``fit_note``; ``adhesion``: the constant-α0 fit is kept, with the power test's verdict.
-    Only direct evidence (stuck drops, measured h_c) or a χ̄² verdict is redone; an untested one stays.
+    constant-α0 null, 35 of 40 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
+    declared adhesive, 0 of 100 with this (``benchmarks/adhesion_verdict.py``, ``steel rising``).
+    Here the adhesive and the null model both get α0(v) (:func:`fit_joint` with
+    ``alpha0_model="power"``, whose verdict uses the power-law null).  ``no_adhesion`` there: that fit
+    is reported (α0, m and v_ref of the null, the rest null) with a ``fit_note``; ``adhesion``: the
+    constant-α0 fit is kept, with the power test's verdict.  Only a χ̄² verdict is redone: direct
+    evidence (stuck drops, measured h_c) and an untested verdict stay as they are.
     """
     if fit.adhesion is None or fit.adhesion.method != "chibar2":
         return fit

@@ -222,8 +222,8 @@ def _n_mismatch(n0: float, n_psi: Estimate, n_beta: Estimate, notes: list[str]) 
     (and α0's for β), is a Student t on the regression's residual dof: ψ often rests on 3 balls (1 dof),
     where a 3σ gap has p = 0.2.  The note is raised when a p falls below :data:`N_MISMATCH_P`, Šidák
     corrected for the number of estimates tested.  Measured (``paper_procedure`` on the cells of
-    ``benchmarks/coverage.py``, 200 seeds each, docs/coverage.md): 2-82 % of correct-model campaigns
-    with the former |gap| > 3 (normal) rule, 0-0.5 % with this one.
+    ``benchmarks/coverage.py``, 200 seeds each, docs/coverage.md): 0-20.5 % of correct-model campaigns
+    (82 % on ``crowded``) with the former |gap| > 3 (normal) rule, 0-1 % with this one.
     """
     tested = [(lb, e) for lb, e in (("ψ (Eq 19)", n_psi), ("β (Eq 26)", n_beta)) if e.value is not None and e.stderr]
     level = 1.0 - (1.0 - N_MISMATCH_P) ** (1.0 / max(len(tested), 1))
