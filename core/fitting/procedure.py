@@ -209,7 +209,7 @@ N_MISMATCH_P: float = 1e-3
 
 
 def _two_sided_p(gap: float, dof: int | None) -> float:
-    """Two-sided p of a standardised gap: Student t on ``dof`` degrees of freedom, else normal."""
+    """Return the two-sided p [1] of a standardised gap: Student t on ``dof`` degrees of freedom, else normal."""
     from scipy import stats
 
     return float(2.0 * (stats.t.sf(abs(gap), dof) if dof is not None else stats.norm.sf(abs(gap))))
@@ -724,7 +724,7 @@ def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float | None, float, floa
 
 
 def _combined(value: float, se_fit: float | None, dof: int, se_known: float) -> Estimate:
-    """An estimate whose variance is a regression's (``dof``) plus a known part, with Satterthwaite's dof.
+    """Combine a regression's stderr (``dof``) with a known part into one estimate, with Satterthwaite's dof.
 
     The known part (an h_c bracket's, α0's propagated error) counts as exact: ν = (s_r² + s_k²)²/(s_r⁴/ν_r).
     """
