@@ -35,6 +35,9 @@ CODES: dict[str, str] = {
     "fit_failed": "the joint fit did not converge or could not run",
     "fit_note": "a caveat of the joint fit (interval, covariance, variant)",
     "figure_note": "a figure could not be drawn or was drawn with a caveat",
+    "track_scale_suspect": "a video track's flights give a g more than 5 % (and 3σ) from 9.80665 with the scale given",
+    "track_flights_inconsistent": "a video track's flights curve differently (χ² p < 0.001): drag, perspective, timing",
+    "track_note": "a video track was read with a caveat (a bounce cut, an apex extrapolated)",
 }
 
 
@@ -58,7 +61,7 @@ class Diagnostic:
             raise ValueError(f"unknown diagnostic code {self.code!r}; add it to reboundfit.diagnostics.CODES")
 
     def to_dict(self) -> dict[str, str]:
-        """The ``report.json`` form, ``{"code", "message"}``."""
+        """Return the ``report.json`` form, ``{"code", "message"}``."""
         return {"code": self.code, "message": self.message}
 
     def __str__(self) -> str:
@@ -85,11 +88,11 @@ class DiagnosticLog:
                 self.items.append(d)
 
     def codes(self) -> list[str]:
-        """The codes, in order (repeats of a code with other messages included)."""
+        """Return the codes, in order (repeats of a code with other messages included)."""
         return [d.code for d in self.items]
 
     def to_list(self) -> list[dict[str, str]]:
-        """The ``report.json`` form."""
+        """Return the ``report.json`` form."""
         return [d.to_dict() for d in self.items]
 
     def __iter__(self) -> Iterator[Diagnostic]:

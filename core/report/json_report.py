@@ -42,7 +42,7 @@ from reboundfit.diagnostics import Diagnostic, DiagnosticLog
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.fitting.prediction import thornton_ning
 from reboundfit.fitting.procedure import geometric_mean
-from reboundfit.fitting.result import FitResult
+from reboundfit.fitting.result import TESTER_NAMES, FitResult
 from reboundfit.outputs import finite_or_none, json_safe
 from reboundfit.provenance import version
 from reboundfit.report.format import indenter_order, short_float
@@ -88,7 +88,7 @@ def write_residuals(joint: JointFit, path: str | Path) -> int:
 
 
 def _text_cells(values: np.ndarray) -> list[str]:
-    """A column of str as ``csv.writer`` writes each cell (quoted if it holds a delimiter, quote or line break)."""
+    """Return a str column as ``csv.writer`` writes each cell (quoted if it holds a delimiter, a quote or a newline)."""
     cells = values.tolist()
     written = {x: _csv_cell(x) for x in set(cells)}  # a few distinct names and files
     if all(w == x for x, w in written.items()):
@@ -103,9 +103,10 @@ def _csv_cell(x: str) -> str:
 
 
 def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
-    """:func:`~reboundfit.report.format.short_float` of each float, ``""`` where not finite; ``repeats``:
-    format each distinct value once
-    (drop heights repeat down a campaign)."""
+    """:func:`~reboundfit.report.format.short_float` of each float, ``""`` where not finite.
+
+    ``repeats``: format each distinct value once (drop heights repeat down a campaign).
+    """
     if repeats and x.size:
         distinct, at = np.unique(x.view(np.int64), return_inverse=True)  # bit patterns: 0.0 and -0.0 differ
         if 4 * distinct.size < x.size:
@@ -117,12 +118,12 @@ def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
 
 
 def residuals_pointer(joint: JointFit) -> dict[str, object]:
-    """What ``report.json`` says in place of the residual list: the file, its row count and columns."""
+    """Describe what ``report.json`` says in place of the residual list: the file, its row count and columns."""
     return {"file": RESIDUALS_FILE, "rows": len(joint.residuals), "columns": list(RESIDUAL_COLUMNS)}
 
 
 #: Parameters reported at the top level from the joint fit.
-JOINT_NAMES: tuple[str, ...] = ("alpha0", "n", "kw", "w", "beta", "psi")
+JOINT_NAMES: tuple[str, ...] = ("alpha0", "n", "kw", "w", "beta", "psi", "resilience_percent", "restitution")
 
 
 #: Version of the layout of report.json: a pipeline checks it; it grows when a key changes meaning or goes.
@@ -130,7 +131,7 @@ SCHEMA_VERSION = "1.0"
 
 
 def report_dict(result: FitResult) -> dict[str, Any]:
-    """The report object of a fit (JSON-ready, SI, no NaN)."""
+    """Return the report object of a fit (JSON-ready, SI, no NaN)."""
     proc = result.procedure
     joint = result.joint
     out: dict[str, Any] = {
@@ -138,6 +139,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
         "name": f"rebound fit of {', '.join(Path(f).name for f in result.files)}",
         "generator": f"reboundfit {version()} (rebound fit)",
         "files": list(result.files),
+        "conditions": dict(result.settings.conditions),
         "young_modulus": {"value": result.young_modulus, "unit": PARAMETERS["young_modulus"].unit},
         "poisson": {"value": result.poisson, "unit": PARAMETERS["poisson"].unit},
         "k": {"value": result.k, "unit": PARAMETERS["k"].unit},
@@ -148,19 +150,20 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             # null, not {"value": null}: load_parameters then falls back to the paper's value (and says so).
             out[name] = None
             continue
+        assert joint is not None  # p came from it
         out[name] = {
             "value": p.value,
             "stderr": p.stderr,
             "ci_low": p.ci_low,
             "ci_high": p.ci_high,
             "unit": PARAMETERS[name].unit,
-            "source": "joint fit",
-            "fitted": name in joint.fitted,
+            "source": "joint fit" if name not in TESTER_NAMES else "joint fit (from alpha0)",
+            "fitted": (name if name not in TESTER_NAMES else "alpha0") in joint.fitted,
             "conditional_on": list(p.conditional_on),
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)
-        if p is not None:
+        if joint is not None and p is not None:
             out[name] = {**p.to_dict(), "source": "joint fit", "fitted": name in joint.fitted}
     out["null_reasons"] = null_reasons(joint)
     out["adhesion"] = None if joint is None or joint.adhesion is None else joint.adhesion.to_dict()
@@ -203,14 +206,14 @@ def null_reasons(joint: JointFit | None) -> dict[str, str]:
 
 
 def _joint_dict(joint: JointFit) -> dict[str, Any]:
-    """The joint fit's dict, its residual list replaced by a pointer to ``residuals.csv``."""
-    out = replace(joint, residuals=[]).to_dict()
+    """Return the joint fit's dict, its residual list replaced by a pointer to ``residuals.csv``."""
+    out = replace(joint, residuals=[]).to_dict()  # type: ignore[arg-type]  # to_dict only iterates it
     out["residuals"] = residuals_pointer(joint)
     return out
 
 
 def covariance_entry(joint) -> dict[str, Any] | None:
-    """The covariance of the fitted θ for ``predict --params`` (``kw`` enters as ln⟨k·w⟩).
+    """Return the covariance of the fitted θ for ``predict --params`` (``kw`` enters as ln⟨k·w⟩).
 
     ``{"names": [...], "parametrisation": {...}, "matrix": [[...]]}`` over the parameters that were
     fitted and have a finite variance (held ones have none); None when there is none.
@@ -313,7 +316,7 @@ def _thornton_ning_row(result: FitResult, ind: Any, pset: Any) -> dict[str, Any]
 
 
 def data_summary(campaign: Campaign) -> dict[str, Any]:
-    """Counts and ranges of the campaign (SI)."""
+    """Count and ranges of the campaign (SI)."""
     d = campaign.drops
     clean = d.surface == "clean"
     out = {
