@@ -2627,9 +2627,10 @@ def with_adhesion_verdict(
 def rate_dependent_verdict(
     fit: JointFit, campaign: Campaign, options: dict[str, Any], level: float | None = None
 ) -> JointFit:
-    """Redo the adhesion test with α0(v) = α0 (v/v_ref)^m when ``alpha0_rate_dependent`` fired on a
-    constant-α0 fit (issue 18 item 1: the null is "α0 alone, or the rate-dependent α0").
+    """Redo the adhesion test with α0(v) = α0 (v/v_ref)^m in both models.
 
+    Called when ``alpha0_rate_dependent`` fired on a constant-α0 fit (issue 18 item 1: the null is "α0
+    alone, or the rate-dependent α0").
     A resilience rising with impact speed lowers h'/h at the low drops as adhesion does: against the
     constant-α0 null, 35 of 40 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
     declared adhesive, 0 of 100 with this (``benchmarks/adhesion_verdict.py``, ``steel rising``).
