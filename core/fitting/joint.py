@@ -2631,6 +2631,7 @@ def rate_dependent_verdict(
 
     Called when ``alpha0_rate_dependent`` fired on a constant-α0 fit (issue 18 item 1: the null is "α0
     alone, or the rate-dependent α0").
+
     A resilience rising with impact speed lowers h'/h at the low drops as adhesion does: against the
     constant-α0 null, 35 of 40 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
     declared adhesive, 0 of 100 with this (``benchmarks/adhesion_verdict.py``, ``steel rising``).
