@@ -43,7 +43,8 @@ Rate-dependent α0 (``steel rising``, ``real_like.rising_no_adhesion``: no adhes
 35 of 40 seeds declared adhesive against the constant null alone (before), 0 of 100 now with a constant α0
 (``alpha0_rate_dependent`` fires and the test is redone with α0(v)), 0 of 50 with ``--alpha0 power``.  With
 ``--alpha0 power`` throughout: golf 0/50 (27 not tested: α0(v) and h_c not identified at 0.8-1.1 m),
-marbles 0/50 (21 not tested), steel 0/30; power 65 % at hc=0.01 (20 seeds), 100 % at 0.1 (docs/coverage.md).
+marbles 0/50 (21 not tested), steel 0/50; power (20 seeds) steel 5 / 65 / 100 / 100 % at hc = 0.001-1 mm,
+golf 0 % at every h_c (1-10 mm: α0(v) and h_c cannot be told apart at 0.8-1.1 m; docs/coverage.md).
 
 So at p < 0.01 the χ̄² mixture keeps its level on these shapes despite n being unidentified under the
 null (the fraction below 0.05 is at most 2.5 %); the level 0.01 costs power only near the limit.
