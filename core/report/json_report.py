@@ -159,6 +159,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             "unit": PARAMETERS[name].unit,
             "source": "joint fit" if name not in TESTER_NAMES else "joint fit (from alpha0)",
             "fitted": (name if name not in TESTER_NAMES else "alpha0") in joint.fitted,
+            "conditional_on": list(p.conditional_on),
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)
