@@ -182,17 +182,13 @@ def test_bootstrap_is_seeded_counts_progress_and_agrees_with_covariance(sample, 
         assert 0.6 < wb / wp < 1.6, name
 
 
-def test_bootstrap_1000_is_cheap(sample):
-    import time
-
-    fit_joint(sample, intervals="covariance", **MATERIAL)
-    t0 = time.perf_counter()
-    fit_joint(sample, intervals="covariance", **MATERIAL)
-    base = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    fit_joint(sample, intervals="bootstrap", bootstrap=1000, **MATERIAL)
-    extra = time.perf_counter() - t0 - base
-    assert extra < 2.0  # the budget for --bootstrap 1000 (typically ~0.15 s)
+def test_bootstrap_1000_gives_intervals_about_the_estimate(sample):
+    # Its cost is a benchmark (benchmarks/bootstrap_memory.py), not a timed test.
+    fit = fit_joint(sample, intervals="bootstrap", bootstrap=1000, **MATERIAL)
+    for name in ("alpha0", "n", "kw"):
+        p = fit.parameters[name]
+        assert p.ci_low is not None and p.ci_high is not None
+        assert p.ci_low < p.value < p.ci_high, name
 
 
 def test_free_hc_says_yes_when_one_kw_describes_every_indenter(profile_fit):

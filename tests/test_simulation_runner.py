@@ -90,15 +90,11 @@ def test_energy_balance_talc_scene_never_touches_adhesion(monkeypatch):
     assert simulate.simulate_scene(s).drops.rebound_height[0] == pytest.approx(0.0625, rel=1e-7)
 
 
-def test_1e5_closed_form_drops_are_vectorised():
-    import time
-
+def test_1e5_closed_form_drops_in_one_pass():
+    # Its speed is `rebound bench`'s to measure, not a timed test's.
     s = scene([{"name": "ball3", "surface": "clean", "sweep": {"from_mm": 1, "to_mm": 3000, "num": 100_000}}])
-    t0 = time.perf_counter()
     d = simulate.simulate_scene(s).drops
-    elapsed = time.perf_counter() - t0
     assert len(d) == 100_000 and d.stuck.any() and not d.stuck.all()
-    assert elapsed < 5.0  # a generous bound; `rebound bench` measures it (a few ms for the closed form itself)
 
 
 def test_bounces_repeat_until_stuck_or_limit():

@@ -226,10 +226,16 @@ def _n_mismatch(n0: float, n_psi: Estimate, n_beta: Estimate, notes: list[str]) 
     ``benchmarks/coverage.py``, 200 seeds each, docs/coverage.md): 0-20.5 % of correct-model campaigns
     (82 % on ``crowded``) with the former |gap| > 3 (normal) rule, 0-1 % with this one.
     """
-    tested = [(lb, e) for lb, e in (("ψ (Eq 19)", n_psi), ("β (Eq 26)", n_beta)) if e.value is not None and e.stderr]
+    tested = [
+        (lb, e, e.value, e.stderr)
+        for lb, e in (("ψ (Eq 19)", n_psi), ("β (Eq 26)", n_beta))
+        if e.value is not None and e.stderr
+    ]
     level = 1.0 - (1.0 - N_MISMATCH_P) ** (1.0 / max(len(tested), 1))
-    for label, est in tested:
-        gap = (est.value - n0) / est.stderr
+    for label, est, value, stderr in tested:
+        if value is None or stderr is None:  # filtered above; says so to the type checker
+            continue
+        gap = (value - n0) / stderr
         p = _two_sided_p(gap, est.dof)
         if p < level:
             on = "normal" if est.dof is None else f"t on {est.dof} dof"
