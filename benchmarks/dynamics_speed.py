@@ -1,10 +1,10 @@
-"""Dynamics speed: a 300-drop adhesive scene of ball 3 at rtol 1e-6, whole processes (prints a table).
+"""Dynamics speed: an adhesive scene of ball 3 (300 drops, --drops 3000 for the target), whole processes.
 
 Compares, in one run and alternating so that both see the same machine load:
 
 ``rebound simulate``
     the whole CLI process on the scene (``method = "auto"``: exact phases, all drops integrated
-    together);
+    together; numpy only: numba's import and cache load would cost more than it saves here);
 ``solve_ivp loop``
     a whole Python process that imports scipy and loops over the same 300 drops with one
     ``solve_ivp`` call per integrated phase (DOP853, the library's solve_ivp formulation of the same
@@ -145,10 +145,11 @@ def main() -> None:
     print(
         "load average before " + " ".join(f"{x:.2f}" for x in load0) + ", after " + " ".join(f"{x:.2f}" for x in load1)
     )
-    print(f"{'process':<28} {'median [s]':>10} {'min [s]':>8} {'loop / this':>12}")
+    print(f"{'process':<28} {'median [s]':>10} {'min [s]':>8} {'loop / this':>12} {'per round':>22}")
     base = med["solve_ivp loop (DOP853)"]
     for k, v in med.items():
-        print(f"{k:<28} {v:10.3f} {min(times[k]):8.3f} {base / v:12.2f}")
+        per = [b / t for b, t in zip(times["solve_ivp loop (DOP853)"], times[k], strict=True)]
+        print(f"{k:<28} {v:10.3f} {min(times[k]):8.3f} {base / v:12.2f} {min(per):10.2f} - {max(per):.2f}")
     floor = med["python -c 'import numpy'"]
     print(
         f"minus the numpy floor: rebound simulate {med['rebound simulate (auto)'] - floor:.3f} s, "

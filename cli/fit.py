@@ -15,6 +15,7 @@ import typer
 from reboundfit.cli.common import (
     EXIT_BAD_INPUT,
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     fail,
     print_json,
@@ -38,6 +39,7 @@ def fit_folders(
     show: bool = True,
     formats: str = "png",
     jobs: int | None = None,
+    style: str | None = None,
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
@@ -60,7 +62,12 @@ def fit_folders(
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
 
     workers = min(usable_cores() if jobs is None else jobs, len(folders))
-    pool = process_pool(workers) if workers > 1 else None
+    style_file = None
+    if plots and workers > 1:
+        from reboundfit.report.figures.context import resolve_style
+
+        style_file = resolve_style(style)
+    pool = process_pool(workers, style_file) if workers > 1 else None
     try:
         batch = run_batch(
             folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
@@ -151,6 +158,7 @@ def columns_help() -> str:
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
         "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
         "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
+        "  Optional rebound_height_sd_mm: a known reading error of each h' (sigma^2 = sigma_model^2 + sd^2).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"
@@ -259,6 +267,15 @@ def fit_cmd(
         help="talc or clean: the surface of every drop, for drops files without a surface column "
         "(a file that has one is refused).",
     ),
+    timing_error_s: float | None = typer.Option(
+        None, "--timing-error-s", help="Hold σ of an acoustic flight time [s] (default: estimated from the scatter)."
+    ),
+    air_drag: float | None = typer.Option(
+        None, "--air-drag", help="Drag coefficient C_d of the balls: correct acoustic apexes for air drag (0.47)."
+    ),
+    air_density: float | None = typer.Option(
+        None, "--air-density", help="Air density of the --air-drag correction [kg m^-3] (default 1.204)."
+    ),
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
@@ -266,15 +283,18 @@ def fit_cmd(
         None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
     ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
     from reboundfit.report.documents import format_summary
+    from reboundfit.report.figures.context import resolve_style, use_style
     from reboundfit.run.fit import NothingFitted, run_fit
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
     level = verbosity(quiet, verbose)
+    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
     flags = {
         "young_modulus": young_modulus,
         "poisson": poisson,
@@ -293,6 +313,9 @@ def fit_cmd(
         "screen_outliers": False if no_outlier_screen else None,
         "adhesion_level": adhesion_level,
         "ball_density": ball_density,
+        "timing_error": timing_error_s,
+        "air_drag": air_drag,
+        "air_density": air_density,
     }
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
@@ -302,8 +325,19 @@ def fit_cmd(
     if any(Path(f).is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        folders = [Path(f) for f in files]
-        fit_folders(folders, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs)
+        with use_style(None if no_plots else style):
+            fit_folders(
+                [Path(f) for f in files],
+                out or DEFAULT_OUT,
+                force,
+                json_out,
+                not no_plots,
+                settings,
+                level >= 0,
+                figures,
+                jobs,
+                style,
+            )
         return
     if jobs is not None:
         raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
@@ -319,7 +353,10 @@ def fit_cmd(
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
-    with ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter:
+    with (
+        ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter,
+        use_style(None if no_plots else style),
+    ):
         try:
             result = run_fit(
                 [str(f) for f in files],

@@ -9,7 +9,7 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
-from reboundfit.report.figures.context import log_ticks, style, tick_lines, ticks_in_view
+from reboundfit.report.figures.context import log_ticks, tick_lines, ticks_in_view, use_style
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -69,7 +69,7 @@ def test_tick_lines_draw_the_same_pixels_with_fewer_ticks(log: bool) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     pixels = {}
-    with style():  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
+    with use_style("house"):  # the house style: grid lines on, at alpha 0.3 (drawn twice they would show)
         for with_lines in (False, True):
             if log:
                 fig = _log_figure(with_lines)
@@ -109,7 +109,8 @@ def test_notebook_figures_keep_matplotlib_ticks_so_ax_grid_restyles_them() -> No
     from reboundfit.run.fit import run_fit
 
     sample = sorted(str(p) for p in (ROOT / "sample_data" / "synthetic_paper_campaign").glob("*.csv"))
-    figs = run_fit(sample, None, plots=False).figures()
+    with use_style("house"):  # grid lines on (the library itself draws in the user's rcParams)
+        figs = run_fit(sample, None, plots=False).figures()
     ax = figs["fig5_critical_height"].axes[0]
     assert not ax.artists and ax.xaxis.majorTicks[0].gridline.get_visible()
     ax.grid(False)

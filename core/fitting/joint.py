@@ -110,7 +110,7 @@ import numpy as np
 
 from reboundfit import validate as v
 from reboundfit.campaign.data import Campaign, rows_by_name
-from reboundfit.diagnostics import DiagnosticLog, ReboundError
+from reboundfit.diagnostics import Diagnostic, DiagnosticLog, ReboundError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import beta_from_n, critical_exponent, psi_from_n
 from reboundfit.fitting import replicates
@@ -365,7 +365,7 @@ def alpha0_start(c: Campaign, errors: ErrorModel) -> float:
     t = (d.surface == "talc") & (d.rebound_height > 0)
     if np.any(t):
         h, y = d.drop_height[t], d.rebound_height[t]
-        w = 1.0 / errors.rebound_sigma(y, talc=True) ** 2
+        w = 1.0 / errors.rebound_sigma(y, talc=True, known=d.known_variance[t] if d.rebound_sd_column else None) ** 2
         return float(np.clip(np.sum(w * h * y) / np.sum(w * h * h), 0.01, 1.0))
     b = (d.surface == "clean") & (d.rebound_height > 0)
     if np.any(b):
@@ -555,6 +555,26 @@ def _rebound_parts(prob: Problem, theta: np.ndarray) -> tuple[np.ndarray, np.nda
     return e, np.concatenate([talc, np.maximum(clean, 0.0)])
 
 
+def known_errors(campaign: Campaign, prob: Problem) -> dict[str, Any] | None:
+    """``report.json``'s ``error_model.known_errors``: the ``rebound_height_sd`` column and its use, or None.
+
+    ``rows``: the fitted rebound heights (talc and clean bounces) with a known sd, ``median_m`` their median
+    sd [m] (None without any); each enters as var = σ_model(h')² + sd².
+    """
+    d = campaign.drops
+    if not d.rebound_sd_column:
+        return None
+    nt, nb = len(prob.talc_h), len(prob.bounce_h)
+    rows = prob.obs_src[: nt + nb] if len(prob.obs_src) else np.zeros(0, dtype=int)
+    sd = d.rebound_sd[rows]
+    sd = sd[~np.isnan(sd)]
+    return {
+        "column": d.rebound_sd_column,
+        "rows": int(sd.size),
+        "median_m": float(np.median(sd)) if sd.size else None,
+    }
+
+
 def n_rebounds(prob: Problem) -> int:
     """Rebound heights of a problem (talc and clean bounces)."""
     return len(prob.talc_h) + len(prob.bounce_h)
@@ -586,14 +606,16 @@ def fit_errors(
             "underdetermined",
             f"the error model could not be estimated: {nreb} rebound height(s) for {p_phys + n_est} parameters "
             f"(at least {need} needed); the fixed sigma_abs = {err.rebound_abs * 1e3:g} mm and "
-            f"sigma_rel = {err.rebound_rel:g} are assumed",
+            f"sigma_rel = {err.rebound_rel:g} are assumed"
+            + (" (on top of the known reading errors)" if np.any(np.asarray(prob.rebound_known()) > 0) else ""),
         )
         return prob, theta, err, ErrorEstimate("fixed", err, np.zeros(2, bool), nan2, 0, nreb)
     x = np.log([err.rebound_abs, err.rebound_rel])
     th = theta.copy()
     for _ in range(max_rounds):
         e, m = _rebound_parts(prob, th)
-        x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, (settings.abs_bounds, settings.rel_bounds)))
+        bnds = (settings.abs_bounds, settings.rel_bounds)
+        x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, bnds, known=prob.rebound_known()))
         err = replace(
             err,
             rebound_abs=err.rebound_abs if hold[0] else math.exp(x_new[0]),
@@ -621,7 +643,10 @@ def fit_errors(
             if abs(x[j] - math.log(b)) <= 1e-6:
                 floors[j] = True
                 if b == default[side]:
-                    log.add("fit_note", f"the estimated {nm} is negligible (at its floor {b * unit:g}): held there")
+                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
+                    log.add(
+                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
+                    )
                 else:
                     log.add(
                         "at_bound",
@@ -707,7 +732,9 @@ def fit_student_t(
     for rounds in range(1, IRLS_ROUNDS + 1):  # noqa: B007 - the count is returned
         if not all(hold):
             e, m = _rebound_parts(plain, th)
-            x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds))
+            # sqrt(w)·e has variance σ² at weight w; the known sd² is part of σ², fixed
+            known = prob.rebound_known()
+            x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds, known=known))
             err = replace(err, rebound_abs=math.exp(x_new[0]), rebound_rel=math.exp(x_new[1]))
             plain = prob.reweighted(th, err)  # the E step's weights, the M step's σ
         else:
@@ -747,19 +774,27 @@ def gaussian_scale_ratio(nu: float) -> float:
     return math.sqrt(s2)
 
 
-def _sigma_objective(e2: np.ndarray, m2: np.ndarray, a: float, r: float, c: float) -> float:
-    s = a * a + r * r * m2
+def _sigma_objective(
+    e2: np.ndarray, m2: np.ndarray, a: float, r: float, c: float, known: np.ndarray | float = 0.0
+) -> float:
+    s = a * a + r * r * m2 + known
     return float(np.sum(e2 / s + c * np.log(s)))
 
 
-def _abs_upper_limit(e: np.ndarray, m: np.ndarray, x: np.ndarray, c: float, settings: ErrorSettings) -> float:
-    """Return the largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %)."""
+def _abs_upper_limit(
+    e: np.ndarray, m: np.ndarray, x: np.ndarray, c: float, settings: ErrorSettings, known: np.ndarray | float = 0.0
+) -> float:
+    """Return the largest σ_abs [m] whose profile objective (σ_rel re-fitted) is within 3.84 of the minimum (95 %).
+
+    ``known``: the rebounds' known reading variance sd² [m²] (:meth:`Problem.rebound_known`).
+    """
     e2, m2 = e * e, m * m
-    f_min = _sigma_objective(e2, m2, math.exp(x[0]), math.exp(x[1]), c)
+    f_min = _sigma_objective(e2, m2, math.exp(x[0]), math.exp(x[1]), c, known)
     best = settings.abs_bounds[0]
+    bnds = (settings.abs_bounds, settings.rel_bounds)
     for a in np.geomspace(settings.abs_bounds[0], settings.abs_bounds[1], 121):
-        lr = ml_sigma(e, m, (math.log(a), x[1]), (True, False), c, (settings.abs_bounds, settings.rel_bounds))[1]
-        if _sigma_objective(e2, m2, float(a), math.exp(lr), c) <= f_min + CHI2_95:
+        lr = ml_sigma(e, m, (math.log(a), x[1]), (True, False), c, bnds, known=known)[1]
+        if _sigma_objective(e2, m2, float(a), math.exp(lr), c, known) <= f_min + CHI2_95:
             best = float(a)
     return best
 
@@ -780,6 +815,7 @@ def full_covariance(
     """
     talc_m, clean_m = prob.model_rebounds(theta)
     m2 = np.concatenate([talc_m, np.maximum(clean_m, 0.0)]) ** 2
+    known = prob.rebound_known()
     nt = len(prob.talc_h)
     c = ee.dof_factor
     x0 = np.log([ee.errors.rebound_abs, ee.errors.rebound_rel])
@@ -797,7 +833,7 @@ def full_covariance(
         th[ti] = z[:k]
         x = x0.copy()
         x[si] = z[k:]
-        s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m2
+        s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m2 + known
         sig = np.sqrt(s2)
         key = th.tobytes()
         if key not in raw:
@@ -1069,7 +1105,10 @@ def _student_t_stage(
             if abs(x[j] - math.log(b)) <= 1e-6:
                 floors[j] = True
                 if b == default[side]:
-                    log.add("fit_note", f"the estimated {nm} is negligible (at its floor {b * unit:g}): held there")
+                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
+                    log.add(
+                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
+                    )
                 else:
                     log.add("at_bound", f"{nm} is at its bound {b * unit:g}: its stderr is not reported")
     estimated = np.array([free[0] and not floors[0], free[1] and not floors[1]])
@@ -1227,7 +1266,17 @@ def uncertainty(
             ee = sol.errors
             inner = None
             level = z * z
-            if settings is not None and ee is not None and ee.estimated.any() and ee.n_rebounds <= SIGMA_PROFILE_MAX:
+            # Not with Student-t rebounds: the σ-profiled inner fit's −2 ln L is Gaussian in the IRLS-weighted
+            # residuals, and its minimum does not match theirs (the 95 % intervals came out 1e-9 wide in every
+            # campaign of the coverage cell 3x5-t4-student); the profile at the fitted σ, widened, serves.
+            gaussian = nu is None
+            if (
+                gaussian
+                and settings is not None
+                and ee is not None
+                and ee.estimated.any()
+                and ee.n_rebounds <= SIGMA_PROFILE_MAX
+            ):
                 inner, s_min = _sigma_profiled(prob, theta, ee, settings, lo, hi)
                 tq = ee.quantile_residual()
                 level, inflate = np.full(len(theta), tq * tq), guard
@@ -1250,7 +1299,9 @@ SIGMA_PROFILE_MAX = 400
 def _full_objective(prob: Problem, theta: np.ndarray, err: ErrorModel, c: float) -> float:
     """−2 ln L + const with σ estimated: Σ r² + c Σ ln σ² over the rebound heights (σ at the model's h')."""
     talc, clean = prob.model_rebounds(theta)
-    s2 = err.rebound_sigma(np.concatenate([talc, np.maximum(clean, 0.0)])) ** 2
+    known = prob.rebound_known()
+    s2 = err.rebound_sigma(np.concatenate([talc, np.maximum(clean, 0.0)]), known=None if np.ndim(known) == 0 else known)
+    s2 = s2**2
     return float(prob.objective(theta[None, :])[0]) + c * float(np.sum(np.log(s2)))
 
 
@@ -1285,7 +1336,7 @@ def _sigma_profiled(
         res = solve(p_cur, th[None, :], mask, lo, hi, max_iter=200, stop_on_prediction=True)
         th2 = res.theta[0]
         e, m = _rebound_parts(p_cur, th2)
-        x = ml_sigma(e, m, x, hold, c, bnds)
+        x = ml_sigma(e, m, x, hold, c, bnds, known=p_cur.rebound_known())
         err2 = replace(ee.errors, rebound_abs=math.exp(x[0]), rebound_rel=math.exp(x[1]))
         p2 = prob.reweighted(th2, err2)
         state[side] = (p2, x)
@@ -1480,6 +1531,12 @@ def parameters(
         m_why = None if m_known else ("at_bound: m is at a bound of its range" if ab[3] else why[1])
         ordered["m"] = _entry(theta[3] if m_known else None, se[3], ci[3, 0], ci[3, 1], "1", m_why)
         ordered["v_ref"] = _entry(v_ref, None, None, None, "m s^-1")
+    held = tuple(([*THETA_NAMES, "m"][j]) for j in range(npar) if ab[j])
+    if held:  # the others' uncertainties hold these at their bounds: say so beside each measured one
+        ordered = {
+            nm: replace(p, conditional_on=held) if p.value is not None and p.stderr is not None else p
+            for nm, p in ordered.items()
+        }
     return ordered
 
 
@@ -2075,7 +2132,7 @@ def fit_joint(
         young_modulus=e_mod,
         poisson=nu,
         k=kk,
-        error_model=sol.errors.to_dict(),
+        error_model={**sol.errors.to_dict(), "known_errors": known_errors(campaign, prob)},
         bootstrap=unc.bootstrap,
         likelihood={"kind": likelihood, "nu": nu_fit},
         without_outliers=without,
@@ -2103,8 +2160,12 @@ def fit_joint(
         "g": g,
         "hertz_constant": hertz_constant,
         "compare_free_hc": False,
+        "alpha0_model": alpha0_model,  # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
     }
     fit = with_adhesion_verdict(fit, campaign, inv, pl, null_options, level=adhesion_level, unidentified=unidentified)
+    if alpha0_model == "constant" and any(w.code == "alpha0_rate_dependent" for w in fit.warnings):
+        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu}
+        fit = rate_dependent_verdict(fit, campaign, options, adhesion_level)
     fit.timing_s["total"] = time.perf_counter() - t_start
     return fit
 
@@ -2480,8 +2541,8 @@ def neg2_loglik(prob: Problem, theta: np.ndarray, err: ErrorModel, settings: Err
     x = (math.log(err.rebound_abs), math.log(err.rebound_rel))
     if settings.estimating and len(e):
         hold = (settings.sigma_abs is not None, settings.sigma_rel is not None)
-        x = ml_sigma(e, m, x, hold, 1.0, (settings.abs_bounds, settings.rel_bounds))
-    s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m * m
+        x = ml_sigma(e, m, x, hold, 1.0, (settings.abs_bounds, settings.rel_bounds), known=prob.rebound_known())
+    s2 = math.exp(2 * x[0]) + math.exp(2 * x[1]) * m * m + prob.rebound_known()
     return float(np.sum(e * e / s2 + np.log(s2)) + other)
 
 
@@ -2492,7 +2553,7 @@ def null_campaign(campaign: Campaign) -> Campaign:
     d = campaign.drops
     surface = np.where(d.rebound_height > 0, "talc", d.surface).astype(object)
     return Campaign(
-        Drops(d.indenter, surface, d.drop_height, d.rebound_height, d.row, d.source),
+        Drops(d.indenter, surface, d.drop_height, d.rebound_height, d.row, d.source, d.rebound_sd, d.rebound_sd_column),
         campaign.critical,
         campaign.indenters,
     )
@@ -2575,8 +2636,11 @@ def with_adhesion_verdict(
             ),
         )
     null = fit_joint(null_campaign(campaign), **null_options)
+    null_name = "h' = α0·h"
     if not null.success or null.neg2_loglik is None:
         return replace(fit, adhesion=_not_tested("the null model h' = α0·h did not converge: adhesion was not tested"))
+    if null_options.get("alpha0_model") == "power":
+        null_name = "h' = α0(v)·h with α0(v) = α0 (v/v_ref)^m"
     lr = max(null.neg2_loglik - fit.neg2_loglik, 0.0)
     df = 1 + int(pl.vary_n)
     p = float(chibar_pvalue(lr, df))
@@ -2584,20 +2648,57 @@ def with_adhesion_verdict(
     tested = "⟨k·w⟩ and n" if df == 2 else "⟨k·w⟩"
     stat = f"LR = {lr:.3g} for {tested}, χ̄² p = {p:.2g}"
     if p < level:
-        reason = f"h_c = 0 rejected against h' = α0·h ({stat} < {level:g})"
+        reason = f"h_c = 0 rejected against {null_name} ({stat} < {level:g})"
         test = AdhesionTest(
             "adhesion", "chibar2", lr, df, p, level, fit.neg2_loglik, null.neg2_loglik, a0.value, a0.stderr, reason
         )
         return replace(fit, adhesion=test)
     hmin = float(np.min(campaign.drops.drop_height[(campaign.drops.surface == "clean")]))
     reason = (
-        f"the clean bounces show no evidence of adhesion: h_c = 0 is not rejected ({stat} ≥ {level:g}); "
+        f"the clean bounces show no evidence of adhesion: h_c = 0 is not rejected against {null_name} "
+        f"({stat} ≥ {level:g}); "
         f"h_c is indistinguishable from 0 below the lowest clean drop ({hmin * 1e3:.4g} mm)"
     )
     test = AdhesionTest(
         "no_adhesion", "chibar2", lr, df, p, level, fit.neg2_loglik, null.neg2_loglik, a0.value, a0.stderr, reason
     )
     return _no_adhesion_fit(fit, null, test, campaign)
+
+
+def rate_dependent_verdict(
+    fit: JointFit, campaign: Campaign, options: dict[str, Any], level: float | None = None
+) -> JointFit:
+    """Redo the adhesion test with α0(v) = α0 (v/v_ref)^m in both models.
+
+    Called when ``alpha0_rate_dependent`` fired on a constant-α0 fit (issue 18 item 1: the null is "α0
+    alone, or the rate-dependent α0").
+
+    A resilience rising with impact speed lowers h'/h at the low drops as adhesion does: against the
+    constant-α0 null, 35 of 40 non-adhesive steel campaigns with α0 rising 0.48 → 0.60 (2 cm-1 m) were
+    declared adhesive, 0 of 100 with this (``benchmarks/adhesion_verdict.py``, ``steel rising``).
+    Here the adhesive and the null model both get α0(v) (:func:`fit_joint` with
+    ``alpha0_model="power"``, whose verdict uses the power-law null).  ``no_adhesion`` there: that fit
+    is reported (α0, m and v_ref of the null, the rest null) with a ``fit_note``; ``adhesion``: the
+    constant-α0 fit is kept, with the power test's verdict.  Only a χ̄² verdict is redone: direct
+    evidence (stuck drops, measured h_c) and an untested verdict stay as they are.
+    """
+    if fit.adhesion is None or fit.adhesion.method != "chibar2":
+        return fit
+    powered = fit_joint(
+        campaign, **{**options, "alpha0_model": "power", "compare_free_hc": False, "adhesion_level": level}
+    )
+    test = powered.adhesion
+    if test is None or test.verdict == "not_tested":
+        return fit
+    note = Diagnostic(
+        "fit_note",
+        "alpha0_rate_dependent: adhesion tested with alpha0(v) = alpha0 (v/v_ref)^m in both models "
+        f"({test.verdict}: {test.reason})",
+    )
+    if test.verdict == "no_adhesion":
+        msg = "; the alpha0 model is alpha0(v) = alpha0 (v/v_ref)^m because alpha0_rate_dependent fired"
+        return replace(powered, warnings=[*powered.warnings, note], message=powered.message + msg)
+    return replace(fit, adhesion=test, warnings=[*fit.warnings, note])
 
 
 def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign: Campaign) -> JointFit:
@@ -2611,6 +2712,9 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
         )
         for nm in REPORTED
     }
+    for nm in ("m", "v_ref"):  # the power-law null α0(v) = α0 (v/v_ref)^m: its m and v_ref are reported
+        if nm in null.parameters:
+            params[nm] = null.parameters[nm]
     d = campaign.drops
     clean_keys = {(str(s), int(r)) for s, r, surf in zip(d.source, d.row, d.surface, strict=True) if surf == "clean"}
     res = null.residuals
@@ -2639,10 +2743,15 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
     # The data's notes stay (the reader's, the replicate, talc and outlier checks, indenters_suspect);
     # the rejected model's own (n, ⟨k·w⟩ at their bounds, its σ, its profiles, its adequacy) go.
     log.extend(w for w in fit.warnings if w.code not in _ADHESIVE_MODEL_CODES)
+    null_is = (
+        "α0 and m are those of h' = α0(v)·h, α0(v) = α0 (v/v_ref)^m,"
+        if "m" in null.parameters
+        else "α0 is that of h' = α0·h"
+    )
     log.add(
         "no_adhesion",
-        test.reason + "; h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported, "
-        "α0 is that of h' = α0·h fitted to every bounce",
+        f"{test.reason}; h_c, ⟨k·w⟩, w, n, β, ψ and the Thornton–Ning figures are not reported, {null_is} "
+        "fitted to every bounce",
     )
     for w in null.warnings:
         if w.code in ("fit_note", "at_bound", "fit_failed", "model_inadequate") or (
@@ -2650,10 +2759,11 @@ def _no_adhesion_fit(fit: JointFit, null: JointFit, test: AdhesionTest, campaign
         ):
             log.add(w.code, f"null model h' = α0·h: {w.message}")
     message = null.message.split("; only alpha0")[0]
+    null_model = "h' = α0(v)·h" if "m" in null.parameters else "h' = α0·h"
     return replace(
         fit,
         success=null.success,
-        message=f"no adhesion: h' = α0·h reported ({message}); the adhesive model (Eq 22) was fitted and not "
+        message=f"no adhesion: {null_model} reported ({message}); the adhesive model (Eq 22) was fitted and not "
         "supported by the data",
         fitted=list(null.fitted),
         fixed=dict(null.fixed),

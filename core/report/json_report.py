@@ -159,6 +159,7 @@ def report_dict(result: FitResult) -> dict[str, Any]:
             "unit": PARAMETERS[name].unit,
             "source": "joint fit" if name not in TESTER_NAMES else "joint fit (from alpha0)",
             "fitted": (name if name not in TESTER_NAMES else "alpha0") in joint.fitted,
+            "conditional_on": list(p.conditional_on),
         }
     for name in ("m", "v_ref"):  # the power-law alpha0(v) = alpha0 (v/v_ref)^m, only when fitted with it
         p = None if joint is None else joint.parameters.get(name)
@@ -186,6 +187,11 @@ def report_dict(result: FitResult) -> dict[str, Any]:
         out["dynamics_fit"] = (
             result.dynamics.to_dict() if result.dynamics is not None else {"error": result.dynamics_error}
         )
+    if result.sequence is not None:
+        out["sequence_fit"] = {
+            "errors_in_variables": result.sequence.to_dict(),
+            "naive_pairs": None if result.sequence_naive is None else result.sequence_naive.to_dict(),
+        }
     out["config"] = dict(result.config)
     out["provenance"] = dict(result.provenance)
     out["figures"] = dict(result.figure_files)

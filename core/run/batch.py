@@ -39,13 +39,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from reboundfit.campaign.read import FrameSource, read_campaign
+from reboundfit.campaign.read import CsvText, FrameSource, read_campaign
 from reboundfit.diagnostics import Diagnostic, InputError, ReboundError
 from reboundfit.outputs import atomic_output_dir, check_output_dir, sigint_held
 from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
 from reboundfit.report.figures import figure_formats
 from reboundfit.report.html import SUMMARY_HTML, render_summary_html
-from reboundfit.run.fit import FIGURE_FORMATS, FitResult, run_fit
+from reboundfit.run.fit import FIGURE_FORMATS, FitReport, run_fit
 from reboundfit.settings import SAMPLE_CONFIG_NAME, FitSettings, read_settings
 
 #: Names in the batch folder that a sample may not take.
@@ -58,7 +58,7 @@ class Sample:
 
     name: str
     folder: Path
-    files: list[Path | FrameSource]
+    files: list[Path | FrameSource | CsvText]
     config: Path | None
 
 
@@ -67,7 +67,7 @@ class SampleResult:
     """The outcome of one sample: its fit, or the error that stopped it."""
 
     sample: Sample
-    result: FitResult | None
+    result: FitReport | None
     error: str | None
     summary: dict[str, Any]
 
@@ -116,7 +116,8 @@ def find_samples(folders: Sequence[str | Path]) -> list[Sample]:
         if name in seen:
             raise InputError(f"two samples named '{name}' ({seen[name]} and {f}): rename one folder", file=str(f))
         seen[name] = folder
-        files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".csv" and p.is_file())
+        csv_files = sorted(p for p in folder.iterdir() if p.suffix.lower() == ".csv" and p.is_file())
+        files: list[Path | FrameSource | CsvText] = list(csv_files)
         config = folder / SAMPLE_CONFIG_NAME
         samples.append(Sample(name, folder, files, config if config.is_file() else None))
     if not samples:
@@ -170,7 +171,8 @@ def run_batch(
     """
     formats = figure_formats(formats) if plots else ()  # "png,svg" or a list, refused before any work
     samples = find_samples(folders)
-    inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else []))]
+    # The files read (a DataFrame's CSV text is no file an output could overwrite).
+    inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else [])) if isinstance(p, Path)]
     check_output_dir(out, force, inputs=inputs)  # refuse before fitting anything
     slots: list[SampleResult | None] = [None] * len(samples)
     with atomic_output_dir(out, force, inputs=inputs, command="fit") as tmp:
@@ -246,10 +248,11 @@ def fit_sample(
         if not sample.files:
             raise InputError("no CSV files in the sample folder", file=str(sample.folder))
         settings = sample_settings(sample, settings)
-        if any(isinstance(f, FrameSource) for f in sample.files):  # DataFrames: read as reboundfit.fit does
-            notes: list[Diagnostic | str] = []
-            campaign = read_campaign(list(sample.files), warnings=notes, ball_density=settings.ball_density)
-            names = [f.name if isinstance(f, FrameSource) else str(f) for f in sample.files]
+        if any(isinstance(f, FrameSource | CsvText) for f in sample.files):  # DataFrames: read as reboundfit.fit does
+            read_notes: list[Diagnostic] = []
+            campaign = read_campaign(list(sample.files), warnings=read_notes, ball_density=settings.ball_density)
+            notes: list[Diagnostic | str] = list(read_notes)
+            names = [f.name if isinstance(f, FrameSource | CsvText) else str(f) for f in sample.files]
             result = run_fit(campaign, None, settings=settings, warnings=notes, files=names)
         else:
             result = run_fit([str(f) for f in sample.files], None, settings=settings, plots=plots, formats=formats)
@@ -260,7 +263,7 @@ def fit_sample(
     return SampleOutcome(SampleResult(sample, result, None, summary_row(sample.name, result)), files)
 
 
-def _written(result: FitResult, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
+def _written(result: FitReport, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
     """Write ``result``'s report into a private temporary folder; its files as bytes (the folder removed)."""
     private = Path(tempfile.mkdtemp(prefix="rebound-sample-"))
     _WRITING.append(private)
@@ -325,8 +328,11 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def process_pool(jobs: int) -> Executor:
+def process_pool(jobs: int, style: str | Path | None = None) -> Executor:
     """Return a pool of ``jobs`` worker processes, started by ``spawn`` (the pool of ``--jobs``).
+
+    ``style``: a matplotlib style file each worker applies before it draws (the CLI's ``--style``; a
+    spawned worker does not inherit the parent's rcParams).
 
     ``spawn``, not ``fork``: a forked child inherits the parent's threads' locks (the executor's own
     thread, BLAS, matplotlib) in whatever state they were, which can deadlock; a spawned worker is a
@@ -337,11 +343,20 @@ def process_pool(jobs: int) -> Executor:
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+    return ProcessPoolExecutor(
+        jobs,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_worker_init,
+        initargs=(None if style is None else str(style),),
+    )
 
 
-def _worker_init() -> None:
-    """Signals in a worker of :func:`process_pool`: SIGINT ignored; SIGTERM/SIGHUP clean up and exit."""
+def _worker_init(style: str | None = None) -> None:
+    """Set up a worker of :func:`process_pool`: SIGINT ignored, SIGTERM/SIGHUP clean up and exit, ``style`` used."""
+    if style is not None:
+        import matplotlib.style
+
+        matplotlib.style.use(style)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (sigint_held)

@@ -63,6 +63,7 @@ import numpy as np
 from reboundfit.diagnostics import DomainError
 from reboundfit.equations.heights import log_critical_height
 from reboundfit.simulation import effects as fx
+from reboundfit.simulation import kernel
 from reboundfit.simulation.contact import ContactResult, TimeSeries, crossing_event, simulate_contact, simulate_contacts
 from reboundfit.units import HERTZ_CONSTANT_EXACT
 
@@ -373,8 +374,9 @@ def critical_height(model: DropModel, tolerance: float = 1e-6, start: float | No
 class _Search:
     """One critical-height search: the bracket first (octaves around the start), then the bisection."""
 
-    def __init__(self, model: DropModel, start: float | None) -> None:
+    def __init__(self, model: DropModel, start: float | None, spacing: float = 2.0) -> None:
         self.model = model
+        self.spacing = spacing
         self.estimate = eq17_estimate(model)
         self.start = self.estimate if start is None else start
         self.points = SEARCH_POINTS if model.method == AUTO_METHOD else 1
@@ -392,9 +394,9 @@ class _Search:
     def trials(self) -> np.ndarray:
         if self.bracketed():
             return self.low * (self.high / self.low) ** (np.arange(1, self.points + 1) / (self.points + 1))
-        if abs(self.first) > _BRACKET_OCTAVES:
+        if abs(self.first) * math.log2(self.spacing) > _BRACKET_OCTAVES:
             raise DomainError("h_c", "no drop height within 2^±200 of the start at which the ball sticks and bounces")
-        return self.start * 2.0 ** np.arange(self.first, self.first + self.width, dtype=float)
+        return self.start * self.spacing ** np.arange(self.first, self.first + self.width, dtype=float)
 
     def update(self, trial: np.ndarray, bounces: np.ndarray) -> None:
         self.evals += trial.size
@@ -411,24 +413,67 @@ class _Search:
         return CriticalSearch(math.sqrt(self.low * self.high), self.low, self.high, self.evals, self.estimate)
 
 
+def _bounces(models: Sequence[DropModel], heights: list[float], compiled: bool) -> np.ndarray:
+    """Tell whether each drop bounces: :func:`reboundfit.simulation.kernel.outcomes` when it can."""
+    if all(kernel.qualifies(m) for m in models):
+        return kernel.outcomes(models, heights, compiled)[1]
+    return np.array([not d.stuck for d in simulate_drops(models, heights)])
+
+
 def critical_heights(
-    models: Sequence[DropModel], tolerance: float = 1e-6, starts: Sequence[float] | None = None
+    models: Sequence[DropModel],
+    tolerance: float = 1e-6,
+    starts: Sequence[float] | None = None,
+    spacing: float = 2.0,
+    compiled: bool = False,
 ) -> list[CriticalSearch]:
-    """Critical heights of several models, their searches run in lockstep.
+    """Find the critical heights of several models, their searches run in lockstep.
 
     Each round simulates the trial heights of every unfinished search together: under ``"auto"``
     :data:`SEARCH_POINTS` heights per search (each round keeps a sixteenth of the bracket), with a
-    solve_ivp method one (a plain bisection).  See :func:`critical_height`.
+    solve_ivp method one (a plain bisection).  See :func:`critical_height`.  The first round tries
+    ``start·spacing^k`` (k = −7 … 7 under ``"auto"``), moving by 14 ratios while it finds no bracket:
+    a ratio closer to 1 for a good start (a warm start) saves a round per factor 16.  With ``compiled``
+    the receding contacts take numba's kernel when it is installed
+    (:func:`reboundfit.simulation.kernel.outcomes`): worth its import and cache load (about 0.9 s of
+    CPU) only over tens of thousands of drops, as in the dynamics fit.
     """
-    searches = [_Search(m, None if starts is None else starts[i]) for i, m in enumerate(models)]
+    return critical_heights_and_rebounds(models, tolerance, starts, spacing, compiled)[0]
+
+
+def critical_heights_and_rebounds(
+    models: Sequence[DropModel],
+    tolerance: float = 1e-6,
+    starts: Sequence[float] | None = None,
+    spacing: float = 2.0,
+    compiled: bool = False,
+    drops: tuple[Sequence[DropModel], Sequence[float]] = ((), ()),
+) -> tuple[list[CriticalSearch], np.ndarray]:
+    """Run :func:`critical_heights` and simulate ``drops`` (models, heights [m]) in its first round.
+
+    Returns the searches and the drops' rebound heights h' [m] (0 when stuck): one batch fewer than
+    simulating them apart.  The drops' models must be of the kind of
+    :func:`reboundfit.simulation.kernel.qualifies`, as must ``models`` when there are drops.
+    """
+    if not spacing > 1.0:
+        raise DomainError("spacing", f"must be > 1, got {spacing!r}")
+    searches = [_Search(m, None if starts is None else starts[i], spacing) for i, m in enumerate(models)]
+    extra_models, extra_heights = list(drops[0]), [float(h) for h in drops[1]]
+    rebounds = np.zeros(0)
     while True:
         live = [s for s in searches if not s.done(tolerance)]
         if not live:
-            return [s.result() for s in searches]
+            return [s.result() for s in searches], rebounds
         trials = [s.trials() for s in live]
         flat_models = [s.model for s, t in zip(live, trials, strict=True) for _ in t]
-        drops = simulate_drops(flat_models, [float(h) for t in trials for h in t])
+        heights = [float(h) for t in trials for h in t]
+        if extra_models:
+            hp, sep = kernel.outcomes(flat_models + extra_models, heights + extra_heights, compiled)
+            bounces, rebounds = sep[: len(heights)], hp[len(heights) :]
+            extra_models, extra_heights = [], []
+        else:
+            bounces = _bounces(flat_models, heights, compiled)
         k = 0
         for s, t in zip(live, trials, strict=True):
-            s.update(t, np.array([not d.stuck for d in drops[k : k + t.size]]))
+            s.update(t, bounces[k : k + t.size])
             k += t.size
