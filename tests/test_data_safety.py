@@ -21,8 +21,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from reboundfit.campaign.data import write_critical_csv, write_drops_csv
 from reboundfit.campaign.read import read_campaign
-from reboundfit.campaign.write import write_critical_csv, write_drops_csv
 from reboundfit.diagnostics import InputError
 from reboundfit.outputs import (
     MANIFEST_NAME,

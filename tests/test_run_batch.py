@@ -16,7 +16,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from reboundfit.campaign.write import write_critical_csv, write_drops_csv
+from reboundfit.campaign.data import write_critical_csv, write_drops_csv
 from reboundfit.diagnostics import InputError
 from reboundfit.outputs import MANIFEST_NAME, read_manifest
 from reboundfit.params import PAPER
