@@ -37,6 +37,7 @@ CODES: dict[str, str] = {
     "figure_note": "a figure could not be drawn or was drawn with a caveat",
     "track_scale_suspect": "a video track's flights give a g more than 5 % (and 3σ) from 9.80665 with the scale given",
     "track_flights_inconsistent": "a video track's flights curve differently (χ² p < 0.001): drag, perspective, timing",
+    "temperature_inconsistent": "one temperature of a series disagrees with the WLF shift of the others (named)",
     "track_note": "a video track was read with a caveat (a bounce cut, an apex extrapolated)",
 }
 
