@@ -71,6 +71,23 @@ def fit_folders(
         raise typer.Exit(EXIT_BAD_INPUT)
 
 
+def series_folders(
+    folders: list[Path], out: Path, force: bool, json_out: bool, plots: bool, settings: FitSettings, formats: str
+) -> None:
+    """``rebound fit A/ B/ --temperature-series``: one fit through the WLF shift (:mod:`reboundfit.run.batch`)."""
+    from reboundfit.run.batch import run_temperature_series
+
+    res = run_temperature_series(folders, out, force=force, plots=plots, formats=formats, settings=settings)
+    print_warnings(res.warnings)
+    if json_out:
+        print_json(res.report)
+    else:
+        from reboundfit.report.markdown import series_lines
+
+        typer.echo("\n".join(series_lines(res.report["temperature_series"])))
+        typer.echo(f"\nreport written to {out}/ (report.md, report.json{', figures/' if res.figures else ''})")
+
+
 class ErrorModel(StrEnum):
     """``--error-model`` values."""
 
@@ -240,6 +257,20 @@ def fit_cmd(
     ball_density: float | None = typer.Option(
         None, "--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."
     ),
+    temperature_series: bool = typer.Option(
+        False,
+        "--temperature-series",
+        help="Sample folders at several temperatures (fit.toml [conditions] temperature_c): one fit through the "
+        "WLF shift, shared n and ⟨k·w⟩_ref, α0 per temperature.",
+    ),
+    wlf_c1: float | None = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1]."),
+    wlf_c2: float | None = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K]."),
+    wlf_tg_c: float | None = typer.Option(
+        None, "--wlf-tg-c", help="Temperature series: the universal WLF constants (17.44, 51.6 K) at this T_g [°C]."
+    ),
+    t_ref_c: float | None = typer.Option(
+        None, "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle of the series)."
+    ),
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
@@ -271,9 +302,16 @@ def fit_cmd(
         "screen_outliers": False if no_outlier_screen else None,
         "adhesion_level": adhesion_level,
         "ball_density": ball_density,
+        "wlf_c1": wlf_c1,
+        "wlf_c2": wlf_c2,
+        "wlf_tg_c": wlf_tg_c,
+        "t_ref_c": t_ref_c,
     }
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
+    if temperature_series:
+        series_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, figures)
+        return
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)

@@ -185,6 +185,15 @@ def _optional_positive(where: str, x: Any) -> float | None:
     return None if x is None else _positive(where, x)
 
 
+def _optional_celsius(where: str, x: Any) -> float | None:
+    if x is None:
+        return None
+    value = _number(where, x)
+    if not -273.15 < value < 1000:
+        raise SettingsError(f"{where}: must be a temperature in °C in (-273.15, 1000), got {x!r}")
+    return value
+
+
 def _condition(where: str, key: Any, x: Any) -> str | float | int:
     """One test condition: a known numeric key in its domain (a float), any other a string or a number."""
     import re
@@ -247,6 +256,10 @@ KEYS: dict[str, Key] = {
     "screen_outliers": Key(_flag, "look for outlying rebounds and report the fit without them"),
     "adhesion_level": Key(_level, "p below which the test against h' = α0·h declares adhesion [1]"),
     "ball_density": Key(_optional_positive, "mean density of balls the CSV does not describe (unit checks) [kg m^-3]"),
+    "wlf_c1": Key(_optional_positive, "temperature series: hold the WLF C1 at T_ref [1] (default: fitted)"),
+    "wlf_c2": Key(_optional_positive, "temperature series: hold the WLF C2 at T_ref [K] (default: fitted)"),
+    "wlf_tg_c": Key(_optional_celsius, "temperature series: the universal WLF constants at this T_g [°C]"),
+    "t_ref_c": Key(_optional_celsius, "temperature series: the reference temperature [°C] (default: mid-series)"),
 }
 
 
@@ -276,6 +289,9 @@ class FitSettings:
         p below which the likelihood-ratio test against h' = α0·h declares adhesion [1].
     ball_density
         Mean density of balls the CSV does not describe [kg m^-3] (for the unit checks), or None.
+    wlf_c1, wlf_c2, wlf_tg_c, t_ref_c
+        The temperature series (``--temperature-series``): WLF C1 [1] and C2 [K] held, or the universal
+        constants at T_g [°C]; the reference temperature [°C] (None: the middle of the series).
     conditions
         The test conditions ``{key: value}`` (:data:`CONDITION_KEYS` and any other), carried into the reports;
         not fit settings.  The unit is in the key (``temperature_c`` [°C], ``thickness_mm`` [mm]).
@@ -301,6 +317,10 @@ class FitSettings:
     screen_outliers: bool = True
     adhesion_level: float = 0.01
     ball_density: float | None = None
+    wlf_c1: float | None = None
+    wlf_c2: float | None = None
+    wlf_tg_c: float | None = None
+    t_ref_c: float | None = None
     fix: Mapping[str, float] = field(default_factory=dict)
     bounds: Mapping[str, tuple[float | None, float | None]] = field(default_factory=dict)
     conditions: Mapping[str, str | float | int] = field(default_factory=dict)

@@ -40,6 +40,10 @@ CASES = {
     "screen_outliers": ("screen_outliers = false", ["--no-outlier-screen"], False, False),
     "adhesion_level": ("adhesion_level = 0.05", ["--adhesion-level", "0.05"], 0.05, 0.05),
     "ball_density": ("ball_density = 1100.0", ["--ball-density", "1100"], 1100.0, 1100.0),
+    "wlf_c1": ("wlf_c1 = 8.86", ["--wlf-c1", "8.86"], 8.86, 8.86),
+    "wlf_c2": ("wlf_c2 = 101.6", ["--wlf-c2", "101.6"], 101.6, 101.6),
+    "wlf_tg_c": ("wlf_tg_c = -68.0", ["--wlf-tg-c", "-68"], -68.0, -68.0),
+    "t_ref_c": ("t_ref_c = 25.0", ["--t-ref-c", "25"], 25.0, 25.0),
 }
 #: parameter tables: TOML, CLI, library (fix, bounds), expected (fix, bounds) in SI
 PARAMETER_CASE = (

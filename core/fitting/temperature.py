@@ -95,7 +95,12 @@ class TemperatureSeriesFit:
                 {"temperature_c": t - ZERO_CELSIUS} | a.to_dict()
                 for t, a in zip(self.temperatures, self.alpha0, strict=True)
             ],
-            "covariance": {"names": names, "matrix": self.covariance.tolist(), "fitted": self.fitted.tolist()},
+            "covariance": {
+                "names": names,
+                "values": self.phi.tolist(),
+                "matrix": self.covariance.tolist(),
+                "fitted": self.fitted.tolist(),
+            },
             "wlf": self.wlf_source,
             "chi2": self.chi2,
             "ndata": self.ndata,
@@ -207,6 +212,7 @@ def _own_fit(c: Campaign, where: str, young_modulus: float, poisson: float, k: f
         "n": p["n"].value,
         "kw": p["kw"].value,
         "n_stderr": p["n"].stderr,
+        "kw_ci": (p["kw"].ci_low, p["kw"].ci_high),
     }
 
 
@@ -396,8 +402,9 @@ def _consistency(
         drop = max(chi2 - chi2_i, 0.0)
         p = float(chi2_dist.sf(drop, dof))
         t_c = float(t - ZERO_CELSIUS)
-        rows.append({"temperature_c": t_c, "own_n": own[i]["n"], "own_kw": own[i]["kw"], "chi2_drop": drop,
-                     "dof": dof, "p_value": p})  # fmt: skip
+        o = own[i]
+        rows.append({"temperature_c": t_c, "own_n": o["n"], "own_kw": o["kw"], "own_kw_ci": list(o["kw_ci"]),
+                     "chi2_drop": drop, "dof": dof, "p_value": p})  # fmt: skip
         if p < level:
             log.add(
                 "temperature_inconsistent",
@@ -405,3 +412,74 @@ def _consistency(
                 f"{'n and ⟨k·w⟩' if dof == 2 else 'n'} lowers χ² by {drop:.1f} (p = {p:.2g} < {level:.2g})",
             )
     return rows
+
+
+@dataclass
+class SeriesState:
+    """The rubber at one temperature from a series: parameters, their covariance (α0, n, ln kw) and notes."""
+
+    temperature: float  # [K]
+    params: Any  # ParameterSet
+    covariance: Any  # ParameterCovariance | None
+    notes: list[str]
+
+
+def series_at(series: dict[str, Any], temperature: float, *, extrapolate: bool = False, alpha0: float | None = None):
+    """Return the :class:`SeriesState` at T [K] from report.json's ``"temperature_series"`` (delta method).
+
+    α0(T) is interpolated piecewise-linearly between the measured temperatures and never extrapolated:
+    outside them it must be given (``alpha0``).  ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ (Eqs 6-7 with WLF).
+
+    Raises
+    ------
+    InputError
+        T outside the measured temperatures without ``extrapolate``, or there without ``alpha0``; a report
+        without a usable series.
+    """
+    from reboundfit.fitting.prediction import ParameterCovariance
+
+    try:
+        temps = np.array(series["temperatures_c"], dtype=float) + ZERO_CELSIUS
+        cov_d = series["covariance"]
+        phi = np.array(cov_d["values"], dtype=float)
+        cov = np.array(cov_d["matrix"], dtype=float)
+        t_ref = float(series["parameters"]["t_ref_c"]["value"]) + ZERO_CELSIUS
+    except (KeyError, TypeError, ValueError):
+        raise InputError("the report has no usable temperature_series (rebound fit --temperature-series)") from None
+    m = len(temps)
+    notes: list[str] = []
+    inside = temps[0] <= temperature <= temps[-1]
+    t_c = temperature - ZERO_CELSIUS
+    span = f"{temps[0] - ZERO_CELSIUS:g} to {temps[-1] - ZERO_CELSIUS:g} °C"
+    if not inside and not extrapolate:
+        raise InputError(f"T = {t_c:g} °C is outside the measured temperatures ({span}): give --extrapolate to force")
+    g = np.zeros((3, m + 4))
+    if inside:
+        j = int(min(np.searchsorted(temps, temperature, side="right") - 1, m - 2))
+        w = (temperature - temps[j]) / (temps[j + 1] - temps[j])
+        g[0, j], g[0, j + 1] = 1 - w, w
+        a0 = float(g[0] @ phi)
+    elif alpha0 is None:
+        raise InputError(f"T = {t_c:g} °C is outside {span}: α0(T) is not extrapolated; give it (--alpha0)")
+    if alpha0 is not None:
+        a0, g[0] = float(alpha0), 0.0
+        notes.append(f"α0 = {a0:g} is given, not the series' (held: no uncertainty carried)")
+    if not inside:
+        notes.append(f"T = {t_c:g} °C is outside the measured temperatures ({span}): the WLF shift is extrapolated")
+    n, lnkw, c1, c2 = phi[m : m + 4]
+    x = temperature - t_ref
+    lg = float(log10_shift(temperature, t_ref, c1, c2))
+    g[1, m] = 1.0
+    g[2, m], g[2, m + 1] = LN10 * lg, 1.0
+    g[2, m + 2], g[2, m + 3] = n * LN10 * (-x / (c2 + x)), n * LN10 * c1 * x / (c2 + x) ** 2
+    c3 = g @ cov @ g.T
+    keep = [0, 1, 2] if alpha0 is None else [1, 2]
+    pc = ParameterCovariance(tuple(("alpha0", "n", "kw")[i] for i in keep), c3[np.ix_(keep, keep)])
+    if not np.all(np.isfinite(c3)):
+        pc = None
+        notes.append("the series' covariance is not finite: no interval")
+    p = PAPER.with_(
+        young_modulus=float(series["young_modulus"]), poisson=float(series["poisson"]), k=float(series["k"]),
+        alpha0=a0, n=float(n), kw=math.exp(lnkw + n * LN10 * lg),
+    )  # fmt: skip
+    return SeriesState(temperature, p, pc, notes)

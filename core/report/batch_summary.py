@@ -228,3 +228,89 @@ def comparison_figure(rows: Sequence[dict[str, Any]]) -> Figure | None:
         )
         axes[0].set_title("joint fit per sample (±1 standard error)", fontsize=8)
     return fig
+
+
+def _series_grid(series: dict[str, Any], points: int = 41) -> Any:
+    """Return a temperature grid [K] over the measured series."""
+    import numpy as np
+
+    t = np.array(series["temperatures_c"], dtype=float) + 273.15
+    return np.linspace(t[0], t[-1], points)
+
+
+def series_figures(series: dict[str, Any], data: Sequence[tuple[float, Any]]) -> dict[str, Figure]:
+    """Return the temperature series' figures: ⟨k·w⟩(T) with WLF, h_c(T) of each indenter, the master curve.
+
+    ``series`` is report.json's ``"temperature_series"``; ``data`` the ``(T [K], Campaign)`` fitted.
+    """
+    import math
+
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from reboundfit.catalog import Indenter
+    from reboundfit.equations.heights import beta_from_n
+    from reboundfit.equations.model import indenter_critical_height
+    from reboundfit.fitting.prediction import log_critical_height_stderr
+    from reboundfit.fitting.temperature import series_at
+    from reboundfit.units import Z95
+
+    grid = _series_grid(series)
+    states = [series_at(series, float(t)) for t in grid]
+    figs: dict[str, Figure] = {}
+    with style():
+        fig = Figure(figsize=(5.5, 4.0))
+        ax = fig.subplots()
+        kw = np.array([s.params.kw for s in states])
+        se = np.array([math.sqrt(max(s.covariance.matrix[-1, -1], 0)) if s.covariance else np.nan for s in states])
+        ax.plot(grid - 273.15, kw, "k-", label="WLF shift: ⟨k·w⟩_ref·a_Tⁿ")
+        ax.fill_between(grid - 273.15, kw * np.exp(-Z95 * se), kw * np.exp(Z95 * se), color="0.8", label="95 %")
+        for row in series["per_temperature"]:
+            if row["own_kw"] is not None and None not in row["own_kw_ci"]:
+                lo, hi = row["own_kw_ci"]
+                yerr = [[row["own_kw"] - lo], [hi - row["own_kw"]]]
+                ax.errorbar(row["temperature_c"], row["own_kw"], yerr=yerr, fmt="o", color="C0", capsize=3)
+        ax.set(yscale="log", xlabel="T [°C]", ylabel="⟨k·w⟩ [J m⁻⁽²⁺ⁿ⁾ sⁿ]", title="each temperature alone (points)")
+        ax.legend(fontsize="small")
+        figs["kw_vs_temperature"] = fig
+        fig = Figure(figsize=(5.5, 4.0))
+        ax = fig.subplots()
+        for j, (nm, ind) in enumerate(series["indenters"].items()):
+            indenter = Indenter(nm, 2 * ind["radius_m"], ind["mass_kg"])
+            hc = np.array([indenter_critical_height(indenter, s.params) for s in states])
+            sl = np.array([log_critical_height_stderr(indenter, s.params, s.covariance) for s in states])
+            ax.plot(grid - 273.15, hc * 1e3, color=f"C{j % 10}", label=plain_label(nm))
+            ax.fill_between(grid - 273.15, hc * 1e3 * np.exp(-Z95 * sl), hc * 1e3 * np.exp(Z95 * sl),
+                            color=f"C{j % 10}", alpha=0.25)  # fmt: skip
+        ax.set(yscale="log", xlabel="T [°C]", ylabel="h_c [mm] (Eq 17, 95 % band)")
+        ax.legend(fontsize="x-small", ncol=2)
+        figs["hc_vs_temperature"] = fig
+        figs["master_curve"] = _master_curve(series, data, beta_from_n, indenter_critical_height, series_at)
+    return figs
+
+
+def _master_curve(series, data, beta_from_n, indenter_critical_height, series_at) -> Figure:
+    """Every temperature's clean bounces as h'/(α0_T h) against h/h_c(T): one curve when the shift holds."""
+    import numpy as np
+    from matplotlib.figure import Figure
+
+    from reboundfit.catalog import Indenter
+
+    fig = Figure(figsize=(5.5, 4.0))
+    ax = fig.subplots()
+    for j, (t, c) in enumerate(data):
+        st = series_at(series, float(t))
+        d = c.drops
+        ok = (d.surface == "clean") & (d.rebound_height > 0)
+        hc = {}
+        for nm, ind in c.indenters.items():
+            hc[nm] = indenter_critical_height(Indenter(nm, 2 * ind.radius, ind.mass), st.params)
+        x = d.drop_height[ok] / np.array([hc[nm] for nm in d.indenter[ok]])
+        y = d.rebound_height[ok] / (st.params.alpha0 * d.drop_height[ok])
+        ax.plot(x, y, ".", ms=3, color=f"C{j % 10}", label=f"{t - 273.15:g} °C")
+    n = series["parameters"]["n"]["value"] or 0.55
+    xs = np.geomspace(1.0, max(ax.get_xlim()[1], 2.0), 200)
+    ax.plot(xs, 1 - xs ** -(1 - float(beta_from_n(n))), "k-", label="Eq 22 (series n)")
+    ax.set(xscale="log", xlabel="h / h_c(T)", ylabel="h' / (α0(T)·h)", title="master curve (collapsed by a_T)")
+    ax.legend(fontsize="x-small")
+    return fig

@@ -401,3 +401,49 @@ def _warnings_and_files(result: FitResult, rep: dict[str, Any]) -> list[str]:
         L += ["- `residuals.csv`: the joint fit's residual of every observation, one row each (SI)."]
     L += [""]
     return L
+
+
+def _series_value(p: dict[str, Any], scale: float = 1.0) -> str:
+    """``value ± stderr (95 %: lo to hi)``, or the reason it is not given."""
+    if p.get("value") is None:
+        return f"— ({md_text(str(p.get('reason')))})"
+    text = f"{p['value'] * scale:.4g}"
+    if p.get("stderr") is not None:
+        text += f" ± {p['stderr'] * scale:.2g} (95 %: {p['ci_low'] * scale:.4g} to {p['ci_high'] * scale:.4g})"
+    elif p.get("reason"):
+        text += f" ({md_text(str(p['reason']))})"
+    return text
+
+
+def series_lines(series: dict[str, Any]) -> list[str]:
+    """Return the terminal summary of a temperature series (report.json's ``"temperature_series"``)."""
+    par = series["parameters"]
+    lines = [f"temperature series: {len(series['temperatures_c'])} temperatures, WLF constants {series['wlf']}"]
+    for nm, label in (("n", "n"), ("kw_ref", "<k.w>_ref [J m^-(2+n) s^n]"), ("c1", "C1"), ("c2", "C2 [K]")):
+        lines.append(f"  {label}: {_series_value(par[nm])}")
+    lines.append(f"  T_ref: {par['t_ref_c']['value']:g} °C")
+    for a in series["alpha0"]:
+        lines.append(f"  alpha0 at {a['temperature_c']:g} °C: {_series_value(a)}")
+    return lines
+
+
+def render_series_md(series: dict[str, Any], figures: list[str]) -> str:
+    """Return report.md of ``rebound fit DIR… --temperature-series``."""
+    par = series["parameters"]
+    L = ["# Temperature series (WLF shift of the crack law)", ""]
+    L += [f"{len(series['temperatures_c'])} temperatures; the WLF constants: {md_text(series['wlf'])}.", ""]
+    L += ["| parameter | value |", "|---|---|"]
+    for nm, label in (("n", "n"), ("kw_ref", "⟨k·w⟩_ref [J m⁻⁽²⁺ⁿ⁾ sⁿ]"), ("c1", "C1"), ("c2", "C2 [K]")):
+        L.append(f"| {label} | {_series_value(par[nm])} |")
+    L.append(f"| T_ref [°C] | {par['t_ref_c']['value']:g} ({md_text(par['t_ref_c']['reason'])}) |")
+    L += ["", "## Each temperature", "", "| T [°C] | α0 | own n | own ⟨k·w⟩ | p (against the shift) |"]
+    L.append("|---|---|---|---|---|")
+    for a, row in zip(series["alpha0"], series["per_temperature"], strict=True):
+        own_n = "—" if row["own_n"] is None else f"{row['own_n']:.3g}"
+        own_kw = "—" if row["own_kw"] is None else f"{row['own_kw']:.4g}"
+        L.append(f"| {a['temperature_c']:g} | {_series_value(a)} | {own_n} | {own_kw} | {row['p_value']:.3g} |")
+    if figures:
+        L += ["", "## Figures", ""] + [f"![{Path(f).stem}]({f})" for f in figures if not f.endswith((".svg", ".pdf"))]
+    L += ["", "## Warnings", ""]
+    L += [f"- `{w['code']}`: {md_text(w['message'])}" for w in series["warnings"]] or ["none"]
+    return "\n".join(L) + "\n"

@@ -20,6 +20,8 @@ The whole folder is built in a temporary folder and moved into place at the end
 
 from __future__ import annotations
 
+import json
+from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -209,3 +211,102 @@ def _comparison(rows: list[dict[str, Any]], tmp: Path, formats: Sequence[str]) -
     if fig is None:
         return []
     return [p.name for p in save_figure(fig, tmp / "comparison", formats)]
+
+
+@dataclass
+class SeriesRun:
+    """What ``rebound fit DIR… --temperature-series`` wrote: report.json's dict, the warnings, the figures."""
+
+    out: Path
+    report: dict[str, Any]
+    warnings: list[Any]
+    figures: list[str]
+
+
+def series_inputs(samples: list[Sample], settings: FitSettings) -> list[tuple[float, Any, str]]:
+    """Return ``(T [K], campaign, sample name)`` of each sample; T from its fit.toml ``[conditions] temperature_c``.
+
+    Raises
+    ------
+    InputError
+        A sample without ``temperature_c`` or without CSV files (naming its folder).
+    """
+    from reboundfit.campaign.read import read_campaign
+    from reboundfit.equations.wlf import celsius_to_kelvin
+
+    out = []
+    for sample in samples:
+        s = sample_settings(sample, settings)
+        t_c = s.conditions.get("temperature_c")
+        if t_c is None:
+            where = str(sample.config or sample.folder / SAMPLE_CONFIG_NAME)
+            raise InputError("a temperature series needs [conditions] temperature_c in each sample", file=where)
+        if not sample.files:
+            raise InputError("no CSV files in the sample folder", file=str(sample.folder))
+        c = read_campaign([str(f) for f in sample.files], warnings=[], ball_density=s.ball_density)
+        out.append((float(celsius_to_kelvin(t_c)), c, sample.name))
+    return out
+
+
+def run_temperature_series(
+    folders: Sequence[str | Path],
+    out: str | Path,
+    *,
+    force: bool = False,
+    plots: bool = True,
+    formats: str | Sequence[str] = FIGURE_FORMATS,
+    settings: FitSettings | None = None,
+) -> SeriesRun:
+    """Fit sample folders at several temperatures through the WLF shift; write report.json, report.md, figures.
+
+    Parameters
+    ----------
+    folders
+        One sample folder per temperature (``[conditions] temperature_c`` [°C] in its fit.toml).
+    out, force
+        The output folder (written whole or not at all) and whether to replace an earlier one.
+    plots, formats
+        Draw the figures (⟨k·w⟩ and h_c against T, the master curve), in these formats.
+    settings
+        E, ν, k and the series' keys (``wlf_c1``, ``wlf_c2`` [K], ``wlf_tg_c`` [°C], ``t_ref_c`` [°C]).
+    """
+    from reboundfit.equations.wlf import celsius_to_kelvin
+    from reboundfit.fitting.temperature import fit_temperature_series
+    from reboundfit.outputs import json_safe
+    from reboundfit.provenance import provenance
+    from reboundfit.report.markdown import render_series_md
+
+    s = settings or FitSettings()
+    formats = figure_formats(formats) if plots else ()
+    samples = find_samples(folders)
+    inputs = [p for smp in samples for p in (*smp.files, *([smp.config] if smp.config else []))]
+    check_output_dir(out, force, inputs=inputs)
+    data = series_inputs(samples, s)
+    kelvin = {k: None if x is None else float(celsius_to_kelvin(x)) for k, x in (("t", s.t_ref_c), ("g", s.wlf_tg_c))}
+    fit = fit_temperature_series(
+        [(t, c) for t, c, _ in data], young_modulus=s.young_modulus, poisson=s.poisson, k=s.k,
+        t_ref=kelvin["t"], c1=s.wlf_c1, c2=s.wlf_c2, t_g=kelvin["g"],
+    )  # fmt: skip
+    series = fit.to_dict() | {"samples": {name: t - 273.15 for t, _, name in data}}
+    rows: Counter[str] = Counter()
+    for _, c, _ in data:
+        rows.update(str(x) for x in (*c.drops.source.tolist(), *c.critical.source.tolist()))
+    series["provenance"] = provenance([(str(p), rows[str(p)]) for p in inputs])
+    rep = json_safe({"temperature_series": series, "warnings": series["warnings"]})
+    with atomic_output_dir(out, force, inputs=inputs, command="fit") as tmp:
+        figures = _series_figures(series, [(t, c) for t, c, _ in data], tmp, formats) if plots else []
+        (tmp / "report.json").write_text(json.dumps(rep, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+        (tmp / "report.md").write_text(render_series_md(series, figures), encoding="utf-8")
+    return SeriesRun(Path(out), rep, list(fit.log), figures)
+
+
+def _series_figures(series: dict[str, Any], data: list[tuple[float, Any]], tmp: Path, formats: Sequence[str]):
+    """Draw and save the series' figures into ``tmp/figures``; their paths relative to ``tmp``."""
+    from reboundfit.report.batch_summary import series_figures
+    from reboundfit.report.figures.context import save_figure
+
+    (tmp / "figures").mkdir()
+    names = []
+    for name, fig in series_figures(series, data).items():
+        names += [f"figures/{p.name}" for p in save_figure(fig, tmp / "figures" / name, formats)]
+    return names
