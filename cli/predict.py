@@ -82,6 +82,26 @@ def resolve_parameters(
     return (params.with_(**changes) if changes else params), notes
 
 
+def series_parameters(params_file: Path | None, temperature_c: float, extrapolate: bool, given: dict):
+    """Return (parameters, covariance, notes) at ``temperature_c`` [°C] from a temperature series' report.json."""
+    from reboundfit.diagnostics import ReboundError
+    from reboundfit.equations.wlf import celsius_to_kelvin
+    from reboundfit.fitting.temperature import series_at
+    from reboundfit.inputs import JSON_LIMIT, read_input_text
+    from reboundfit.params import parse_json_text
+
+    if params_file is None:
+        raise ReboundError("--temperature-c needs --params REPORT (a 'rebound fit --temperature-series' report.json)")
+    if given.get("n") is not None or given.get("kw") is not None:
+        raise ReboundError("--temperature-c takes n and ⟨k·w⟩ from the series: not with --n or --kw")
+    data = parse_json_text(read_input_text(params_file, what="parameter JSON file", limit=JSON_LIMIT), str(params_file))
+    series = data.get("temperature_series") if isinstance(data, dict) else None
+    if not isinstance(series, dict):
+        raise ReboundError(f"{params_file}: no temperature_series (write it with 'rebound fit --temperature-series')")
+    st = series_at(series, float(celsius_to_kelvin(temperature_c)), extrapolate=extrapolate, alpha0=given.get("alpha0"))
+    return st.params, st.covariance, st.notes
+
+
 @user_errors
 def predict_cmd(
     ball: int | None = typer.Option(None, "--ball", help="Table I ball number (1-6)."),
@@ -100,6 +120,14 @@ def predict_cmd(
         False,
         "--assume-paper-adhesion",
         help="Use the paper's n, ⟨k·w⟩ (and α0) where the --params fit did not determine them (said on stderr).",
+    ),
+    temperature_c: float | None = typer.Option(
+        None,
+        "--temperature-c",
+        help="Predict at this temperature [°C] from a --params report of 'rebound fit --temperature-series'.",
+    ),
+    extrapolate: bool = typer.Option(
+        False, "--extrapolate", help="Allow --temperature-c outside the measured temperatures (α0 then from --alpha0)."
     ),
     height_mm: list[float] | None = typer.Option(None, "--height", help="Drop height [mm]; repeatable."),
     hertz: str = typer.Option("paper", "--hertz", help="Hertz time constant: 'paper' (3.29) or 'exact' (2.868)."),
@@ -122,7 +150,10 @@ def predict_cmd(
         refuse_overwrite(plot, force)
     indenter = resolve_indenter(ball, projectile, diameter_mm, mass_g)
     given = {"alpha0": alpha0_given, "n": n_given, "kw": kw_given}
-    params, notes = resolve_parameters(params_file, young_modulus, poisson, given, assume_paper_adhesion)
+    if temperature_c is not None:
+        params, cov, notes = series_parameters(params_file, temperature_c, extrapolate, given)
+    else:
+        params, notes = resolve_parameters(params_file, young_modulus, poisson, given, assume_paper_adhesion)
     heights = None
     if height_mm:
         if any(not (h > 0) for h in height_mm):
@@ -137,7 +168,11 @@ def predict_cmd(
         print_warnings([d for d in (young_modulus_diagnostic(young_modulus),) if d is not None])
     from reboundfit.fitting.prediction import load_covariance
 
-    cov = load_covariance(params_file) if params_file is not None else None
+    if temperature_c is None:
+        cov = load_covariance(params_file) if params_file is not None else None
+    elif notes:
+        print_warnings(notes)
+        notes = []
     if notes:
         if cov is not None:
             notes.append("the fit's covariance is not used: it does not cover the values that are not the fit's")

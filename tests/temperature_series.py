@@ -10,7 +10,7 @@ from reboundfit.params import PAPER
 from reboundfit.simulation.closed_form import synthetic_campaign
 
 #: The truth of the series: temperatures [°C], α0 per temperature, T_ref and T_g [°C] (universal constants).
-TEMPS_C = (0.0, 20.0, 40.0, 60.0)
+TEMPS_C = (15.0, 25.0, 35.0, 45.0)
 ALPHA0 = (0.58, 0.62, 0.66, 0.70)
 T_REF_C = 30.0
 T_G_C = -68.0

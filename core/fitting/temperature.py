@@ -16,7 +16,7 @@ How (one stacked problem, Gaussian likelihood):
    its log);
 4. ``temperature_inconsistent``: for each temperature, n and ⟨k·w⟩ of that temperature alone are freed
    (⟨k·w⟩ only when the shift has spare degrees of freedom) and the drop of χ² is tested against χ²(dof)
-   at 0.01/m (Bonferroni over the m temperatures).
+   at 0.001/m (Bonferroni over the m temperatures; calibrated in ``benchmarks/temperature_series.py``).
 
 α0 is constant in v at each temperature; the Student-t likelihood, the outlier screen and the
 power-law α0 of the single fit are not applied here.
@@ -41,8 +41,10 @@ from reboundfit.params import PAPER
 from reboundfit.units import Z95
 
 LN10 = math.log(10.0)
-#: Family-wise false-alarm level of ``temperature_inconsistent`` (split over the temperatures).
-INCONSISTENT_LEVEL = 0.01
+#: Family-wise false-alarm level of ``temperature_inconsistent`` (split over the temperatures): 0.001, not
+#: 0.01, because the likelihood-ratio test is anticonservative here (σ of each temperature held from its own
+#: fit); the rate measured on correct-model series is in docs/temperature.md (benchmarks/temperature_series.py).
+INCONSISTENT_LEVEL = 0.001
 #: Names of the shared parameters after the α0 of each temperature in φ.
 SHARED = ("n", "lnkw_ref", "c1", "c2")
 
@@ -405,12 +407,20 @@ def _consistency(
         o = own[i]
         rows.append({"temperature_c": t_c, "own_n": o["n"], "own_kw": o["kw"], "own_kw_ci": list(o["kw_ci"]),
                      "chi2_drop": drop, "dof": dof, "p_value": p})  # fmt: skip
-        if p < level:
-            log.add(
-                "temperature_inconsistent",
-                f"T = {t_c:g} °C disagrees with the WLF shift of the others: freeing its own "
-                f"{'n and ⟨k·w⟩' if dof == 2 else 'n'} lowers χ² by {drop:.1f} (p = {p:.2g} < {level:.2g})",
-            )
+    bad = sorted((r for r in rows if r["p_value"] < level), key=lambda r: -r["chi2_drop"])
+    if bad:
+        w = bad[0]
+        also = (
+            "; freeing " + ", ".join(f"{r['temperature_c']:g} °C" for r in bad[1:]) + " instead also helps"
+            if bad[1:]
+            else ""
+        )
+        log.add(
+            "temperature_inconsistent",
+            f"T = {w['temperature_c']:g} °C disagrees with the WLF shift of the others most: freeing its own "
+            f"{'n and ⟨k·w⟩' if w['dof'] == 2 else 'n'} lowers χ² by {w['chi2_drop']:.1f} "
+            f"(p = {w['p_value']:.2g} < {level:.2g}, Bonferroni over {m} temperatures){also}",
+        )
     return rows
 
 
@@ -480,6 +490,6 @@ def series_at(series: dict[str, Any], temperature: float, *, extrapolate: bool =
         notes.append("the series' covariance is not finite: no interval")
     p = PAPER.with_(
         young_modulus=float(series["young_modulus"]), poisson=float(series["poisson"]), k=float(series["k"]),
-        alpha0=a0, n=float(n), kw=math.exp(lnkw + n * LN10 * lg),
+        alpha0=a0, n=float(n), kw=math.exp(lnkw + n * LN10 * lg), name=f"temperature series at {t_c:g} °C",
     )  # fmt: skip
     return SeriesState(temperature, p, pc, notes)

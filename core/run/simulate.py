@@ -147,6 +147,10 @@ def write_simulation(
     if scene_file is not None:
         shutil.copyfile(scene_file, folder / "scene.toml")
         names.append("scene.toml")
+    temperature = result.scene.rubber.temperature
+    if temperature is not None:  # a sample folder of a temperature series (rebound fit --temperature-series)
+        (folder / "fit.toml").write_text(f"[conditions]\ntemperature_c = {temperature - 273.15:.6g}\n", "utf-8")
+        names.append("fit.toml")
     (folder / "simulation.json").write_text(simulation_json(result), encoding="utf-8")
     names.append("simulation.json")
     if result.series is not None:

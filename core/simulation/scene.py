@@ -9,7 +9,10 @@ Tables and keys (see ``sample_data/scenes/*.toml`` for documented examples)::
 
     [rubber]            young_modulus [Pa], poisson [1], alpha0 [1] (bulk_loss),
                         dissipative_constant_s [s] (viscoelastic_loss),
-                        density [kg m^-3] (adhesion.rayleigh_cap)
+                        density [kg m^-3] (adhesion.rayleigh_cap),
+                        temperature_c [°C] (needs [wlf]: [adhesion] is then at t_ref_c)
+    [wlf]               t_ref_c [°C], and c1 [1], c2 [K] or tg_c [°C] (the universal
+                        constants at T_g): k(T) = k·a_Tⁿ, w independent of T
     [adhesion]          w [J m^-2] or kw [J m^-(2+n) s^n], k [m^-n s^n], n [1],
                         rayleigh_cap [bool]                    (effect adhesion)
     [air_drag]          density [kg m^-3], drag_coefficient [1] (effect air_drag)
@@ -210,6 +213,8 @@ class Rubber:
         ρ [kg m^-3] (``None`` unless the Rayleigh cap needs it).
     dissipative_constant
         A [s] of ``viscoelastic_loss`` (``None`` when it is not simulated).
+    temperature
+        T [K] (``[rubber] temperature_c``), with ``[wlf]``; ``None`` when not given.
     """
 
     young_modulus: float
@@ -217,6 +222,8 @@ class Rubber:
     alpha0: float | None = None
     density: float | None = None
     dissipative_constant: float | None = None
+    #: T [K] of the rubber (``[rubber] temperature_c``), or None (the [adhesion] values as given).
+    temperature: float | None = None
 
     @property
     def elastic_constant(self) -> float:
@@ -605,8 +612,9 @@ def planned_drops(r: SceneReader, t: Mapping[str, Any], where: str) -> tuple[int
 FIDELITIES: tuple[str, ...] = ("energy-balance", "dynamics")
 METHODS: tuple[str, ...] = ("auto", "RK45", "DOP853", "LSODA", "Radau", "BDF", "RK23")
 
-_TOP_KEYS = ("rubber", "adhesion", "air_drag", "indenter", "simulation", "noise", "critical_heights")
-_RUBBER_KEYS = ("young_modulus", "poisson", "alpha0", "dissipative_constant_s", "density")
+_TOP_KEYS = ("rubber", "adhesion", "air_drag", "indenter", "simulation", "noise", "critical_heights", "wlf")
+_RUBBER_KEYS = ("young_modulus", "poisson", "alpha0", "dissipative_constant_s", "density", "temperature_c")
+_WLF_KEYS = ("c1", "c2", "tg_c", "t_ref_c")
 _ADHESION_KEYS = ("w", "kw", "k", "n", "rayleigh_cap")
 _AIR_KEYS = ("density", "drag_coefficient")
 _INDENTER_KEYS = (
@@ -756,6 +764,8 @@ def _materials(
     adhesion = None
     if "adhesion" in needed:
         adhesion = _adhesion(r, r.table(data, "adhesion", required=True, why="effect 'adhesion'"))
+        if rubber.temperature is not None:
+            adhesion = _shifted(r, r.table(data, "wlf", required=True, why="[rubber] temperature_c"), rubber, adhesion)
         if adhesion.rayleigh_cap and rubber.density is None:
             raise r.error("[rubber] density", "is required by [adhesion] rayleigh_cap = true (Rayleigh wave speed)")
         if adhesion.rayleigh_cap and fidelity != "dynamics":
@@ -843,7 +853,36 @@ def _rubber(r: SceneReader, t: Mapping[str, Any], bulk_loss: bool, viscoelastic:
             )
         dissipative = r.positive(t, "dissipative_constant_s", where)
     density = r.positive(t, "density", where) if "density" in t else None
-    return Rubber(e, nu, alpha0, density, dissipative)
+    temperature = None
+    if "temperature_c" in t:
+        temperature = r.number(t, "temperature_c", where) + 273.15
+        if temperature <= 0:
+            raise r.error(f"{where} temperature_c", f"must be above -273.15 °C, got {temperature - 273.15:g}")
+    return Rubber(e, nu, alpha0, density, dissipative, temperature)
+
+
+def _shifted(r: SceneReader, t: Mapping[str, Any], rubber: Rubber, adhesion: Adhesion) -> Adhesion:
+    """Return the adhesion at the rubber's temperature: k(T) = k·a_T(T)ⁿ (WLF), w unchanged ([adhesion] at T_ref)."""
+    from reboundfit.equations.wlf import constants_at, log10_shift
+
+    where = "[wlf]"
+    r.keys(t, _WLF_KEYS, where)
+    if "t_ref_c" not in t:
+        raise r.error(f"{where} t_ref_c", "is required: the temperature [°C] at which [adhesion] holds")
+    t_ref = r.number(t, "t_ref_c", where) + 273.15
+    if "tg_c" in t:
+        if "c1" in t or "c2" in t:
+            raise r.error(where, "give c1 and c2, or tg_c (the universal constants at T_g), not both")
+        c1, c2 = constants_at(t_ref, r.number(t, "tg_c", where) + 273.15)
+    elif "c1" in t and "c2" in t:
+        c1, c2 = r.positive(t, "c1", where), r.positive(t, "c2", where)
+    else:
+        raise r.error(where, "needs c1 and c2 [K], or tg_c [°C] (the universal constants 17.44, 51.6 K at T_g)")
+    assert rubber.temperature is not None
+    if c2 + rubber.temperature - t_ref <= 0:
+        raise r.error(f"{where} c2", "puts [rubber] temperature_c beyond the WLF pole (C2 + T − T_ref ≤ 0)")
+    lg = float(log10_shift(rubber.temperature, t_ref, c1, c2))
+    return Adhesion(adhesion.w, adhesion.k * 10.0 ** (adhesion.n * lg), adhesion.n, adhesion.rayleigh_cap)
 
 
 def _adhesion(r: SceneReader, t: Mapping[str, Any]) -> Adhesion:
