@@ -22,6 +22,9 @@ The TOML grammar (units as the CLI flags name them, converted to SI on reading):
     screen_outliers = true
     adhesion_level = 0.01         # p of the test against h' = alpha0 h
     ball_density = 7800.0         # kg/m^3, balls the CSV does not describe (optional)
+    wlf_c1 = 8.86                 # --temperature-series: WLF C1 at T_ref held [1] (optional; else fitted)
+    wlf_c2 = 101.6                # ... and C2 [K]; or wlf_tg_c = -68.0 (universal constants at T_g [°C])
+    t_ref_c = 25.0                # reference temperature [°C] (optional; default mid-series)
 
     [conditions]                  # the test conditions, carried into the reports (not fit settings)
     temperature_c = 23.0          # [°C], in (-273.15, 1000)
