@@ -72,7 +72,7 @@ def fit_folders(
 
 
 def series_folders(
-    folders: list[Path], out: Path, force: bool, json_out: bool, plots: bool, settings: FitSettings, formats: str
+    folders: list[Path], out: Path | None, force: bool, json_out: bool, plots: bool, settings: FitSettings, formats: str
 ) -> None:
     """``rebound fit A/ B/ --temperature-series``: one fit through the WLF shift (:mod:`reboundfit.run.batch`)."""
     from reboundfit.run.batch import run_temperature_series
@@ -85,7 +85,8 @@ def series_folders(
         from reboundfit.report.markdown import series_lines
 
         typer.echo("\n".join(series_lines(res.report["temperature_series"])))
-        typer.echo(f"\nreport written to {out}/ (report.md, report.json{', figures/' if res.figures else ''})")
+        if out is not None:
+            typer.echo(f"\nreport written to {out}/ (report.md, report.json{', figures/' if res.figures else ''})")
 
 
 class ErrorModel(StrEnum):
@@ -310,7 +311,9 @@ def fit_cmd(
     layers = [read_settings(config)] if config is not None else []
     settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
     if temperature_series:
-        series_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, figures)
+        series_folders(
+            files, out or (None if json_out else DEFAULT_OUT), force, json_out, not no_plots, settings, figures
+        )
         return
     if any(f.is_dir() for f in files):
         if notebook:

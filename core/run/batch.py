@@ -217,7 +217,7 @@ def _comparison(rows: list[dict[str, Any]], tmp: Path, formats: Sequence[str]) -
 class SeriesRun:
     """What ``rebound fit DIR… --temperature-series`` wrote: report.json's dict, the warnings, the figures."""
 
-    out: Path
+    out: Path | None
     report: dict[str, Any]
     warnings: list[Any]
     figures: list[str]
@@ -250,7 +250,7 @@ def series_inputs(samples: list[Sample], settings: FitSettings) -> list[tuple[fl
 
 def run_temperature_series(
     folders: Sequence[str | Path],
-    out: str | Path,
+    out: str | Path | None,
     *,
     force: bool = False,
     plots: bool = True,
@@ -264,7 +264,8 @@ def run_temperature_series(
     folders
         One sample folder per temperature (``[conditions] temperature_c`` [°C] in its fit.toml).
     out, force
-        The output folder (written whole or not at all) and whether to replace an earlier one.
+        The output folder (written whole or not at all; None: nothing written) and whether to replace
+        an earlier one.
     plots, formats
         Draw the figures (⟨k·w⟩ and h_c against T, the master curve), in these formats.
     settings
@@ -280,7 +281,8 @@ def run_temperature_series(
     formats = figure_formats(formats) if plots else ()
     samples = find_samples(folders)
     inputs = [p for smp in samples for p in (*smp.files, *([smp.config] if smp.config else []))]
-    check_output_dir(out, force, inputs=inputs)
+    if out is not None:
+        check_output_dir(out, force, inputs=inputs)
     data = series_inputs(samples, s)
     kelvin = {k: None if x is None else float(celsius_to_kelvin(x)) for k, x in (("t", s.t_ref_c), ("g", s.wlf_tg_c))}
     fit = fit_temperature_series(
@@ -293,6 +295,8 @@ def run_temperature_series(
         rows.update(str(x) for x in (*c.drops.source.tolist(), *c.critical.source.tolist()))
     series["provenance"] = provenance([(str(p), rows[str(p)]) for p in inputs])
     rep = json_safe({"temperature_series": series, "warnings": series["warnings"]})
+    if out is None:  # --json without --out: nothing is written
+        return SeriesRun(None, rep, list(fit.log), [])
     with atomic_output_dir(out, force, inputs=inputs, command="fit") as tmp:
         figures = _series_figures(series, [(t, c) for t, c, _ in data], tmp, formats) if plots else []
         (tmp / "report.json").write_text(json.dumps(rep, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
