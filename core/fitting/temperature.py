@@ -12,8 +12,9 @@ How (one stacked problem, Gaussian likelihood):
 2. the residuals of every temperature (:class:`~reboundfit.fitting.likelihood.Problem`, σ at that fit's model)
    are stacked and minimised over φ = (α0_1 … α0_m, n, ln⟨k·w⟩_ref, C1, C2) by least squares, the Jacobian by
    the chain rule from each problem's analytic one;
-3. the covariance of φ is the Gauss-Newton ``(JᵀJ)⁻¹`` at the minimum; intervals are ±1.96σ (⟨k·w⟩_ref on
-   its log);
+3. the covariance of φ is ``(Σ Gᵢᵀ Cᵢ⁻¹ Gᵢ)⁻¹``, Cᵢ the covariance of temperature i's own fit (which carries
+   the uncertainty of its estimated σ) and Gᵢ = ∂θᵢ/∂φ; the Gauss-Newton ``(JᵀJ)⁻¹`` of the stacked problem
+   when some Cᵢ is missing or singular; intervals are ±1.96σ (⟨k·w⟩_ref on its log);
 4. ``temperature_inconsistent``: for each temperature, n and ⟨k·w⟩ of that temperature alone are freed
    (⟨k·w⟩ only when the shift has spare degrees of freedom) and the drop of χ² is tested against χ²(dof)
    at 0.001/m (Bonferroni over the m temperatures; calibrated in ``benchmarks/temperature_series.py``).
@@ -86,6 +87,8 @@ class TemperatureSeriesFit:
     k: float
     wlf_source: str
     log: DiagnosticLog = field(default_factory=DiagnosticLog)
+    #: ``"own"`` (Σ Gᵢᵀ Cᵢ⁻¹ Gᵢ from each temperature's own covariance) or ``"gauss-newton"`` ((JᵀJ)⁻¹).
+    covariance_method: str = "gauss-newton"
 
     def to_dict(self) -> dict[str, Any]:
         """report.json's ``"temperature_series"`` (SI; temperatures in °C, named ``_c``)."""
@@ -104,6 +107,7 @@ class TemperatureSeriesFit:
                 "fitted": self.fitted.tolist(),
             },
             "wlf": self.wlf_source,
+            "covariance_method": self.covariance_method,
             "chi2": self.chi2,
             "ndata": self.ndata,
             "per_temperature": self.per_temperature,
@@ -215,6 +219,7 @@ def _own_fit(c: Campaign, where: str, young_modulus: float, poisson: float, k: f
         "kw": p["kw"].value,
         "n_stderr": p["n"].stderr,
         "kw_ci": (p["kw"].ci_low, p["kw"].ci_high),
+        "cov": np.asarray(jf.covariance, dtype=float),
     }
 
 
@@ -313,14 +318,16 @@ def fit_temperature_series(
     free = np.array([True] * (m + 2) + list(fit_c) + [False, False])
     stack = _Stack(probs, temps, t_ref, free)
     phi, chi2, jac = _solve(stack, phi0, lo, hi)
-    cov = _covariance(jac, free, log)
+    cov, cov_method = _own_information(own, phi, stack), "own"
+    if cov is None:
+        cov, cov_method = _covariance(jac, free, log), "gauss-newton"
     at_bound = free & ((phi <= lo + 1e-6 * (hi - lo)) | (phi >= hi - 1e-6 * (hi - lo)))
     params, alpha0 = _report(phi, cov, free, at_bound, m, t_ref, log)
     per_t = _consistency(stack, phi, chi2, lo, hi, own, log)
     ind = {nm: (i.radius, i.mass) for c in cs for nm, i in c.indenters.items()}
     return TemperatureSeriesFit(
         [float(t) for t in temps], t_ref, params, alpha0, cov, free[: m + 4], phi[: m + 4], chi2,
-        int(sum(p.n_obs for p in probs)), per_t, ind, young_modulus, poisson, k, src, log,
+        int(sum(p.n_obs for p in probs)), per_t, ind, young_modulus, poisson, k, src, log, cov_method,
     )  # fmt: skip
 
 
@@ -343,6 +350,36 @@ def _covariance(jac: np.ndarray, free: np.ndarray, log: DiagnosticLog) -> np.nda
         log.add("underdetermined", "the temperature series does not determine every shared parameter (singular JᵀJ)")
         sub = np.full((len(idx), len(idx)), np.nan)
     cov[np.ix_(idx, idx)] = sub
+    return cov
+
+
+def _own_information(own: list[dict[str, Any]], phi: np.ndarray, stack: _Stack) -> np.ndarray | None:
+    """Return the covariance of φ from each temperature's own covariance Cᵢ: (Σ Gᵢᵀ Cᵢ⁻¹ Gᵢ)⁻¹, Gᵢ = ∂θᵢ/∂φ.
+
+    Each Cᵢ (of its α0, n, ln⟨k·w⟩ fitted alone) carries the uncertainty of that temperature's estimated σ,
+    which the stacked problem holds; None when some Cᵢ is not a finite positive-definite 3×3 matrix.
+    """
+    m = len(own)
+    size = m + 4
+    n, c1, c2 = phi[m], phi[m + 2], phi[m + 3]
+    info = np.zeros((size, size))
+    for i, o in enumerate(own):
+        c = o["cov"]
+        if c.shape != (3, 3) or not np.all(np.isfinite(c)) or np.any(np.linalg.eigvalsh(c) <= 0):
+            return None
+        x = stack.temps[i] - stack.t_ref
+        g = np.zeros((3, size))
+        g[0, i] = 1.0
+        g[1, m] = 1.0
+        g[2, m], g[2, m + 1] = LN10 * (-c1 * x / (c2 + x)), 1.0
+        g[2, m + 2], g[2, m + 3] = n * LN10 * (-x / (c2 + x)), n * LN10 * c1 * x / (c2 + x) ** 2
+        info += g.T @ np.linalg.inv(c) @ g
+    idx = np.flatnonzero(stack.free[:size])
+    sub = info[np.ix_(idx, idx)]
+    if np.linalg.cond(sub) > 1e14:
+        return None
+    cov = np.zeros((size, size))
+    cov[np.ix_(idx, idx)] = np.linalg.inv(sub)
     return cov
 
 
