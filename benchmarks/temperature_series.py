@@ -11,7 +11,7 @@ the truth (with its 95 % Wilson interval); how many correct-model series raised
 
     python benchmarks/temperature_series.py [--seeds 100] [--given] [--power 20]
 
-Measured (2026-12-21, 100 seeds, load 6-20 on 2 cores): docs/temperature.md, "Measured coverage and false alarms".
+Measured (2026-12-21, 100 seeds, load 5.6-6.9 on 2 cores): docs/temperature.md, "Measured coverage and false alarms".
 """
 
 from __future__ import annotations
