@@ -26,7 +26,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import temperature_series as ts
 
-from reboundfit.equations.wlf import celsius_to_kelvin
+from reboundfit.equations.viscoelastic import celsius_to_kelvin
 from reboundfit.fitting.temperature import fit_temperature_series
 
 

@@ -15,6 +15,7 @@ import typer
 from reboundfit.cli.common import (
     EXIT_BAD_INPUT,
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     fail,
     print_json,
@@ -37,13 +38,16 @@ def fit_folders(
     settings: FitSettings,
     show: bool = True,
     formats: str = "png",
+    jobs: int | None = None,
+    style: str | None = None,
 ) -> None:
     """``rebound fit A/ B/ --out cmp``: one sample per folder (:func:`reboundfit.run.batch.run_batch`).
 
+    ``jobs`` worker processes (default: the usable cores; 1: in this process) fit the samples.
     Exit code 2 if any sample failed (the others are fitted and written, the summary says why).
     """
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.run.batch import run_batch
+    from reboundfit.run.batch import process_pool, run_batch, usable_cores
 
     files = [str(f) for f in folders if not f.is_dir()]
     if files:
@@ -57,7 +61,23 @@ def fit_folders(
         if tty:
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
 
-    batch = run_batch(folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings)
+    workers = min(usable_cores() if jobs is None else jobs, len(folders))
+    style_file = None
+    if plots and workers > 1:
+        from reboundfit.report.figures.context import resolve_style
+
+        style_file = resolve_style(style)
+    pool = process_pool(workers, style_file) if workers > 1 else None
+    try:
+        batch = run_batch(
+            folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
+        )
+    except BaseException:
+        if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown()
     for res in batch.failed:
         typer.echo(f"error: sample {res.sample.name}: {res.error}", err=True)
     if json_out:
@@ -156,6 +176,7 @@ def columns_help() -> str:
         "  projectile1-projectile4; surface is clean or talc; a rebound height of 0 means stuck.\n"
         "  In place of the heights: drop_height_mm + restitution (e = sqrt(h'/h)), or\n"
         "  impact_speed_m_s + rebound_speed_m_s (h = v^2/2g).\n"
+        "  Optional rebound_height_sd_mm: a known reading error of each h' (sigma^2 = sigma_model^2 + sd^2).\n"
         "  '-' as a file reads one CSV from standard input.\n"
         "\n\b\nExamples:\n"
         "  rebound fit drops.csv critical_heights.csv -o report\n"
@@ -258,6 +279,15 @@ def fit_cmd(
     ball_density: float | None = typer.Option(
         None, "--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."
     ),
+    timing_error_s: float | None = typer.Option(
+        None, "--timing-error-s", help="Hold σ of an acoustic flight time [s] (default: estimated from the scatter)."
+    ),
+    air_drag: float | None = typer.Option(
+        None, "--air-drag", help="Drag coefficient C_d of the balls: correct acoustic apexes for air drag (0.47)."
+    ),
+    air_density: float | None = typer.Option(
+        None, "--air-density", help="Air density of the --air-drag correction [kg m^-3] (default 1.204)."
+    ),
     temperature_series: bool = typer.Option(
         False,
         "--temperature-series",
@@ -275,16 +305,22 @@ def fit_cmd(
     notebook: bool = typer.Option(
         False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
     ),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
+    ),
     timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
     from reboundfit.report.documents import format_summary
+    from reboundfit.report.figures.context import resolve_style, use_style
     from reboundfit.run.fit import NothingFitted, run_fit
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
     level = verbosity(quiet, verbose)
+    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
     flags = {
         "young_modulus": young_modulus,
         "poisson": poisson,
@@ -303,6 +339,9 @@ def fit_cmd(
         "screen_outliers": False if no_outlier_screen else None,
         "adhesion_level": adhesion_level,
         "ball_density": ball_density,
+        "timing_error": timing_error_s,
+        "air_drag": air_drag,
+        "air_density": air_density,
         "wlf_c1": wlf_c1,
         "wlf_c2": wlf_c2,
         "wlf_tg_c": wlf_tg_c,
@@ -318,8 +357,13 @@ def fit_cmd(
     if any(f.is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        fit_folders(files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures)
+        with use_style(None if no_plots else style):
+            fit_folders(
+                files, out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures, jobs, style
+            )
         return
+    if jobs is not None:
+        raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
     if out is None and not json_out:
         out = DEFAULT_OUT
     if notebook and (out is None or any(str(f) == "-" for f in files)):
@@ -332,7 +376,10 @@ def fit_cmd(
         check_output_dir(out, force, inputs=[str(f) for f in files])  # refused before the fit, as without it
 
     stages = StageLine(enabled=level >= 0 and not json_out)
-    with ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter:
+    with (
+        ProgressCounter(settings.bootstrap, "bootstrap", enabled=level >= 0 and not json_out) as counter,
+        use_style(None if no_plots else style),
+    ):
         try:
             result = run_fit(
                 [str(f) for f in files],

@@ -12,7 +12,15 @@ from typing import Any
 
 import typer
 
-from reboundfit.cli.common import QUIET_OPTION, VERBOSE_OPTION, print_json, print_warnings, user_errors, verbosity
+from reboundfit.cli.common import (
+    QUIET_OPTION,
+    STYLE_OPTION,
+    VERBOSE_OPTION,
+    print_json,
+    print_warnings,
+    user_errors,
+    verbosity,
+)
 
 
 def register(app: typer.Typer) -> None:
@@ -31,6 +39,25 @@ def register(app: typer.Typer) -> None:
         "watch",
         epilog="\b\nExample:\n  rebound watch drops.csv --indenters ball3,ball4,ball6 --target n=0.005 --png watch.png",
     )(watch_cmd)
+
+
+def check_in_parallel(plan, check: int, seed: int, jobs: int | None, show: bool) -> None:
+    """``--check K --jobs N``: the K campaigns on N worker processes, a progress counter on a terminal."""
+    from reboundfit.cli.console import ProgressCounter
+    from reboundfit.plan.design import CHECK_CHUNK, check_plan
+    from reboundfit.run.batch import process_pool, usable_cores
+
+    workers = min(usable_cores() if jobs is None else jobs, -(-check // CHECK_CHUNK))
+    pool = process_pool(workers) if workers > 1 else None
+    with ProgressCounter(check, "check", enabled=show) as counter:
+        try:
+            check_plan(plan, check, seed, executor=pool, progress=counter.update)
+        except BaseException:
+            if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+                pool.shutdown(wait=False, cancel_futures=True)
+            raise
+    if pool is not None:
+        pool.shutdown()
 
 
 @user_errors
@@ -67,12 +94,16 @@ def plan_cmd(
         0, "--check", min=0, help="Simulate and fit K campaigns of the plan; report the scatter."
     ),
     seed: int = typer.Option(0, "--seed", help="Seed of the --check simulations."),
+    jobs: int | None = typer.Option(
+        None, "--jobs", min=1, help="Worker processes of --check [default: the usable cores]."
+    ),
     grid_points: int = typer.Option(121, "--grid-points", min=2, help="Candidate heights between the limits."),
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
     ),
     force: bool = typer.Option(False, "--force", help="Replace an existing non-empty --out folder."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (heights in mm, stderr in SI)."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -103,19 +134,20 @@ def plan_cmd(
     )
     if out is not None:
         from reboundfit.outputs import check_output_dir
+        from reboundfit.report.figures.context import resolve_style
 
+        resolve_style(style)
         check_output_dir(out, force, inputs=inputs)
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
-        from reboundfit.plan.design import check_plan
-
-        check_plan(plan, check, seed)
+        check_in_parallel(plan, check, seed, jobs, level >= 0 and not json_out)
     from reboundfit.plan.sheet import plan_dict, write_sheet
 
     if out is not None:
         from reboundfit.outputs import atomic_output_dir
+        from reboundfit.report.figures.context import use_style
 
-        with atomic_output_dir(out, force, inputs=inputs, command="plan") as tmp:
+        with use_style(style), atomic_output_dir(out, force, inputs=inputs, command="plan") as tmp:
             write_sheet(plan, tmp, seed=seed, check=check or None)
     if json_out:
         print_json(plan_dict(plan, seed=seed, check=check or None))

@@ -8,6 +8,7 @@ import typer
 
 from reboundfit.cli.common import (
     QUIET_OPTION,
+    STYLE_OPTION,
     VERBOSE_OPTION,
     check_plot_format,
     print_json,
@@ -85,7 +86,7 @@ def resolve_parameters(
 def series_parameters(params_file: Path | None, temperature_c: float, extrapolate: bool, given: dict):
     """Return (parameters, covariance, notes) at ``temperature_c`` [°C] from a temperature series' report.json."""
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.equations.wlf import celsius_to_kelvin
+    from reboundfit.equations.viscoelastic import celsius_to_kelvin
     from reboundfit.fitting.temperature import series_at
     from reboundfit.inputs import JSON_LIMIT, read_input_text
     from reboundfit.params import parse_json_text
@@ -134,6 +135,7 @@ def predict_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object (SI units)."),
     plot: Path | None = typer.Option(None, "--plot", help="Write h'/h against h to this PNG/SVG/PDF file."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
+    style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
@@ -146,8 +148,11 @@ def predict_cmd(
     if hertz not in HERTZ_CONSTANTS:
         raise ReboundError(f"--hertz must be one of {', '.join(HERTZ_CONSTANTS)}, got '{hertz}'")
     if plot is not None:
+        from reboundfit.report.figures.context import resolve_style
+
         check_plot_format(plot)
         refuse_overwrite(plot, force)
+        resolve_style(style)
     indenter = resolve_indenter(ball, projectile, diameter_mm, mass_g)
     given = {"alpha0": alpha0_given, "n": n_given, "kw": kw_given}
     if temperature_c is not None:
@@ -180,9 +185,10 @@ def predict_cmd(
         print_warnings(notes)
     pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz], covariance=cov)
     if plot is not None:
-        from reboundfit.report.figures.context import prediction_figure, save_figure
+        from reboundfit.report.figures.context import prediction_figure, save_figure, use_style
 
-        write_atomic(plot, lambda tmp: save_figure(prediction_figure([pred]), tmp), force=force)
+        with use_style(style):
+            write_atomic(plot, lambda tmp: save_figure(prediction_figure([pred]), tmp), force=force)
     if json_out:
         print_json(pred.to_dict())
         return

@@ -22,6 +22,9 @@ The TOML grammar (units as the CLI flags name them, converted to SI on reading):
     screen_outliers = true
     adhesion_level = 0.01         # p of the test against h' = alpha0 h
     ball_density = 7800.0         # kg/m^3, balls the CSV does not describe (optional)
+    timing_error = 0.001          # s, sigma of an acoustic flight time (optional: estimated)
+    air_drag = 0.47               # drag coefficient of the balls (optional: no drag correction)
+    air_density = 1.204           # kg/m^3, of the drag correction
     wlf_c1 = 8.86                 # --temperature-series: WLF C1 at T_ref held [1] (optional; else fitted)
     wlf_c2 = 101.6                # ... and C2 [K]; or wlf_tg_c = -68.0 (universal constants at T_g [°C])
     t_ref_c = 25.0                # reference temperature [°C] (optional; default mid-series)
@@ -259,6 +262,9 @@ KEYS: dict[str, Key] = {
     "screen_outliers": Key(_flag, "look for outlying rebounds and report the fit without them"),
     "adhesion_level": Key(_level, "p below which the test against h' = α0·h declares adhesion [1]"),
     "ball_density": Key(_optional_positive, "mean density of balls the CSV does not describe (unit checks) [kg m^-3]"),
+    "timing_error": Key(_optional_positive, "σ of an acoustic flight time, held (none: from the scatter) [s]"),
+    "air_drag": Key(_optional_positive, "drag coefficient C_d of the balls: correct acoustic apexes for air drag [1]"),
+    "air_density": Key(_positive, "air density of the air-drag correction [kg m^-3]"),
     "wlf_c1": Key(_optional_positive, "temperature series: hold the WLF C1 at T_ref [1] (default: fitted)"),
     "wlf_c2": Key(_optional_positive, "temperature series: hold the WLF C2 at T_ref [K] (default: fitted)"),
     "wlf_tg_c": Key(_optional_celsius, "temperature series: the universal WLF constants at this T_g [°C]"),
@@ -298,6 +304,12 @@ class FitSettings:
     conditions
         The test conditions ``{key: value}`` (:data:`CONDITION_KEYS` and any other), carried into the reports;
         not fit settings.  The unit is in the key (``temperature_c`` [°C], ``thickness_mm`` [mm]).
+
+    timing_error
+        σ_T of an acoustic flight time [s], held; None: estimated with the fit from the scatter.
+    air_drag, air_density
+        Drag coefficient C_d [1] of the balls (None: no drag correction of acoustic apexes) and the air
+        density ρ [kg m^-3] (20 °C, 1013 hPa by default).
     fix
         Held parameters ``{name: value}``: ``alpha0`` [1], ``n`` [1], ``kw`` [J m^-2 (m/s)^-n],
         ``sigma_abs`` [m], ``sigma_rel`` [1].
@@ -320,6 +332,9 @@ class FitSettings:
     screen_outliers: bool = True
     adhesion_level: float = 0.01
     ball_density: float | None = None
+    timing_error: float | None = None
+    air_drag: float | None = None
+    air_density: float = 1.204
     wlf_c1: float | None = None
     wlf_c2: float | None = None
     wlf_tg_c: float | None = None

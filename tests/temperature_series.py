@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from reboundfit.campaign.data import Campaign
-from reboundfit.equations.wlf import celsius_to_kelvin, constants_at, kw_at
+from reboundfit.equations.viscoelastic import celsius_to_kelvin, constants_at, kw_at
 from reboundfit.params import PAPER
 from reboundfit.simulation.closed_form import synthetic_campaign
 

@@ -13,7 +13,14 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from reboundfit.diagnostics import InputError
-from reboundfit.equations.wlf import C1_UNIVERSAL, C2_UNIVERSAL, celsius_to_kelvin, constants_at, kw_at, log10_shift
+from reboundfit.equations.viscoelastic import (
+    C1_UNIVERSAL,
+    C2_UNIVERSAL,
+    celsius_to_kelvin,
+    constants_at,
+    kw_at,
+    log10_shift,
+)
 
 T_G = st.floats(150.0, 300.0)
 OFFSET = st.floats(0.0, 100.0)  # T − T_g within the WLF range

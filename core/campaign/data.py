@@ -1,9 +1,18 @@
-"""In-memory campaign: drops (talc and clean) and measured critical heights, in SI.
+r"""In-memory campaign: drops (talc and clean) and measured critical heights, in SI.
 
 This is the data model shared by the CSV reader (:mod:`reboundfit.campaign.read`),
 the analyses and ``rebound simulate``.  Plain numpy arrays, no pandas.
 
 The columns of the campaign CSV files and their unit kinds (pure Python: the CLI's help reads them).
+
+Writing (:func:`write_drops_csv`, :func:`write_critical_csv`): campaign CSVs that
+:func:`reboundfit.campaign.read.read_campaign` reads back whole, in the same columns and number format as
+``rebound simulate`` has always written (mm and g, ``%.10g``, ``0`` for a stuck drop, ``\n`` line ends), so
+files without odd names come out byte-identical.  A text field is quoted (RFC 4180: ``"``, with ``""`` for a
+quote inside) when it holds a comma, a quote or a line break, starts with ``#`` (else it would read as a
+comment line), or starts or ends with white space; nothing else is quoted.  Names with control characters or
+line separators cannot be read back and are refused by the reader (the scene loader refuses them before
+simulating).
 """
 
 from __future__ import annotations
@@ -11,6 +20,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import repeat
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -46,7 +57,12 @@ DROP_OPTIONAL_COLUMNS: dict[str, str] = {
     "density": "density",
     "shell_thickness": "length",
     "hollow": "text",
+    "rebound_height_sd": "length",
 }
+#: The optional column of a known reading error of each rebound height (``rebound_height_sd_mm``): a
+#: standard deviation [m] added in quadrature to the estimated error model's σ(h'), var = σ_model² + sd²
+#: (an empty cell: none known for that row; ignored on a stuck row, h' = 0).
+KNOWN_SD_COLUMN = "rebound_height_sd"
 #: Units of a density column, to kg m^-3 (``density_kg_m3``, ``density_g_cm3``).
 DENSITY_SUFFIXES: dict[str, float] = {"kg_m3": 1.0, "g_cm3": 1e3}
 #: Values of the ``status`` column: ``stuck`` (rebound 0 or empty), ``bounced`` (rebound > 0, or empty:
@@ -197,6 +213,10 @@ class Drops:
         1-based data row in the source file, for messages (0 if synthetic).
     source
         Source file of each row (object array of str).
+    rebound_sd
+        Known reading error of h' [m], >= 0, NaN where none is known (default: none); 0 on a stuck row.
+    rebound_sd_column
+        The header(s) it was read from, as written (``""``: no such column).
     """
 
     indenter: np.ndarray
@@ -205,6 +225,8 @@ class Drops:
     rebound_height: np.ndarray
     row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
     source: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=object))
+    rebound_sd: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    rebound_sd_column: str = ""
 
     def __post_init__(self) -> None:
         n = len(self.drop_height)
@@ -216,7 +238,13 @@ class Drops:
             object.__setattr__(self, "row", np.zeros(n, dtype=int))
         if len(self.source) == 0:
             object.__setattr__(self, "source", np.full(n, "", dtype=object))
+        sd = np.asarray(self.rebound_sd, dtype=float).reshape(-1)
+        sd = np.full(n, np.nan) if sd.size == 0 else sd
+        if np.any(~np.isnan(sd) & ~(np.isfinite(sd) & (sd >= 0))):
+            raise DomainError("rebound_sd", "a known reading error must be finite and >= 0")
+        object.__setattr__(self, "rebound_sd", sd)
         lengths = {len(self.indenter), len(self.surface), n, len(self.rebound_height), len(self.row), len(self.source)}
+        lengths.add(len(sd))
         if len(lengths) != 1:
             raise ReboundError("drops: columns have different lengths")
         if not set(self.surface) <= set(SURFACES):
@@ -235,6 +263,8 @@ class Drops:
             self.rebound_height[mask],
             self.row[mask],
             self.source[mask],
+            self.rebound_sd[mask],
+            self.rebound_sd_column,
         )
 
     def indenter_codes(self, names: Sequence[str]) -> np.ndarray:
@@ -248,6 +278,12 @@ class Drops:
     def stuck(self) -> np.ndarray:
         """True where the ball stuck (h' = 0)."""
         return self.rebound_height == 0
+
+    @property
+    def known_variance(self) -> np.ndarray:
+        """Known reading variance sd² of each h' [m²]: 0 where none is known and on a stuck row."""
+        sd = np.where(self.stuck | np.isnan(self.rebound_sd), 0.0, self.rebound_sd)
+        return sd * sd
 
 
 def name_codes(values: np.ndarray, names: Sequence[str]) -> np.ndarray:
@@ -440,11 +476,13 @@ class ErrorModel:
         """Scale s of the censoring probit in ln h [1]."""
         return self.critical_rel if self.censor_rel is None else self.censor_rel
 
-    def rebound_sigma(self, rebound_height, talc: bool = False):
-        """σ(h') = sqrt(σ_abs² + (σ_rel h')²) [m]."""
+    def rebound_sigma(self, rebound_height, talc: bool = False, known=None):
+        """Return σ(h') = sqrt(σ_abs² + (σ_rel h')² + sd²) [m], ``known`` = sd² [m²] (None: 0)."""
         h = np.asarray(rebound_height, dtype=float)
         a, r = (self.talc_sigma_abs, self.talc_sigma_rel) if talc else (self.rebound_abs, self.rebound_rel)
-        return np.sqrt(a * a + (r * h) ** 2)
+        if known is None:
+            return np.sqrt(a * a + (r * h) ** 2)
+        return np.sqrt(a * a + (r * h) ** 2 + known)
 
     def to_dict(self) -> dict[str, float | str]:
         """JSON-ready dict of the resolved standard deviations (SI)."""
@@ -457,3 +495,79 @@ class ErrorModel:
             "censor_rel": self.censor_scale,
             "sigma_from": self.sigma_from,
         }
+
+
+# -- writing a campaign's CSVs --------------------------------------------------------------------
+
+#: Header of a drops file, as ``rebound fit`` reads it.
+DROPS_HEADER = "indenter,diameter_mm,mass_g,surface,drop_height_mm,rebound_height_mm"
+#: Header of a critical-heights file.
+CRITICAL_HEADER = "indenter,diameter_mm,mass_g,critical_height_mm"
+
+
+def format_number(x: float) -> str:
+    """Return a number as the CSVs hold it: ``0`` for zero, else 10 significant digits (``%.10g``)."""
+    return "0" if x == 0 else f"{x:.10g}"
+
+
+def quote_field(text: str) -> str:
+    """``text`` as one CSV field: quoted only where a reader would otherwise split or skip it."""
+    s = str(text)
+    if any(c in s for c in ',"\r\n') or s.startswith("#") or s != s.strip():
+        return '"' + s.replace('"', '""') + '"'
+    return s
+
+
+def _write(path: str | Path, header: str, rows: Iterable[Iterable[str]]) -> None:
+    lines = [header, *(",".join(r) for r in rows)]
+    Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def write_drops_csv(path: str | Path, table: Any) -> None:
+    """Write the measured drops of a :class:`~reboundfit.simulation.runner.DropTable` (mm and g; 0 = stuck).
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    table
+        Needs ``indenter``, ``surface`` (str), ``diameter`` [m], ``mass`` [kg],
+        ``measured_drop_height`` and ``measured_rebound_height`` [m], one entry per drop.
+    """
+    _write(
+        path,
+        DROPS_HEADER,
+        (
+            (
+                quote_field(table.indenter[i]),
+                format_number(table.diameter[i] * 1e3),
+                format_number(table.mass[i] * 1e3),
+                quote_field(table.surface[i]),
+                format_number(table.measured_drop_height[i] * 1e3),
+                format_number(table.measured_rebound_height[i] * 1e3),
+            )
+            for i in range(len(table.indenter))
+        ),
+    )
+
+
+def write_critical_csv(path: str | Path, critical: Any) -> None:
+    """Write the measured critical heights of a :class:`~reboundfit.simulation.runner.CriticalTable` (mm and g).
+
+    Parameters
+    ----------
+    path
+        The CSV file.
+    critical
+        Needs ``indenter`` (str), ``diameter`` [m], ``mass`` [kg] and ``measured`` [m] lists.
+    """
+    _write(
+        path,
+        CRITICAL_HEADER,
+        (
+            (quote_field(name), format_number(d * 1e3), format_number(m * 1e3), format_number(hc * 1e3))
+            for name, d, m, hc in zip(
+                critical.indenter, critical.diameter, critical.mass, critical.measured, strict=True
+            )
+        ),
+    )

@@ -40,6 +40,9 @@ class JointParameter:
 
     ``reason`` says why ``value`` is None when the fit ran but did not determine it: it starts with the
     code (``no_adhesion: ...``, ``at_bound: ...``, ``underdetermined: ...``); None when there is a value.
+    ``conditional_on`` names the parameters that sit at a bound of the fit's range (reported null): this
+    parameter's stderr and interval hold them there, so they are conditional on that bound, not
+    unconditional measurements (empty when nothing is at a bound).
     """
 
     value: float | None
@@ -48,10 +51,11 @@ class JointParameter:
     ci_high: float | None
     unit: str
     reason: str | None = None
+    conditional_on: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"value", "stderr", "ci_low", "ci_high", "unit", "reason"}``."""
-        return asdict(self)
+        """``{"value", "stderr", "ci_low", "ci_high", "unit", "reason", "conditional_on"}``."""
+        return {**asdict(self), "conditional_on": list(self.conditional_on)}
 
 
 #: Verdicts of :class:`AdhesionTest`.
@@ -633,6 +637,10 @@ class FitResult:
     #: ``--model dynamics``: the dynamics-fidelity refit beside the closed form.
     dynamics: DynamicFit | None = None
     dynamics_error: str | None = None
+    #: Bounce-sequence inputs: the errors-in-variables fit and the naive pairs fit beside it
+    #: (:class:`reboundfit.fitting.sequence.SequenceFit`); None for drops files.
+    sequence: Any = None
+    sequence_naive: Any = None
     config: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
     #: The settings of the run (``config`` is them in the TOML grammar).

@@ -1,7 +1,7 @@
 """One experiment across temperatures: the crack law shifted by WLF (issue 23).
 
 The series fit shares n and ⟨k·w⟩_ref between the temperatures, fits α0 at each temperature, and fits or
-holds the WLF constants C1, C2 at T_ref (:mod:`reboundfit.equations.wlf`)::
+holds the WLF constants C1, C2 at T_ref (:mod:`reboundfit.equations.viscoelastic`)::
 
     θ_T = (α0_T, n, ln⟨k·w⟩_ref + n·ln10·log10 a_T(T; C1, C2))
 
@@ -35,7 +35,7 @@ import numpy as np
 from reboundfit.campaign.data import Campaign, ErrorModel
 from reboundfit.diagnostics import DiagnosticLog, InputError
 from reboundfit.equations.contact import elastic_constant
-from reboundfit.equations.wlf import ZERO_CELSIUS, constants_at, log10_shift
+from reboundfit.equations.viscoelastic import ZERO_CELSIUS, constants_at, log10_shift
 from reboundfit.fitting.joint import fit_joint
 from reboundfit.fitting.likelihood import Problem, build_problem
 from reboundfit.params import PAPER

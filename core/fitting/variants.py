@@ -5,21 +5,22 @@ from Eq 17 (the crack speed replaced by ⟨V⟩ = a_max/τ) and h'(h) from Eq 22
 the contact dynamics of :mod:`reboundfit.simulation.dynamics` (the ``bulk_loss`` + ``adhesion``
 effects, the batch integrator ``method="auto"``):
 
-* the model h' of every talc drop and clean bounce is the simulated rebound height, all drops of
-  the campaign integrated together in one :func:`~reboundfit.simulation.dynamics.simulate_drops`
-  call (a bounce that the dynamics say sticks has h' = 0);
+* the model h' of every talc drop and clean bounce is the simulated rebound height (a bounce that
+  the dynamics say sticks has h' = 0);
 * each indenter's h_c is the dynamics' own critical height, found by the lockstep search
-  :func:`~reboundfit.simulation.dynamics.critical_heights` (all indenters together, warm-started
-  from the previous evaluation's values).
+  :func:`~reboundfit.simulation.dynamics.critical_heights_and_rebounds` (all indenters together,
+  warm-started from the previous evaluation's values moved as Eq 17's h_c moves), the rebounds
+  simulated in its first round, all through :func:`reboundfit.simulation.kernel.outcomes` (numba's
+  compiled receding contact when it is installed, the numpy batch integrator otherwise).
 
 The residuals are those of the closed-form likelihood, block for block (talc, clean, the probit
 censoring ``sqrt(−2 ln Φ(·/s))`` of bounces and of stuck drops, measured critical heights), with
 the same σ: the weights are those of the closed-form problem reweighted at the closed-form joint
 fit's optimum and then frozen, so the two models' χ² (= −2 ln L + const) and AIC = χ² + 2k, BIC =
 χ² + k ln N (k = 3) are comparable term by term.  ``scipy.optimize.least_squares`` minimises χ² over
-θ = (α0, n, ln⟨k·w⟩) with forward finite differences (each residual evaluation is one batch of drop
-simulations plus the critical-height search); the standard errors are from ``(JᵀJ)^(-1)`` at the
-optimum (σ known, no χ² rescaling, as the closed-form fit).
+θ = (α0, n, ln⟨k·w⟩) with forward finite differences, the three points of a Jacobian simulated
+together (``least_squares(workers=...)``: one lockstep search for all of them); the standard errors
+are from ``(JᵀJ)^(-1)`` at the optimum (σ known, no χ² rescaling, as the closed-form fit).
 
 Bulk-loss convention of the dynamics: loading with ``K/√α0``, unloading with ``√α0·K`` (the
 switch at maximum compression, :func:`reboundfit.simulation.effects.bulk_loss_moduli`), so that
@@ -64,7 +65,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -78,7 +79,7 @@ from reboundfit.equations import viscoelastic
 from reboundfit.equations.contact import elastic_constant as elastic_constant_of
 from reboundfit.equations.peers import reduced_modulus as reduced_modulus_of
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
-from reboundfit.simulation import dynamics
+from reboundfit.simulation import dynamics, kernel
 from reboundfit.units import STANDARD_GRAVITY
 
 #: Bounds of σ_rel in its ML search [1].
@@ -168,6 +169,8 @@ class BulkLossFit:
     n_drops: int
     heights: list[dict[str, Any]] = field(default_factory=list)
     reduced_modulus: float = math.nan
+    #: Talc drops with a known reading sd (``reading_sd``), added as + sd² to σ² (0: none).
+    n_known: int = 0
 
     @property
     def delta_aic(self) -> float:
@@ -197,8 +200,9 @@ class BulkLossFit:
                 "(within 1e-6); alpha0(h) = e(sqrt(2 g h))^2"
             ),
             "error_model": (
-                "sigma^2 = sigma_abs^2 + (sigma_rel h'_model)^2, sigma_abs and sigma_rel by ML per model "
-                "(k = 3), stderr from the full Fisher information"
+                "sigma^2 = sigma_abs^2 + (sigma_rel h'_model)^2"
+                + (f" + sd^2 (known, {self.n_known} drops)" if self.n_known else "")
+                + ", sigma_abs and sigma_rel by ML per model (k = 3), stderr from the full Fisher information"
             ),
             "dissipative_constant": self.viscoelastic.to_dict(),
             "constant_alpha0": self.constant.to_dict(),
@@ -273,8 +277,12 @@ def _fit_one(
     hp: np.ndarray,
     sigma_abs_floor: float,
     log_param: bool,
+    known: np.ndarray | float = 0.0,
 ) -> ModelFit:
-    """ML fit of (θ, ln σ_abs, ln σ_rel); ``predict(θ)`` gives the model h' and ∂h'/∂θ [m]."""
+    """ML fit of (θ, ln σ_abs, ln σ_rel); ``predict(θ)`` gives the model h' and ∂h'/∂θ [m].
+
+    ``known``: each h''s known reading variance sd² [m²], added to σ_abs² + (σ_rel·h')² (fixed).
+    """
     mu0, _ = predict(x0)
     rms = float(np.sqrt(np.mean((hp - mu0) ** 2)))
     lo_sa, hi_sa = math.log(sigma_abs_floor), math.log(max(float(np.max(hp)), 10.0 * sigma_abs_floor))
@@ -285,7 +293,7 @@ def _fit_one(
         """nll, its gradient, the expected Fisher information, V and μ at p = (θ, ln σ_abs, ln σ_rel)."""
         mu, dmu = predict(float(p[0]))
         sa2, sr2 = math.exp(2.0 * p[1]), math.exp(2.0 * p[2])
-        var = sa2 + sr2 * mu * mu
+        var = sa2 + sr2 * mu * mu + known
         r = hp - mu
         zero = np.zeros_like(mu)
         dm = np.stack([dmu, zero, zero])  # ∂μ/∂p
@@ -370,6 +378,7 @@ def fit_bulk_loss(
     resolution: float | None = None,
     indenter: ArrayLike | None = None,
     g: float = STANDARD_GRAVITY,
+    reading_sd: ArrayLike | None = None,
 ) -> BulkLossFit:
     """Fit the viscoelastic A [s] and, for comparison, a constant α0 to talc drops (module docstring).
 
@@ -388,6 +397,9 @@ def fit_bulk_loss(
         Names of the drops' indenters (for the α0(h) table); default one group.
     g
         Gravity [m s^-2].
+    reading_sd
+        Known reading error of each h' [m] (the ``rebound_height_sd`` column; NaN: none), added in
+        quadrature to the fitted σ_abs, σ_rel; ``None``: none.
 
     Raises
     ------
@@ -406,9 +418,15 @@ def fit_bulk_loss(
         raise DomainError("drop_height", "the bulk-loss fit needs talc drops at >= 2 distinct impact speeds")
     es = float(reduced_modulus_of(young_modulus, poisson))
     names = np.broadcast_to(np.asarray(["all"] if indenter is None else indenter, dtype=object), h.shape)
+    known: np.ndarray | float = 0.0
+    n_known = 0
+    if reading_sd is not None:
+        sd = np.broadcast_to(np.asarray(reading_sd, dtype=float), h.shape)
+        known = np.where(np.isnan(sd), 0.0, sd) ** 2
+        n_known = int(np.sum(~np.isnan(sd)))
 
     ratio = float(np.sum(hp * h) / np.sum(h * h))
-    constant = _fit_one("constant", lambda a0: (a0 * h, h), ratio, (1e-9, 10.0), hp, floor, log_param=False)
+    constant = _fit_one("constant", lambda a0: (a0 * h, h), ratio, (1e-9, 10.0), hp, floor, False, known)
 
     c = _x2_per_a(h, r, m, es, g)  # x² = A c
 
@@ -421,7 +439,7 @@ def fit_bulk_loss(
     # ln A keeps every drop on the tabulated curve (e >= 0.025) and above e = 1 − 1e-7
     bounds = (math.log(1e-7 / float(c.max())), math.log(viscoelastic.MASTER_X2_RANGE[1] / float(c.max())))
     ln_a0 = _start_ln_a(h, c, min(max(ratio, 0.01), 0.9999))
-    vfit = _fit_one("viscoelastic", visc, ln_a0, bounds, hp, floor, log_param=True)
+    vfit = _fit_one("viscoelastic", visc, ln_a0, bounds, hp, floor, True, known)
 
     rows = []
     for name in dict.fromkeys(names.tolist()):
@@ -437,7 +455,7 @@ def fit_bulk_loss(
                     "n": int(s2.sum()),
                 }
             )
-    return BulkLossFit(vfit, constant, floor, int(h.size), rows, es)
+    return BulkLossFit(vfit, constant, floor, int(h.size), rows, es, n_known)
 
 
 def _start_ln_a(h: np.ndarray, c: np.ndarray, target: float) -> float:
@@ -459,6 +477,8 @@ _LOWER = np.array([0.02, 0.05, -math.inf])
 _UPPER = np.array([0.999, 2.5, math.inf])
 #: Relative bracket of the dynamics' h_c search: far below the change a finite-difference step makes.
 CRITICAL_TOLERANCE = 1e-6
+#: Ratio of the first trial heights of a warm-started h_c search: one θ, several (finite differences).
+WARM_SPACING = (2.0 ** (1 / 256), 2.0 ** (1 / 4096))
 #: Relative finite-difference step of ``least_squares`` in θ = (α0, n, ln⟨k·w⟩).
 DIFF_STEP = 1e-3
 
@@ -479,6 +499,9 @@ class DynamicFit:
         ``{"block", "indenter", "drop_height_m", "residual"}`` per residual (clean and talc heights).
     evaluations, seconds
         Residual evaluations and wall time of the fit.
+    kernel
+        The integrator of the receding contacts: ``"numba"`` (compiled) or ``"numpy"``
+        (:func:`reboundfit.simulation.kernel.backend`).
     """
 
     values: dict[str, float]
@@ -498,6 +521,7 @@ class DynamicFit:
     seconds: float = 0.0
     rtol: float = 1e-6
     status: str = ""
+    kernel: str = "numpy"
 
     def to_dict(self) -> dict[str, Any]:
         """Return the ``"dynamics_fit"`` object of report.json (SI)."""
@@ -519,6 +543,7 @@ class DynamicFit:
             "evaluations": self.evaluations,
             "seconds": self.seconds,
             "rtol": self.rtol,
+            "kernel": self.kernel,
             "status": self.status,
         }
 
@@ -534,6 +559,10 @@ class _Model:
         self.g = g
         self.inds = [campaign.indenters[n] for n in problem.names]
         self.starts: list[float] | None = None
+        self.last_hc = np.full(len(self.inds), math.nan)
+        self.warm = False
+        self.seen: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}  # θ → (residuals, h_c [m])
+        self.last17 = np.zeros(len(self.inds))  # ln h_c of Eq 17 where ``starts`` were found
         self.evaluations = 0
 
     def models(self, theta: np.ndarray, adhesive: bool) -> list[dynamics.DropModel]:
@@ -553,36 +582,67 @@ class _Model:
             for i in self.inds
         ]
 
-    def critical_heights(self, theta: np.ndarray) -> np.ndarray:
-        adhesive = self.models(theta, True)
-        found = dynamics.critical_heights(adhesive, CRITICAL_TOLERANCE, self.starts)
-        hc = np.array([s.critical_height for s in found])
-        self.starts = [float(x) for x in hc]
-        return hc
+    def simulate(self, thetas: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Find h_c [m] (θ, indenter) and simulate h' [m] of the talc drops and clean bounces, in lockstep.
 
-    def rebounds(self, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Simulate h' of the talc drops and the clean bounces, in one batch."""
+        Every search of every θ runs together, the rebounds in its first round.
+        """
         p = self.prob
-        talc_m, adh_m = self.models(theta, False), self.models(theta, True)
-        models = [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
-        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])]
-        drops = dynamics.simulate_drops(models, heights) if models else []
-        hp = np.array([d.rebound_height for d in drops], dtype=float)
-        return hp[: len(p.talc_h)], hp[len(p.talc_h) :]
+        models = [m for theta in thetas for m in self.models(theta, True)]
+        # warm start: the last h_c of the dynamics moved as Eq 17's h_c moves from there to each θ
+        lhc17, _ = self.prob.log_critical_heights(np.array(thetas))
+        starts = None
+        if self.starts is not None:
+            starts = (np.array(self.starts)[None, :] * np.exp(lhc17 - self.last17[None, :])).ravel().tolist()
+        # predicted so, h_c is within 1e-3 for a finite-difference point, a few % after a step of the optimiser
+        spacing = WARM_SPACING[len(thetas) > 1] if self.warm else 2.0
+        drops: list[dynamics.DropModel] = []
+        for theta in thetas:
+            talc_m, adh_m = self.models(theta, False), self.models(theta, True)
+            drops += [talc_m[i] for i in p.talc_ind] + [adh_m[i] for i in p.bounce_ind]
+        heights = [float(h) for h in np.concatenate([p.talc_h, p.bounce_h])] * len(thetas)
+        found, hp = dynamics.critical_heights_and_rebounds(
+            models, CRITICAL_TOLERANCE, starts, spacing, compiled=True, drops=(drops, heights)
+        )
+        self.warm = True
+        self.last17 = lhc17[-1]
+        hc = np.array([s.critical_height for s in found]).reshape(len(thetas), len(self.inds))
+        self.starts = [float(x) for x in hc[-1]]
+        self.last_hc = hc[-1]
+        hp = hp.reshape(len(thetas), -1)
+        return hc, hp[:, : len(p.talc_h)], hp[:, len(p.talc_h) :]
+
+    def residuals_many(self, thetas: list[np.ndarray]) -> list[np.ndarray]:
+        """Compute the residuals at each θ, the drops of all of them simulated together."""
+        self.evaluations += len(thetas)
+        p = self.prob
+        hcs, talcs, cleans = self.simulate(thetas)
+        lhcs = np.log(hcs)
+        out = []
+        for lhc, talc, clean in zip(lhcs[:, None, :], talcs, cleans, strict=True):
+            rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]
+            if len(p.bounce_h):
+                rs.append(p.censoring(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], -1.0)[0][0])
+            if len(p.stuck_h):
+                rs.append(p.censoring(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], 1.0)[0][0])
+            if len(p.crit_lnhc):
+                rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
+            out.append(np.concatenate(rs))
+        if len(thetas) == 1:  # a point the optimiser may accept: its result is reused at the end
+            self.seen[np.asarray(thetas[0], dtype=float).tobytes()] = (out[0], hcs[0])
+        return out
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
-        self.evaluations += 1
-        p = self.prob
-        lhc = np.log(self.critical_heights(theta))[None, :]
-        talc, clean = self.rebounds(theta)
-        rs = [(p.talc_y - talc) / p.talc_sig, (p.bounce_y - clean) / p.bounce_sig]
-        if len(p.bounce_h):
-            rs.append(p.censoring(np.log(p.bounce_h)[None, :] - lhc[:, p.bounce_ind], -1.0)[0][0])
-        if len(p.stuck_h):
-            rs.append(p.censoring(lhc[:, p.stuck_ind] - np.log(p.stuck_h)[None, :], 1.0)[0][0])
-        if len(p.crit_lnhc):
-            rs.append((p.crit_lnhc - lhc[0, p.crit_ind]) / p.crit_sig)
-        return np.concatenate(rs)
+        """Compute the residuals at one θ."""
+        return self.residuals_many([theta])[0]
+
+    def map(self, fun: Callable[[np.ndarray], np.ndarray], thetas: Iterable[np.ndarray]) -> list[np.ndarray]:
+        """Map ``fun`` over ``thetas`` for ``least_squares(workers=...)``: the finite-difference points together.
+
+        ``fun`` is scipy's wrapper of :meth:`residuals`; the points' residuals are computed here in one
+        batch instead, the numbers ``fun`` would return (``x`` copied, 1-d float arrays).
+        """
+        return [np.atleast_1d(np.asarray(r, dtype=float)) for r in self.residuals_many([np.array(t) for t in thetas])]
 
 
 def _residual_rows(prob: Problem, names: list[str], r: np.ndarray) -> list[dict[str, Any]]:
@@ -656,6 +716,7 @@ def fit_dynamics(
     model = _Model(campaign, prob, K, k, rtol, g)
     # the dynamics' h_c sits below Eq 17's by ~0.64: start each search there
     model.starts = [0.64 * math.exp(x) for x in closed_lhc[0]]
+    model.last17 = np.asarray(closed_lhc[0], dtype=float)
     x0 = np.clip(theta0, _LOWER + 1e-9, _UPPER - 1e-9)
     t = time.perf_counter()
     sol = least_squares(
@@ -668,11 +729,14 @@ def fit_dynamics(
         xtol=xtol,
         ftol=1e-8,
         max_nfev=max_evaluations,
+        workers=model.map,
     )
     seconds = time.perf_counter() - t
     theta = sol.x
-    r = model.residuals(theta)
-    hc = np.exp(np.log(model.critical_heights(theta)))
+    key = np.asarray(theta, dtype=float).tobytes()
+    if key not in model.seen:
+        model.residuals(theta)
+    r, hc = model.seen[key]
     chi2 = float(np.sum(r**2))
     jtj = sol.jac.T @ sol.jac
     try:
@@ -708,6 +772,7 @@ def fit_dynamics(
         seconds=seconds,
         rtol=rtol,
         status=str(sol.message),
+        kernel=kernel.backend(),
     )
 
 

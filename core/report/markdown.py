@@ -14,7 +14,7 @@ from reboundfit.report.format import FIGURE_CAPTIONS, MODEL_FIGURE_CAPTIONS, fmt
 from reboundfit.report.format import fmt_g as _g
 from reboundfit.report.format import fmt_mm as _mm
 from reboundfit.report.format import format_pm as _pm
-from reboundfit.report.json_report import report_dict
+from reboundfit.report.json_report import JOINT_NAMES, report_dict
 from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
@@ -40,7 +40,17 @@ def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str
         f"Rubber: E = {result.young_modulus / 1e6:.4g} MPa, ν = {result.poisson:.4g}; "
         f"k = {result.k:.4g} m^-n s^n (w = ⟨k·w⟩/k). All values SI unless a unit says otherwise."
     )
-    for section in (_conditions, _data, _results, _joint, _models, _critical_heights, _figures, _warnings_and_files):
+    for section in (
+        _conditions,
+        _data,
+        _results,
+        _joint,
+        _models,
+        _sequences,
+        _critical_heights,
+        _figures,
+        _warnings_and_files,
+    ):
         L += section(result, rep)
     return "\n".join(L)
 
@@ -121,6 +131,14 @@ def _results(result: FitResult, rep: dict[str, Any]) -> list[str]:
             "Not reported by the joint fit: "
             + "; ".join(f"{', '.join(names)} ({md_text(why)})" for why, names in by_reason.items())
             + "."
+        )
+    held = {nm: tuple(e["conditional_on"]) for nm in JOINT_NAMES if (e := rep.get(nm)) and e.get("conditional_on")}
+    for bound in dict.fromkeys(held.values()):
+        names = ", ".join(_SYMBOL.get(nm, nm) for nm, b in held.items() if b == bound)
+        at = ", ".join(_SYMBOL.get(nm, nm) for nm in bound)
+        L.append(
+            f"Conditional on a bound: the stderr and intervals of {names} hold {at} at its bound (the data put "
+            f"{at} there); they are not unconditional measurements (report.json `conditional_on`)."
         )
     if proc.psi_indenters:
         L.append(
@@ -250,6 +268,47 @@ def _models(result: FitResult, rep: dict[str, Any]) -> list[str]:
     return L
 
 
+def _sequences(result: FitResult, rep: dict[str, Any]) -> list[str]:
+    """Bounce-sequence inputs: the errors-in-variables fit beside the naive pairs fit (the tables above: the pairs')."""
+    seq = rep.get("sequence_fit")
+    if not seq:
+        return []
+    eiv, naive = seq["errors_in_variables"], seq["naive_pairs"]
+    L = [
+        "",
+        "## Bounce sequences",
+        "",
+        f"{eiv['sequences']} sequences, {eiv['transitions']} bounces, {eiv['stuck']} stuck. The analyses above "
+        "take every impact as an independent drop (h = apex k, h' = apex k+1). The errors-in-variables fit models "
+        "the reading error of each apex once (it is the rebound of one impact and the drop of the next) and the "
+        f"bounce-to-bounce variability σ_b apart; {eiv['level']:.0%} Wald intervals.",
+        "",
+        "| parameter | errors in variables | naive pairs |",
+        "|---|---|---|",
+    ]
+    for name in eiv["parameters"]:
+        cells = [_seq_cell(fit["parameters"].get(name)) if fit else "—" for fit in (eiv, naive)]
+        L.append(f"| {name} [{_SEQ_UNITS.get(name, '1')}] | {cells[0]} | {cells[1]} |")
+    for name, b in eiv["brackets_m"].items():
+        hc = eiv["critical_heights_m"].get(name)
+        above = "—" if b["above"] is None else f"{b['above'] * 1e3:.4g}"
+        below = "—" if b["below"] is None else f"{b['below'] * 1e3:.4g}"
+        fitted = "null" if hc is None else f"{hc * 1e3:.4g}"
+        L.append(f"\n{md_text(name)}: sticking brackets h_c between {above} and {below} mm; fitted h_c {fitted} mm.")
+    return L
+
+
+_SEQ_UNITS = {"kw": "J m^-(2+n) s^n", "sigma_r": "m", "sigma_t": "s"}
+
+
+def _seq_cell(p: dict[str, Any] | None) -> str:
+    if p is None or p["value"] is None:
+        return "null" + ("" if p is None else f" ({md_text(p['note'])})")
+    if p["stderr"] is None:
+        return f"{p['value']:.4g} ({md_text(p['note'])})"
+    return f"{p['value']:.4g} ± {p['stderr']:.2g} [{p['low']:.4g}, {p['high']:.4g}]"
+
+
 def adhesion_paragraph(adh: dict[str, Any]) -> str:
     """Return the adhesion verdict: the test, its statistic and p, and what follows from it."""
     head = {
@@ -312,8 +371,21 @@ def error_model_text(em: dict[str, Any]) -> str:
         f"σ_abs = {_sigma(em['sigma_abs_m'], 1e3, ' mm')} and σ_rel = {_sigma(em['sigma_rel'], 100, ' %')} "
         f"(talc and clean rebounds alike, {em.get('n_rebounds')} rebound heights). A measured critical height has a "
         f"relative σ of {_g(100 * (crit.get('value') or 0), 3)} %, {crit_txt}; the stuck/bounce threshold is "
-        f"smeared by the same {_g(100 * (em.get('censor_rel') or 0), 3)} % in ln h. Every stderr and interval above "
-        "depends on this model."
+        f"smeared by the same {_g(100 * (em.get('censor_rel') or 0), 3)} % in ln h.{_known_errors_text(em)} Every "
+        "stderr and interval above depends on this model."
+    )
+
+
+def _known_errors_text(em: dict[str, Any]) -> str:
+    """Return how the known reading errors combine with the error model (a leading space), or ``""``."""
+    ke = em.get("known_errors")
+    if not ke:
+        return ""
+    med = "" if ke.get("median_m") is None else f" (median {_g(ke['median_m'] * 1e3, 3)} mm)"
+    return (
+        f" Known reading errors: σ² = σ_model² + sd², with sd from column {ke['column']} for {ke['rows']} rows{med}; "
+        "σ_abs and σ_rel above are the error model fitted on top of them (at their floor when the known errors "
+        "explain the scatter)."
     )
 
 

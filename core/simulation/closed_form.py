@@ -157,6 +157,36 @@ def eq17_critical_height(scene: Scene, run: Run, hertz_constant: float | None = 
     )
 
 
+def _crack_drag(
+    h_eff: np.ndarray,
+    mass: np.ndarray,
+    radius: np.ndarray,
+    elastic_constant: float,
+    alpha0: np.ndarray,
+    adhesive: np.ndarray,
+    n: float,
+    kw: float,
+    g: float,
+    hertz_constant: float,
+) -> np.ndarray:
+    """Return the crack's drag work [J] of each drop (Eq 16), 0 where the drop is not adhesive."""
+    drag = np.zeros_like(h_eff)
+    if np.any(adhesive):
+        idx = np.flatnonzero(adhesive)
+        drag[idx] = drag_work(
+            h_eff[idx],
+            mass=mass[idx],
+            radius=radius[idx],
+            elastic_constant=elastic_constant,
+            alpha0=alpha0[idx],
+            n=n,
+            kw=kw,
+            g=g,
+            hertz_constant=hertz_constant,
+        )
+    return drag
+
+
 def energy_balance_drops(
     drop_height: np.ndarray,
     mass: np.ndarray,
@@ -219,20 +249,7 @@ def energy_balance_drops(
             alpha0 = np.array(alpha0, dtype=float, copy=True)
             alpha0[visc] = viscoelastic_resilience(np.sqrt(2.0 * g * h_eff[visc]), np.asarray(beta)[visc])
     motor = alpha0 * ke_in  # Eq 13
-    drag = np.zeros_like(h)
-    if np.any(adhesive):
-        idx = np.flatnonzero(adhesive)
-        drag[idx] = drag_work(
-            h_eff[idx],
-            mass=mass[idx],
-            radius=radius[idx],
-            elastic_constant=elastic_constant,
-            alpha0=alpha0[idx],
-            n=n,
-            kw=kw,
-            g=g,
-            hertz_constant=hertz_constant,
-        )  # Eq 16
+    drag = _crack_drag(h_eff, mass, radius, elastic_constant, alpha0, adhesive, n, kw, g, hertz_constant)
     if threshold is None:
         stuck = adhesive & (drag >= motor)
     else:
@@ -496,4 +513,56 @@ def coverage_campaign(seed: int, errors: ErrorModel | None = None) -> Campaign:
         clean_factors=(0.6, 0.9, 1.5, 2.5, 4.0, 7.0, 12.0),
         errors=errors,
         seed=seed,
+    )
+
+
+def synthetic_sequences(
+    params: ParameterSet = PAPER,
+    indenters: Sequence[str | Indenter] = ("ball2", "ball3", "ball5"),
+    *,
+    release_factors: Sequence[float] = (2.0, 4.0, 8.0, 15.0, 30.0),
+    max_bounces: int = 8,
+    max_height: float = 2.0,
+    sigma_b: float = 0.02,
+    sigma_r: float = 1e-3,
+    seed: int = 0,
+) -> Any:
+    """Bounce sequences drawn from the closed-form model with both kinds of noise (video apexes).
+
+    Each release (``release_factors`` × the indenter's true h_c, capped at ``max_height`` [m]) bounces
+    ``H_{k+1} = f(H_k)·(1 + σ_b ε)`` (Eq 22) until it sticks (``H_k ≤ h_c``: the apex after is 0) or
+    ``max_bounces`` apexes; every apex but the release is read with an absolute error σ_r [m]
+    (a read apex is never below 0.1·σ_r).  Returns :class:`reboundfit.campaign.sequence.Sequences`.
+    """
+    from reboundfit.campaign.read import objects
+    from reboundfit.campaign.sequence import Sequences
+
+    rng = np.random.default_rng(seed)
+    table = {ind.name: ind for ind in map(_resolve, indenters)}
+    names, apexes, releases = [], [], []
+    for name, ind in table.items():
+        hc = indenter_critical_height(ind, params)
+        for j, factor in enumerate(release_factors):
+            h = min(factor * hc, max_height)
+            true, seen = h, [h]
+            for _ in range(max_bounces):
+                if true <= hc:
+                    seen.append(0.0)
+                    break
+                true = float(rebound_height(true, hc, params.alpha0, params.n)) * (
+                    1.0 + sigma_b * rng.standard_normal()
+                )
+                seen.append(max(true + sigma_r * rng.standard_normal(), 0.1 * sigma_r))
+            names.append(name)
+            apexes.append(np.array(seen))
+            releases.append(str(j + 1))
+    n = len(names)
+    return Sequences(
+        indenter=objects(names),
+        surface=objects(["clean"] * n),
+        release=objects(releases),
+        source=objects(["<simulated>"] * n),
+        apex=apexes,
+        row=[np.arange(len(a)) for a in apexes],
+        indenters=table,
     )

@@ -863,7 +863,7 @@ def _rubber(r: SceneReader, t: Mapping[str, Any], bulk_loss: bool, viscoelastic:
 
 def _shifted(r: SceneReader, t: Mapping[str, Any], rubber: Rubber, adhesion: Adhesion) -> Adhesion:
     """Return the adhesion at the rubber's temperature: k(T) = k·a_T(T)ⁿ (WLF), w unchanged ([adhesion] at T_ref)."""
-    from reboundfit.equations.wlf import constants_at, log10_shift
+    from reboundfit.equations.viscoelastic import constants_at, log10_shift
 
     where = "[wlf]"
     r.keys(t, _WLF_KEYS, where)
