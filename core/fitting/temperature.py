@@ -296,7 +296,9 @@ def fit_temperature_series(
     log = DiagnosticLog()
     own, probs, cs = [], [], []
     for t, cl in groups:
-        c = cl[0] if len(cl) == 1 else _pool(cl)
+        if len(cl) > 1:
+            raise InputError(f"{len(cl)} samples at {t - ZERO_CELSIUS:g} °C: pool their drops into one sample folder")
+        c = cl[0]
         o = _own_fit(c, f"T = {t - ZERO_CELSIUS:g} °C", young_modulus, poisson, k)
         prob = build_problem(c, K, o["errors"], "shared")
         n0, kw0 = o["n"] or 0.55, o["kw"] or PAPER.kw
@@ -329,11 +331,6 @@ def fit_temperature_series(
         [float(t) for t in temps], t_ref, params, alpha0, cov, free[: m + 4], phi[: m + 4], chi2,
         int(sum(p.n_obs for p in probs)), per_t, ind, young_modulus, poisson, k, src, log, cov_method,
     )  # fmt: skip
-
-
-def _pool(cl: list[Campaign]) -> Campaign:
-    """Return one campaign of several at one temperature."""
-    raise InputError("two sample folders at the same temperature: pool their drops into one folder")
 
 
 def _covariance(jac: np.ndarray, free: np.ndarray, log: DiagnosticLog) -> np.ndarray:
