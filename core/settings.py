@@ -25,6 +25,9 @@ The TOML grammar (units as the CLI flags name them, converted to SI on reading):
     timing_error = 0.001          # s, sigma of an acoustic flight time (optional: estimated)
     air_drag = 0.47               # drag coefficient of the balls (optional: no drag correction)
     air_density = 1.204           # kg/m^3, of the drag correction
+    wlf_c1 = 8.86                 # --temperature-series: WLF C1 at T_ref held [1] (optional; else fitted)
+    wlf_c2 = 101.6                # ... and C2 [K]; or wlf_tg_c = -68.0 (universal constants at T_g [°C])
+    t_ref_c = 25.0                # reference temperature [°C] (optional; default mid-series)
 
     [conditions]                  # the test conditions, carried into the reports (not fit settings)
     temperature_c = 23.0          # [°C], in (-273.15, 1000)
@@ -188,6 +191,15 @@ def _optional_positive(where: str, x: Any) -> float | None:
     return None if x is None else _positive(where, x)
 
 
+def _optional_celsius(where: str, x: Any) -> float | None:
+    if x is None:
+        return None
+    value = _number(where, x)
+    if not -273.15 < value < 1000:
+        raise SettingsError(f"{where}: must be a temperature in °C in (-273.15, 1000), got {x!r}")
+    return value
+
+
 def _condition(where: str, key: Any, x: Any) -> str | float | int:
     """One test condition: a known numeric key in its domain (a float), any other a string or a number."""
     import re
@@ -253,6 +265,10 @@ KEYS: dict[str, Key] = {
     "timing_error": Key(_optional_positive, "σ of an acoustic flight time, held (none: from the scatter) [s]"),
     "air_drag": Key(_optional_positive, "drag coefficient C_d of the balls: correct acoustic apexes for air drag [1]"),
     "air_density": Key(_positive, "air density of the air-drag correction [kg m^-3]"),
+    "wlf_c1": Key(_optional_positive, "temperature series: hold the WLF C1 at T_ref [1] (default: fitted)"),
+    "wlf_c2": Key(_optional_positive, "temperature series: hold the WLF C2 at T_ref [K] (default: fitted)"),
+    "wlf_tg_c": Key(_optional_celsius, "temperature series: the universal WLF constants at this T_g [°C]"),
+    "t_ref_c": Key(_optional_celsius, "temperature series: the reference temperature [°C] (default: mid-series)"),
 }
 
 
@@ -282,6 +298,9 @@ class FitSettings:
         p below which the likelihood-ratio test against h' = α0·h declares adhesion [1].
     ball_density
         Mean density of balls the CSV does not describe [kg m^-3] (for the unit checks), or None.
+    wlf_c1, wlf_c2, wlf_tg_c, t_ref_c
+        The temperature series (``--temperature-series``): WLF C1 [1] and C2 [K] held, or the universal
+        constants at T_g [°C]; the reference temperature [°C] (None: the middle of the series).
     conditions
         The test conditions ``{key: value}`` (:data:`CONDITION_KEYS` and any other), carried into the reports;
         not fit settings.  The unit is in the key (``temperature_c`` [°C], ``thickness_mm`` [mm]).
@@ -316,6 +335,10 @@ class FitSettings:
     timing_error: float | None = None
     air_drag: float | None = None
     air_density: float = 1.204
+    wlf_c1: float | None = None
+    wlf_c2: float | None = None
+    wlf_tg_c: float | None = None
+    t_ref_c: float | None = None
     fix: Mapping[str, float] = field(default_factory=dict)
     bounds: Mapping[str, tuple[float | None, float | None]] = field(default_factory=dict)
     conditions: Mapping[str, str | float | int] = field(default_factory=dict)
