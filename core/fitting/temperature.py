@@ -143,6 +143,7 @@ class _Stack:
             rs.append(r[0])
             if not jac:
                 continue
+            assert jj is not None  # asked for
             j = jj[0]
             full = np.zeros((r.shape[1], len(phi)))
             full[:, i] = j[:, 0]
@@ -173,12 +174,14 @@ def _solve(stack: _Stack, phi0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> t
     def jac(z: np.ndarray) -> np.ndarray:
         phi[f] = z
         _, j = stack.residuals(phi)
+        assert j is not None  # asked for
         return np.where(np.isfinite(j), j, 0.0)
 
     z0 = np.clip(phi0[f], lo[f] + 1e-9, hi[f] - 1e-9)
     sol = least_squares(fun, z0, jac=jac, bounds=(lo[f], hi[f]), x_scale="jac", max_nfev=500)
     phi[f] = sol.x
     r, j = stack.residuals(phi)
+    assert j is not None  # asked for
     return phi.copy(), float(r @ r), j
 
 
@@ -499,7 +502,7 @@ def series_at(series: dict[str, Any], temperature: float, *, extrapolate: bool =
         raise InputError(f"T = {t_c:g} °C is outside the measured temperatures ({span}): give --extrapolate to force")
     g = np.zeros((3, m + 4))
     if inside:
-        j = int(min(np.searchsorted(temps, temperature, side="right") - 1, m - 2))
+        j = min(int(np.searchsorted(temps, temperature, side="right")) - 1, m - 2)
         w = (temperature - temps[j]) / (temps[j + 1] - temps[j])
         g[0, j], g[0, j + 1] = 1 - w, w
         a0 = float(g[0] @ phi)
@@ -518,7 +521,9 @@ def series_at(series: dict[str, Any], temperature: float, *, extrapolate: bool =
     g[2, m + 2], g[2, m + 3] = n * LN10 * (-x / (c2 + x)), n * LN10 * c1 * x / (c2 + x) ** 2
     c3 = g @ cov @ g.T
     keep = [0, 1, 2] if alpha0 is None else [1, 2]
-    pc = ParameterCovariance(tuple(("alpha0", "n", "kw")[i] for i in keep), c3[np.ix_(keep, keep)])
+    pc: ParameterCovariance | None = ParameterCovariance(
+        tuple(("alpha0", "n", "kw")[i] for i in keep), c3[np.ix_(keep, keep)]
+    )
     if not np.all(np.isfinite(c3)):
         pc = None
         notes.append("the series' covariance is not finite: no interval")

@@ -451,7 +451,7 @@ def run_temperature_series(
     s = settings or FitSettings()
     formats = figure_formats(formats) if plots else ()
     samples = find_samples(folders)
-    inputs = [p for smp in samples for p in (*smp.files, *([smp.config] if smp.config else []))]
+    inputs = [p for smp in samples for p in (*smp.files, *([smp.config] if smp.config else [])) if isinstance(p, Path)]
     if out is not None:
         check_output_dir(out, force, inputs=inputs)
     data = series_inputs(samples, s)
