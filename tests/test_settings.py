@@ -43,6 +43,10 @@ CASES = {
     "timing_error": ("timing_error = 0.002", ["--timing-error-s", "0.002"], 0.002, 0.002),
     "air_drag": ("air_drag = 0.5", ["--air-drag", "0.5"], 0.5, 0.5),
     "air_density": ("air_density = 1.1", ["--air-density", "1.1"], 1.1, 1.1),
+    "wlf_c1": ("wlf_c1 = 8.86", ["--wlf-c1", "8.86"], 8.86, 8.86),
+    "wlf_c2": ("wlf_c2 = 101.6", ["--wlf-c2", "101.6"], 101.6, 101.6),
+    "wlf_tg_c": ("wlf_tg_c = -68.0", ["--wlf-tg-c", "-68"], -68.0, -68.0),
+    "t_ref_c": ("t_ref_c = 25.0", ["--t-ref-c", "25"], 25.0, 25.0),
 }
 #: parameter tables: TOML, CLI, library (fix, bounds), expected (fix, bounds) in SI
 PARAMETER_CASE = (
