@@ -91,6 +91,8 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class Column:
+    """One recognised column of a CSV header: its position, its header as written, its stem."""
+
     index: int
     header: str  # as written in the file (stripped)
     stem: str
@@ -141,6 +143,8 @@ def coded(values: Sequence[str]) -> tuple[list[str], np.ndarray]:
 
 @dataclass
 class Collected:
+    """What the files read so far hold: drop blocks, critical heights, indenters and the reader's warnings."""
+
     drops: list[DropBlock] = field(default_factory=list)
     critical: list[tuple[str, float, int, str]] = field(default_factory=list)
     indenters: dict[str, IndenterInfo] = field(default_factory=dict)
@@ -151,6 +155,7 @@ class Collected:
     unread: list[tuple[str, str, float, str, int, str]] = field(default_factory=list)
 
     def warn(self, code: str, message: str) -> None:
+        """Record a warning once."""
         d = Diagnostic(code, message)
         if d not in self.warnings:
             self.warnings.append(d)
@@ -173,6 +178,7 @@ class FrameSource:
 
 
 def objects(items: Iterable[str]) -> np.ndarray:
+    """Return ``items`` as a 1-D object array (of str), never a 2-D one."""
     values = list(items)
     arr = np.empty(len(values), dtype=object)
     arr[:] = values
@@ -208,7 +214,7 @@ def _warn_duplicate_list(col: Collected, label: str, count: int, shown_items: li
 
 
 def _warn_duplicate_drops(col: Collected, s: _Sorted) -> None:
-    """Drops equal in indenter, surface, h and h' to an earlier one (stuck drops excepted), in reading order.
+    """Warn of drops equal in indenter, surface, h and h' to an earlier one (stuck drops excepted), in reading order.
 
     In the campaign's sort order such drops are neighbours; each group's first in reading order is kept.
     """
@@ -303,8 +309,10 @@ def _sorted(blocks: list[DropBlock]) -> _Sorted:
 
 
 def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
-    """``np.lexsort((hp, h, group))``, faster: the ranks of the three keys and the position, made one
-    int64 key (distinct, so an unstable sort gives the stable order), when it fits in 63 bits.
+    """Return ``np.lexsort((hp, h, group))``, faster.
+
+    The ranks of the three keys and the position, made one int64 key (distinct, so an unstable sort gives the stable
+    order), when it fits in 63 bits.
     """
     n = len(h)
     uh, ih = np.unique(h, return_inverse=True)
@@ -317,6 +325,7 @@ def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
 
 
 def warn_units(col: Collected, indenters: dict[str, Indenter], ball_density: float | None = None) -> None:
+    """Warn (``unit_suspect``) where a height column or a ball's size and mass look like another unit."""
     for (path, header), arrays in col.heights.items():
         values = np.concatenate(arrays)
         # The check looks at the largest and smallest height only.
@@ -346,7 +355,7 @@ def warn_units(col: Collected, indenters: dict[str, Indenter], ball_density: flo
 
 
 def build(col: Collected, indenters: dict[str, Indenter]) -> Campaign:
-    """The campaign, sorted; first the duplicate warnings (:func:`warn_duplicates`), from the same sort."""
+    """Return the campaign, sorted; first the duplicate warnings (:func:`warn_duplicates`), from the same sort."""
     crit = sorted(col.critical, key=lambda r: (r[0], r[1], r[3], r[2]))
     if col.drops:
         s = _sorted(col.drops)
@@ -365,7 +374,7 @@ def build(col: Collected, indenters: dict[str, Indenter]) -> Campaign:
     else:
         warn_duplicates(col)
         d = Drops(objects([]), objects([]), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int), objects([]))
-    c = CriticalHeights(
+    ch = CriticalHeights(
         indenter=objects(r[0] for r in crit),
         critical_height=np.array([r[1] for r in crit], dtype=float),
         row=np.array([r[2] for r in crit], dtype=int),
@@ -388,7 +397,7 @@ def build(col: Collected, indenters: dict[str, Indenter]) -> Campaign:
             f"{len(unread)} drop(s) without a rebound height ({shown}{more}): left out of the fit, and not "
             "taken as stuck (write 0, or status stuck, for a ball that stuck)",
         )
-    return Campaign(d, c, indenters, unread)
+    return Campaign(d, ch, indenters, unread)
 
 
 #: Relative tolerance for two rows giving "the same" size or mass (unit conversions round).
@@ -431,8 +440,10 @@ def fast_drops(
 def _frame(
     body: str, delimiter: str, ncols: int, columns: dict[str, Column], skip: bool
 ) -> tuple[dict[int, Any], np.ndarray] | None:
-    """The data lines as columns by index (heights as float arrays, the rest as object arrays of str) and
-    their 1-based rows, read by ``pandas.read_csv``; None when pandas refuses the lines (a field count).
+    """Return the data lines as columns by index.
+
+    (heights as float arrays, the rest as object arrays of str) and their 1-based rows, read by ``pandas.read_csv``;
+    None when pandas refuses the lines (a field count).
 
     ``keep_default_na=False, na_filter=False``: an empty cell is ``""`` and ``NaN`` is the text ``NaN``,
     as for the row reader.  Heights are read as floats by pandas' C parser, which accepts exactly
@@ -472,7 +483,7 @@ def _frame(
 
 
 def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool) -> dict[int, Any] | None:
-    """The columns of ``text`` read by pandas, or None if it refuses them.
+    """Return the columns of ``text`` read by pandas, or None if it refuses them.
 
     The ``heights`` columns are float64 arrays (``as_float``) or object arrays of str, as the others
     are (text as written: a ``category`` dtype would turn the text ``01`` into the number 1).
@@ -512,7 +523,7 @@ def _codes(cells: Any) -> tuple[np.ndarray, list[Any]]:
 
 
 def _skipped(line: str, delimiter: str) -> bool:
-    """The row reader's skipped lines: blank, ``#`` comments, and rows of blank fields (no quotes here)."""
+    """Return the row reader's skipped lines: blank, ``#`` comments, and rows of blank fields (no quotes here)."""
     return not line.strip() or line[0] == "#" or not line.replace(delimiter, "").strip()
 
 
@@ -621,7 +632,7 @@ def _surface(raw: str) -> str | None:
 
 
 def _heights(x: np.ndarray, decimal_comma: bool) -> np.ndarray | None:
-    """A required number column (values in the file's unit), or None at any doubt."""
+    """Return a required number column (values in the file's unit), or None at any doubt."""
     if x.dtype == object:
         parsed = _fast_numbers(x.tolist(), decimal_comma, optional=False)
         return None if parsed is None else parsed[0]
@@ -630,7 +641,7 @@ def _heights(x: np.ndarray, decimal_comma: bool) -> np.ndarray | None:
 
 
 def _sizes(cells: np.ndarray, decimal_comma: bool) -> tuple[np.ndarray, np.ndarray] | None:
-    """An optional number column as (values, given), or None at any doubt.
+    """Return an optional number column as (values, given), or None at any doubt.
 
     A float column (a DataFrame's) has NaN where a cell is empty.  A size or mass repeats down its
     indenter's rows, so each distinct text cell is parsed once.
@@ -651,7 +662,7 @@ def _sizes(cells: np.ndarray, decimal_comma: bool) -> tuple[np.ndarray, np.ndarr
 
 
 def _fast_numbers(cells: Sequence[str], decimal_comma: bool, *, optional: bool) -> tuple[np.ndarray, np.ndarray] | None:
-    """A column of numbers as (values, given), or None if any cell would not pass :func:`_number`.
+    """Return a column of numbers as (values, given), or None if any cell would not pass :func:`_number`.
 
     Within the characters of :data:`NUMBER` (digits, sign, point, exponent), Python's ``float``
     accepts exactly the strings that :data:`NUMBER` matches, so one scan of the column for any
@@ -782,7 +793,7 @@ def read_campaign(
 
 
 def _as_file(p: str | Path) -> Path:
-    """A path that is never standard input (:mod:`reboundfit.inputs` reads stdin for the str ``"-"`` only)."""
+    """Return a path that is never standard input (:mod:`reboundfit.inputs` reads stdin for the str ``"-"`` only)."""
     return Path(p)
 
 
@@ -803,7 +814,7 @@ def _read_file(path: str, col: Collected, source: str | Path | None = None, surf
 
 
 def _with_surface(header: list[str], path: str, surface: str | None) -> tuple[list[str], bool]:
-    """The header with a ``surface`` column appended for ``read_campaign(surface=...)`` (True: appended).
+    """Return the header with a ``surface`` column appended for ``read_campaign(surface=...)`` (True: appended).
 
     Only a drops file gets one (a file with a drop or rebound height column); one that has its own
     ``surface`` column is refused, naming the file.
@@ -857,7 +868,7 @@ def _parse_text(text: str, path: str, col: Collected, surface: str | None = None
                 cells = _cells(line, delimiter, path, row_no)
                 if added and len(cells) != len(own) and any(c.strip() for c in cells):
                     raise InputError(f"has {len(cells)} fields but the header has {len(own)}", file=path, row=row_no)
-                yield row_no, [*cells, surface] if added else cells
+                yield row_no, [*cells, str(surface)] if added else cells
 
     _read_some_rows(cells_of_rows(), wide, kind, ncols, columns, path, col, delimiter)
 
@@ -871,7 +882,7 @@ def _read_rows(
     col: Collected,
     delimiter: str,
 ) -> None:
-    """The row-by-row reader: check each row's cells (str, as written) in turn, naming the first bad one."""
+    """Return the row-by-row reader: check each row's cells (str, as written) in turn, naming the first bad one."""
     decimal_comma = delimiter == ";"
     data_rows = 0
     pending: list[tuple[str, str, float, float, int, float]] = []
@@ -917,7 +928,7 @@ def _read_rows(
 
 
 def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
-    """The fields of one physical line (quotes honoured; a quoted field may not run past the line)."""
+    """Return the fields of one physical line (quotes honoured; a quoted field may not run past the line)."""
     try:
         return next(csv.reader([line], delimiter=delimiter, skipinitialspace=True, strict=True))
     except csv.Error as exc:
@@ -933,8 +944,10 @@ def _cells(line: str, delimiter: str, path: str, row: int | None) -> list[str]:
 
 
 def _read_text(source: str | Path, shown: str) -> str:
-    """The text of a campaign file, read by :mod:`reboundfit.inputs` (regular file, size cap, UTF-8, BOM),
-    refused if empty or binary (a NUL byte, control characters: counted on the bytes).
+    """Return the text of a campaign file, read by :mod:`reboundfit.inputs`.
+
+    (regular file, size cap, UTF-8, BOM), refused if empty or binary (a NUL byte, control characters: counted on the
+    bytes).
     """
     raw = read_input_bytes(source, what="CSV file", limit=CSV_LIMIT, memory_factor=CSV_MEMORY_FACTOR)
     text = decode_utf8(raw, shown)
@@ -960,7 +973,7 @@ def _read_text(source: str | Path, shown: str) -> str:
 
 
 def _delimiter(header_line: str) -> str:
-    """The delimiter that splits the header into the most known column names (then: the most fields).
+    """Return the delimiter that splits the header into the most known column names (then: the most fields).
 
     A column name holding ``;`` (``note;;;;;;``) does not make a comma file a ``;`` file.
     """
@@ -992,7 +1005,7 @@ _WIDE_REBOUND = re.compile(r"rebound_height_(\d+)_([a-z]+)")
 
 
 def _header_hints(header: list[str]) -> str:
-    """The columns found, and how to name the ones that look meant (for a missing-column message)."""
+    """Return the columns found, and how to name the ones that look meant (for a missing-column message)."""
     hints = []
     for raw in header:
         name = raw.strip().lower()
@@ -1015,7 +1028,7 @@ def _header_hints(header: list[str]) -> str:
 
 
 def _message(exc: InputError) -> str:
-    """What an :class:`InputError` says, without its file, row and column."""
+    """Return what an :class:`InputError` says, without its file, row and column."""
     where = [str(exc.file)] if exc.file is not None else []
     where += [f"row {exc.row}"] if exc.row is not None else []
     where += [f"column '{exc.column}'"] if exc.column is not None else []
@@ -1046,8 +1059,10 @@ class Wide:
         return InputError(_message(exc), file=exc.file, row=exc.row, column=self.current[0])
 
     def rows(self, cells_of_rows: Iterable[tuple[int, list[str]]], path: str) -> Iterator[tuple[int, list[str]]]:
-        """Each row's repeats as rows of the long layout (the file's row number kept); an empty repeat cell
-        is no repeat (a row with none at all is one drop whose rebound was not read).
+        """Each row's repeats as rows of the long layout.
+
+        (the file's row number kept); an empty repeat cell is no repeat (a row with none at all is one drop whose
+        rebound was not read).
         """
         for row, cells in cells_of_rows:
             if len(cells) != self.ncols:
@@ -1062,7 +1077,10 @@ class Wide:
 
 
 def _wide(header: list[str], path: str) -> tuple[list[str], Wide | None]:
-    """The long header of a wide ``rebound_height_<k>_<unit>`` layout and its :class:`Wide`, or (header, None)."""
+    """Return the long header of a wide ``rebound_height_<k>_<unit>`` layout and its :class:`Wide`.
+
+    ``(header, None)`` when the layout is not wide.
+    """
     found = [(i, _WIDE_REBOUND.fullmatch(h.strip().lower())) for i, h in enumerate(header)]
     reps = sorted(((int(m.group(1)), i, m.group(2)) for i, m in found if m is not None))
     if not reps or any(_split(h.strip().lower())[0] == "rebound_height" for h in header):
@@ -1281,7 +1299,7 @@ def _hollow(cells, c: Column, name: str, info: IndenterInfo, path: str, row: int
 
 
 def _status(cells, columns, path: str, row: int) -> str:
-    """The ``status`` cell, canonical (``stuck``, ``bounced``, ``not_measured``), or "" when empty or absent."""
+    """Return the ``status`` cell, canonical (``stuck``, ``bounced``, ``not_measured``), or "" when empty or absent."""
     if "status" not in columns:
         return ""
     c = columns["status"]
@@ -1450,8 +1468,10 @@ _NUMERIC_STEMS = frozenset({"diameter", "mass", "drop_height", "rebound_height",
 
 
 def _cell(x: Any) -> str:
-    """One DataFrame cell as the text a CSV file would hold: missing (None, NaN, ``pd.NA``, ``NaT``) is empty,
-    a float is written to full precision (it round-trips), a bool as ``True``/``False`` (no number).
+    """One DataFrame cell as the text a CSV file would hold.
+
+    Missing (None, NaN, ``pd.NA``, ``NaT``) is empty, a float is written to full precision (it round-trips), a bool as
+    ``True``/``False`` (no number).
     """
     if x is None:
         return ""
@@ -1467,8 +1487,10 @@ def _cell(x: Any) -> str:
 
 
 def _frame_column(s: pd.Series, numeric: bool) -> np.ndarray:
-    """A DataFrame column as the reader's column: floats (NaN for missing) for a number column of a
-    numeric dtype (not bool, not complex), else an object array of str (:func:`_cell`).
+    """Return a DataFrame column as the reader's column.
+
+    Floats (NaN for missing) for a number column of a numeric dtype (not bool, not complex), else an object array of str
+    (:func:`_cell`).
     """
     from pandas.api import types as pdt
 
@@ -1481,8 +1503,10 @@ def _frame_column(s: pd.Series, numeric: bool) -> np.ndarray:
 
 
 def _read_frame(src: FrameSource, col: Collected, surface: str | None = None) -> None:
-    """Read one DataFrame into ``col``: the header as a file's, then the columns checked as a file's are
-    (:func:`record_drops`), or, at any doubt, its rows' cells by the row reader; never via CSV text.
+    """Read one DataFrame into ``col``.
+
+    The header as a file's, then the columns checked as a file's are (:func:`record_drops`), or, at any doubt, its rows'
+    cells by the row reader; never via CSV text.
 
     Row numbers are 1-based positions (``df.iloc[row - 1]``), whatever the index.
     """
@@ -1509,7 +1533,7 @@ def _read_frame(src: FrameSource, col: Collected, surface: str | None = None) ->
             table[len(own)] = np.full(len(df), surface, dtype=object)
         if record_drops(table, np.arange(1, len(df) + 1), columns, path, col, decimal_comma=False):
             return
-    extra = [surface] if added else []
+    extra = [str(surface)] if added else []
     recs = enumerate(df.itertuples(index=False, name=None), start=1)
     rows = ((i, [*(_cell(x) for x in rec), *extra]) for i, rec in recs)
     _read_some_rows(rows, wide, kind, len(header), columns, path, col, ",")
