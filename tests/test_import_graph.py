@@ -140,7 +140,6 @@ LONG_FUNCTIONS = {
     "reboundfit.fitting.joint.fit_joint",
     "reboundfit.fitting.joint._screen_outliers",
     "reboundfit.fitting.variants.fit_dynamics",
-    "reboundfit.run.fit.run_fit",
     "reboundfit.cli.fit.fit_cmd",
 }
 

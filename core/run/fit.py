@@ -222,6 +222,53 @@ class FitReport(FitResult):
         return terminal.fit_html(self)
 
 
+def _read_inputs(
+    paths: Any, s: FitSettings, files: Sequence[str] | None, warnings: Sequence[Diagnostic | str], surface: str | None
+) -> tuple[Sequences | None, Campaign, list[str], list[Diagnostic | str]]:
+    """Read the inputs: bounce sequences (their pairs as drops), or campaign files, or a campaign given."""
+    seq = _sequence_input(paths, s)
+    inputs: Sequence[str | Path] | Campaign
+    if seq is not None:  # the pairs as drops for the standard analyses; the sequence fit after them
+        inputs, files, warnings = seq.to_campaign(), sorted(set(seq.source.tolist())), [*warnings, *seq.warnings]
+    else:
+        inputs = cast("Sequence[str | Path] | Campaign", paths)  # _sequence_input takes every Sequences
+    campaign, names, notes = _read(inputs, files, warnings, s.young_modulus, s.ball_density, surface)
+    return seq, campaign, names, notes
+
+
+def _check_options(s: FitSettings) -> None:
+    """Check the error model's and the parameters' options together (what each alone cannot)."""
+    sigma_abs, sigma_rel = s.fix.get("sigma_abs"), s.fix.get("sigma_rel")
+    ErrorSettings(s.error_model, sigma_abs, sigma_rel)
+    user_options(s.error_model, sigma_abs, sigma_rel, dict(s.fix), dict(s.bounds))
+
+
+def _joint_options(s: FitSettings) -> dict[str, Any]:
+    """Return the joint fit's error-model, likelihood and adhesion options of the settings (SI)."""
+    return {
+        "error_model": s.error_model,
+        "sigma_abs": s.fix.get("sigma_abs"),
+        "sigma_rel": s.fix.get("sigma_rel"),
+        "fix": {nm: val for nm, val in s.fix.items() if nm not in ("sigma_abs", "sigma_rel")},
+        "bounds": dict(s.bounds),
+        "likelihood": s.likelihood,
+        "nu": s.nu,
+        "screen_outliers": s.screen_outliers,
+        "alpha0_model": s.alpha0_model,
+        "adhesion_level": s.adhesion_level,
+    }
+
+
+def _check_fitted(result: FitReport) -> None:
+    """Add the α0 conflict of the two analyses, if any; raise :class:`NothingFitted` if neither fitted."""
+    conflict = alpha0_conflict(result.procedure, result.joint)
+    if conflict is not None:
+        result.warnings.append(conflict)
+    if not result.something_fitted():
+        why = "; ".join([*result.procedure.notes[:3], *([result.joint_error] if result.joint_error else [])])
+        raise NothingFitted(f"nothing could be fitted from {', '.join(result.files) or 'the data'}: {why}")
+
+
 def run_fit(
     paths: Sequence[str | Path] | Campaign | Sequences,
     out: str | Path | None = "rebound-report",
@@ -281,44 +328,22 @@ def run_fit(
     s = resolve_settings(settings, config, options)
     if plots and out is not None:
         formats = figure_files.figure_formats(formats)
-    # Validate before reading: a bad option is named before any work.
-    sigma_abs, sigma_rel = s.fix.get("sigma_abs"), s.fix.get("sigma_rel")
-    ErrorSettings(s.error_model, sigma_abs, sigma_rel)
-    user_options(s.error_model, sigma_abs, sigma_rel, dict(s.fix), dict(s.bounds))
+    _check_options(s)  # before reading: a bad option is named before any work
     timings: dict[str, float] = {}
     _tell(stage, "reading")
     t = time.perf_counter()
-    seq = _sequence_input(paths, s)
-    inputs: Sequence[str | Path] | Campaign
-    if seq is not None:  # the pairs as drops for the standard analyses; the sequence fit after them
-        inputs, files, warnings = seq.to_campaign(), sorted(set(seq.source.tolist())), [*warnings, *seq.warnings]
-    else:
-        inputs = cast("Sequence[str | Path] | Campaign", paths)  # _sequence_input takes every Sequences
-    campaign, names, notes = _read(inputs, files, warnings, s.young_modulus, s.ball_density, surface)
+    seq, campaign, names, notes = _read_inputs(paths, s, files, warnings, surface)
     timings["read"] = time.perf_counter() - t
     if out is not None:
         check_output_dir(out, force, inputs=names)  # refuse before the fit, after the (cheap) input checks
-
     _tell(stage, "procedure")
     t = time.perf_counter()
     procedure = _procedure(campaign, s.young_modulus, s.poisson, s.k, s.procedure_n, notes)
     timings["procedure"] = time.perf_counter() - t
-
     _tell(stage, "joint fit")
     t = time.perf_counter()
-    errs = {
-        "error_model": s.error_model,
-        "sigma_abs": sigma_abs,
-        "sigma_rel": sigma_rel,
-        "fix": {nm: val for nm, val in s.fix.items() if nm not in ("sigma_abs", "sigma_rel")},
-        "bounds": dict(s.bounds),
-        "likelihood": s.likelihood,
-        "nu": s.nu,
-        "screen_outliers": s.screen_outliers,
-        "alpha0_model": s.alpha0_model,
-        "adhesion_level": s.adhesion_level,
-    }
-    joint, joint_error = _joint(campaign, s.young_modulus, s.poisson, s.k, s.bootstrap, s.seed, progress, errs)
+    opts = _joint_options(s)
+    joint, joint_error = _joint(campaign, s.young_modulus, s.poisson, s.k, s.bootstrap, s.seed, progress, opts)
     timings["joint"] = time.perf_counter() - t
     result = FitReport(
         files=names,
@@ -337,12 +362,7 @@ def run_fit(
         config=s.to_config(),
         settings=s,
     )
-    conflict = alpha0_conflict(procedure, joint)
-    if conflict is not None:
-        result.warnings.append(conflict)
-    if not result.something_fitted():
-        why = "; ".join([*procedure.notes[:3], *([joint_error] if joint_error else [])])
-        raise NothingFitted(f"nothing could be fitted from {', '.join(result.files) or 'the data'}: {why}")
+    _check_fitted(result)
     _opt_in_models(result, s.bulk_loss, s.model)
     if seq is not None:
         _sequence_fits(result, seq, s)
