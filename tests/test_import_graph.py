@@ -139,7 +139,6 @@ def test_architecture_names_every_module_and_the_house_stays_small():
 LONG_FUNCTIONS = {
     "reboundfit.fitting.joint.fit_joint",
     "reboundfit.fitting.joint._screen_outliers",
-    "reboundfit.fitting.variants.fit_dynamics",
     "reboundfit.cli.fit.fit_cmd",
 }
 

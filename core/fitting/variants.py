@@ -704,10 +704,7 @@ def fit_dynamics(
     prob0 = build_problem(campaign, K, err)
     if not len(prob0.talc_h) or not (len(prob0.bounce_h) + len(prob0.stuck_h)):
         raise DomainError("campaign", "the dynamics fit needs talc drops and clean drops")
-    for name in PARAMETER_NAMES:
-        if name not in start or not (start[name] > 0 and math.isfinite(start[name])):
-            raise DomainError(f"start.{name}", f"must be a finite number > 0, got {start.get(name)!r}")
-    theta0 = np.array([start["alpha0"], start["n"], math.log(start["kw"])])
+    theta0 = _start_theta(start)
     prob = prob0.reweighted(theta0[None, :], err) if err.sigma_from == "model" else prob0
     closed_r, _ = prob.evaluate(theta0[None, :], jacobian=False)
     closed_chi2 = float(np.sum(closed_r**2))
@@ -738,19 +735,7 @@ def fit_dynamics(
         model.residuals(theta)
     r, hc = model.seen[key]
     chi2 = float(np.sum(r**2))
-    jtj = sol.jac.T @ sol.jac
-    try:
-        cov = np.linalg.inv(jtj)
-        se = np.sqrt(np.clip(np.diag(cov), 0.0, None))
-    except np.linalg.LinAlgError:
-        se = np.full(3, math.nan)
-    kw = math.exp(theta[2])
-    values = {"alpha0": float(theta[0]), "n": float(theta[1]), "kw": kw}
-    stderr: dict[str, float | None] = {
-        "alpha0": _finite(se[0]),
-        "n": _finite(se[1]),
-        "kw": _finite(kw * se[2]),
-    }
+    values, stderr = _values_and_stderr(theta, sol.jac)
     ndata = prob.n_obs
     kpar = 3
     names = prob.names
@@ -774,6 +759,26 @@ def fit_dynamics(
         status=str(sol.message),
         kernel=kernel.backend(),
     )
+
+
+def _start_theta(start: dict[str, float]) -> np.ndarray:
+    """Return θ = (α0, n, ln⟨k·w⟩) of a checked starting point ``{"alpha0", "n", "kw"}``."""
+    for name in PARAMETER_NAMES:
+        if name not in start or not (start[name] > 0 and math.isfinite(start[name])):
+            raise DomainError(f"start.{name}", f"must be a finite number > 0, got {start.get(name)!r}")
+    return np.array([start["alpha0"], start["n"], math.log(start["kw"])])
+
+
+def _values_and_stderr(theta: np.ndarray, jac: np.ndarray) -> tuple[dict[str, float], dict[str, float | None]]:
+    """Return α0, n, ⟨k·w⟩ at θ and their stderr from the Gauss-Newton covariance ``(JᵀJ)⁻¹``."""
+    try:
+        se = np.sqrt(np.clip(np.diag(np.linalg.inv(jac.T @ jac)), 0.0, None))
+    except np.linalg.LinAlgError:
+        se = np.full(3, math.nan)
+    kw = math.exp(theta[2])
+    values = {"alpha0": float(theta[0]), "n": float(theta[1]), "kw": kw}
+    stderr: dict[str, float | None] = {"alpha0": _finite(se[0]), "n": _finite(se[1]), "kw": _finite(kw * se[2])}
+    return values, stderr
 
 
 def _finite(x: float) -> float | None:
