@@ -138,7 +138,6 @@ def test_architecture_names_every_module_and_the_house_stays_small():
 #: no new one appears and so that a fixed one leaves the list (the test fails until it is removed).
 LONG_FUNCTIONS = {
     "reboundfit.fitting.joint.fit_joint",
-    "reboundfit.fitting.joint._screen_outliers",
     "reboundfit.cli.fit.fit_cmd",
 }
 

@@ -2197,6 +2197,36 @@ def _screen_threshold(n: int, p: int) -> float:
     return float(t_dist.isf(alpha / 2.0, max(n - p, 1)))
 
 
+def _refit_without(
+    campaign: Campaign, mask: np.ndarray, refit_options: dict[str, Any]
+) -> tuple[JointFit | None, dict[str, dict[str, float | None]], str]:
+    """Return the Gaussian fit of the drops not in ``mask``, its α0, n, ⟨k·w⟩ (± stderr), and a note on it."""
+    d = campaign.drops
+    sub = Campaign(d.select(~mask), campaign.critical, campaign.indenters)
+    try:
+        refit = fit_joint(
+            sub,
+            **refit_options,
+            likelihood="gaussian",
+            screen_outliers=False,
+            compare_free_hc=False,
+            intervals="covariance",
+        )
+    except ReboundError as exc:
+        return None, {}, f"the fit without them could not run ({exc})"
+    params: dict[str, dict[str, float | None]] = {}
+    for nm in refit.parameters:
+        if nm in ("w", "beta", "psi"):
+            continue
+        params[nm] = {"value": refit.parameters[nm].value, "stderr": refit.parameters[nm].stderr}
+    shown_p = ", ".join(
+        f"{nm} = {p['value']:.4g} ± {p['stderr']:.2g}" if p["stderr"] is not None else f"{nm} = {p['value']:.4g}"
+        for nm, p in params.items()
+        if p["value"] is not None
+    )
+    return refit, params, f"without them (Gaussian fit of the other rows): {shown_p or 'nothing could be fitted'}"
+
+
 def _screen_outliers(
     campaign: Campaign,
     prob: Problem,
@@ -2265,27 +2295,8 @@ def _screen_outliers(
         for i, zr in zip(drop_rows, zs, strict=True)
     ]
     shown = "; ".join(f"{_where(d, i)} (r = {zr:+.1f})" for i, zr in zip(drop_rows[:10], zs[:10], strict=True))
-    sub = Campaign(d.select(~mask), campaign.critical, campaign.indenters)
-    opts = dict(refit_options)
-    try:
-        refit = fit_joint(
-            sub, **opts, likelihood="gaussian", screen_outliers=False, compare_free_hc=False, intervals="covariance"
-        )
-    except ReboundError as exc:
-        refit, note = None, f"the fit without them could not run ({exc})"
+    refit, params, note = _refit_without(campaign, mask, refit_options)
     main = "the Student-t fit down-weights them" if sol.student_t is not None else "the main (Gaussian) fit keeps them"
-    params: dict[str, dict[str, float | None]] = {}
-    if refit is not None:
-        for nm in refit.parameters:
-            if nm in ("w", "beta", "psi"):
-                continue
-            params[nm] = {"value": refit.parameters[nm].value, "stderr": refit.parameters[nm].stderr}
-        shown_p = ", ".join(
-            f"{nm} = {p['value']:.4g} ± {p['stderr']:.2g}" if p["stderr"] is not None else f"{nm} = {p['value']:.4g}"
-            for nm, p in params.items()
-            if p["value"] is not None
-        )
-        note = f"without them (Gaussian fit of the other rows): {shown_p or 'nothing could be fitted'}"
     log.add(
         "outlier",
         f"{len(rows)} rebound(s) beyond {thr:.2f} sigma of the Student-t (nu = {nu:g}) fit: {shown}"
