@@ -483,7 +483,7 @@ def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) 
 
     A free parabola per flight; flights of fewer than 6 frames are left out (NaN).
     """
-    from scipy.stats import chi2
+    from scipy.special import chdtrc
 
     q, sd = np.full(len(lay.frames), np.nan), np.full(len(lay.frames), np.nan)
     for k, f in enumerate(lay.frames):
@@ -498,7 +498,7 @@ def flight_curvatures(t: np.ndarray, h: np.ndarray, lay: _Layout, noise: float) 
     w = 1.0 / sd[ok] ** 2
     mean = float(np.sum(w * q[ok]) / np.sum(w))
     stat = float(np.sum(w * (q[ok] - mean) ** 2))
-    return q, sd, float(chi2.sf(stat, int(ok.sum()) - 1))
+    return q, sd, float(chdtrc(int(ok.sum()) - 1, stat))
 
 
 def _apexes(theta: np.ndarray, cov: np.ndarray, lay: _Layout, scale: float | None) -> tuple[np.ndarray, ...]:

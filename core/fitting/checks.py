@@ -494,7 +494,7 @@ def lack_of_fit(
     LackOfFit or Untested
         ``Untested`` when there are no replicates, the replicates show no scatter, or c − p ≤ 0.
     """
-    from scipy.stats import f as f_dist
+    from scipy.special import fdtrc
 
     y = v.finite("rebound", rebound).ravel()
     n = y.size
@@ -526,7 +526,7 @@ def lack_of_fit(
     f = (ss_lof / dof_lof) / (ss_pe / dof_pe)
     return LackOfFit(
         f=f,
-        p=float(f_dist.sf(f, dof_lof, dof_pe)),
+        p=float(fdtrc(dof_lof, dof_pe, f)),
         ss_lof=ss_lof,
         ss_pe=ss_pe,
         dof_lof=int(dof_lof),
@@ -621,7 +621,7 @@ def rate_trend(
     RateTrend or Untested
         ``Untested`` with fewer than two distinct heights for any indenter or no residual dof.
     """
-    from scipy.stats import t as t_dist
+    from scipy.special import stdtr
 
     h = v.positive("drop_height", drop_height).ravel()
     n = h.size
@@ -652,7 +652,7 @@ def rate_trend(
         slope=m,
         stderr=se,
         t=t,
-        p=float(2.0 * t_dist.sf(abs(t), dof)),
+        p=float(2.0 * stdtr(dof, -abs(t))),
         dof=int(dof),
         chi2_red=chi2_red,
         scaled=scaled,
@@ -757,8 +757,7 @@ def talc_consistency(
     TalcConsistency or Untested
         ``Untested`` with fewer than two indenters.
     """
-    from scipy.stats import chi2 as chi2_dist
-    from scipy.stats import f as f_dist
+    from scipy.special import chdtrc, fdtrc
 
     h = v.positive("drop_height", drop_height).ravel()
     n = h.size
@@ -779,10 +778,10 @@ def talc_consistency(
     dof = int(names.size - 1)
     if scale > 1.0:
         kind, stat = "F", chi2 / dof / scale
-        p = float(f_dist.sf(stat, dof, dof_w))
+        p = float(fdtrc(dof, dof_w, stat))
     else:
         kind, stat = "chi2", chi2
-        p = float(chi2_dist.sf(chi2, dof))
+        p = float(chdtrc(dof, chi2))
     se = np.sqrt(scale / wk)
     pull = np.abs(ak - abar) / se
     per = tuple(
@@ -932,15 +931,15 @@ def chibar_pvalue(lr: ArrayLike, df: int) -> float | FloatArray:
     float or numpy.ndarray
         The p-value(s) in [0, 1].
     """
-    from scipy.stats import chi2 as chi2_dist
+    from scipy.special import chdtrc
 
     x = v.finite("lr", lr)
     if np.any(x < -1e-6):
         raise DomainError("lr", f"must be >= 0 (the constrained fit cannot beat the free one), got {x.min():g}")
     k = _count("df", df, 1)
     x = np.maximum(x, 0.0)
-    low = np.where(x > 0, 0.0, 1.0) if k == 1 else chi2_dist.sf(x, k - 1)
-    return v.scalar_or_array(np.clip(0.5 * low + 0.5 * chi2_dist.sf(x, k), 0.0, 1.0))
+    low = np.where(x > 0, 0.0, 1.0) if k == 1 else chdtrc(k - 1, x)
+    return v.scalar_or_array(np.clip(0.5 * low + 0.5 * chdtrc(k, x), 0.0, 1.0))
 
 
 # ----------------------------------------------------------------------------------- Student t
@@ -1121,8 +1120,7 @@ def outliers(
     level
         Family-wise false-flag probability per campaign, 0 < level < 1.
     """
-    from scipy.stats import norm
-    from scipy.stats import t as t_dist
+    from scipy.special import ndtri, stdtr
 
     r = v.finite("normalized_residuals", normalized_residuals).ravel()
     nu_ = float(v.positive("nu", nu))
@@ -1131,13 +1129,13 @@ def outliers(
         raise DomainError("level", f"must satisfy 0 < level < 1, got {level!r}")
     n = max(r.size, 1)
     alpha = -math.expm1(math.log1p(-lev) / n)
-    thr = float(norm.isf(alpha / 2.0))
+    thr = float(-ndtri(alpha / 2.0))
     return Outliers(
         residuals=r,
         flags=np.abs(r) > thr,
         threshold=thr,
-        row_level=float(2.0 * t_dist.sf(thr, nu_)),
-        p_row=2.0 * t_dist.sf(np.abs(r), nu_),
+        row_level=float(2.0 * stdtr(nu_, -thr)),
+        p_row=2.0 * stdtr(nu_, -np.abs(r)),
         level=lev,
         nu=nu_,
     )

@@ -485,21 +485,21 @@ class ErrorEstimate:
         """Return the two-sided 95 % t quantile on :attr:`residual_dof` (1.96 when no σ is estimated)."""
         if self.residual_dof is None or not self.estimated.any():
             return Z95
-        from scipy.stats import t as t_dist
+        from scipy.special import stdtrit
 
-        return float(t_dist.ppf(0.975, max(self.residual_dof, 1)))
+        return float(stdtrit(max(self.residual_dof, 1), 0.975))
 
     def quantiles(self) -> np.ndarray:
         """Return the two-sided 95 % quantile of each θ's interval [1].
 
         Student's t on :attr:`interval_dof` (1.96 where it is infinite).
         """
-        from scipy.stats import t as t_dist
+        from scipy.special import stdtrit
 
         dof = np.asarray(self.interval_dof, dtype=float)
         fin = np.isfinite(dof)
         out = np.full(len(dof), Z95)
-        out[fin] = t_dist.ppf(0.975, np.maximum(dof[fin], 1.0))
+        out[fin] = stdtrit(np.maximum(dof[fin], 1.0), 0.975)
         return out
 
     def stderr(self, j: int) -> float | None:
@@ -1763,7 +1763,7 @@ def compare_free_hc(
     (its censoring terms vanish) at any h_c well above their highest drop: they add a parameter and
     nothing to χ².  None when no indenter's h_c is located.
     """
-    from scipy.stats import chi2 as chi2_dist
+    from scipy.special import chdtrc
 
     names = list(inv.located)
     if not names:
@@ -1812,7 +1812,7 @@ def compare_free_hc(
     }
     dchi = max(shared.stats.chi2 - s_free, 0.0)
     ddof = k_free - shared.stats.nvarys
-    p_lr = float(chi2_dist.sf(dchi, ddof)) if ddof > 0 else None
+    p_lr = float(chdtrc(ddof, dchi)) if ddof > 0 else None
     out = FreeHcComparison(
         success=ok,
         aic=aic,
@@ -2191,10 +2191,10 @@ def st_free(sol: Solution) -> tuple[bool, bool]:
 
 def _screen_threshold(n: int, p: int) -> float:
     """|r| above which one of ``n`` residuals is flagged: Šidák at :data:`OUTLIER_LEVEL`, Student's t, n − p dof."""
-    from scipy.stats import t as t_dist
+    from scipy.special import stdtrit
 
     alpha = -math.expm1(math.log1p(-OUTLIER_LEVEL) / max(n, 1))
-    return float(t_dist.isf(alpha / 2.0, max(n - p, 1)))
+    return float(-stdtrit(max(n - p, 1), alpha / 2.0))
 
 
 def _refit_without(
@@ -2492,7 +2492,7 @@ def _quality_notes(
     log: DiagnosticLog,
 ) -> None:
     """Test of the model (``model_inadequate``, naming the test), and bounces above the talc line α0·h."""
-    from scipy.stats import t as t_dist
+    from scipy.special import stdtr
 
     if not estimated and stats.chi2_red is not None and stats.chi2_red > 3.0:
         log.add(
@@ -2503,7 +2503,7 @@ def _quality_notes(
     if a0 is not None:
         tr = residual_trend(prob, theta)
         if tr is not None and np.isfinite(tr[1]):
-            p = 2.0 * float(t_dist.sf(abs(tr[1]), tr[2] - 2))
+            p = 2.0 * float(stdtr(tr[2] - 2, -abs(tr[1])))
             if p < INADEQUATE_P:
                 log.add(
                     "model_inadequate",

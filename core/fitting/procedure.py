@@ -211,9 +211,9 @@ N_MISMATCH_P: float = 1e-3
 
 def _two_sided_p(gap: float, dof: int | None) -> float:
     """Return the two-sided p [1] of a standardised gap: Student t on ``dof`` degrees of freedom, else normal."""
-    from scipy import stats
+    from scipy.special import ndtr, stdtr
 
-    return float(2.0 * (stats.t.sf(abs(gap), dof) if dof is not None else stats.norm.sf(abs(gap))))
+    return float(2.0 * (stdtr(dof, -abs(gap)) if dof is not None else ndtr(-abs(gap))))
 
 
 def _n_mismatch(n0: float, n_psi: Estimate, n_beta: Estimate, notes: list[str]) -> None:

@@ -581,10 +581,10 @@ def lr_prob(best: Any, new: Any) -> float:
     joint fit's censoring residuals (≈ 0 for drops far from h_c) would make its intervals too narrow.
     Here Δχ² = −2 Δln L is referred to χ² with one degree of freedom per parameter held.
     """
-    from scipy.stats import chi2
+    from scipy.special import chdtr
 
     nfix = max(int(best.nvarys) - int(new.nvarys), 1)
-    return float(chi2.cdf(max(float(new.chisqr) - float(best.chisqr), 0.0), nfix))
+    return float(chdtr(nfix, max(float(new.chisqr) - float(best.chisqr), 0.0)))
 
 
 # --- the result of a whole fit -------------------------------------------------------------------------

@@ -425,7 +425,7 @@ def _consistency(
     log: DiagnosticLog,
 ) -> list[dict[str, Any]]:
     """Test each temperature against the shift: free its own n (and ⟨k·w⟩ when the shift has spare dof)."""
-    from scipy.stats import chi2 as chi2_dist
+    from scipy.special import chdtrc
 
     m = len(stack.problems)
     spare = m - 1 - int(stack.free[m + 2 : m + 4].sum())  # temperatures beyond what ln kw_ref, C1, C2 absorb
@@ -439,7 +439,7 @@ def _consistency(
         _, chi2_i, _ = _solve(sub, phi, lo, hi)
         dof = int(extra.sum())
         drop = max(chi2 - chi2_i, 0.0)
-        p = float(chi2_dist.sf(drop, dof))
+        p = float(chdtrc(dof, drop))
         t_c = float(t - ZERO_CELSIUS)
         o = own[i]
         rows.append({"temperature_c": t_c, "own_n": o["n"], "own_kw": o["kw"], "own_kw_ci": list(o["kw_ci"]),
