@@ -106,6 +106,8 @@ def _number(where: str, x: Any) -> float:
     # numpy scalars are numbers; bool is not (True would silently be 1).
     if isinstance(x, bool) or not hasattr(x, "__float__") or isinstance(x, str):
         raise SettingsError(f"{where}: must be a number, got {x!r}")
+    if getattr(x, "ndim", 0) != 0:  # an array has __float__ but is not one number
+        raise SettingsError(f"{where}: must be one number, got an array of shape {getattr(x, 'shape', '?')}")
     value = float(x)
     if not math.isfinite(value):
         raise SettingsError(f"{where}: must be a finite number, got {x!r}")

@@ -335,6 +335,33 @@ def predict_ball_true(env: Env) -> str:
     return _api(lambda: reboundfit.predict(ball=True))
 
 
+def fit_wrong_option_types(env: Env) -> str:
+    """Each wrong Python type of an option is the library's own error, naming the option."""
+    import numpy as np
+
+    import reboundfit
+    from reboundfit.diagnostics import ReboundError
+
+    drops = SAMPLE / "drops.csv"
+    bad = (
+        {"fix": [1]},
+        {"bounds": {"n": 0.5}},
+        {"seed": 1.5},
+        {"young_modulus": np.array([1e6, 2e6])},
+        {"progress": 5},
+    )
+    for kw in bad:
+        try:
+            reboundfit.fit([drops], **kw)
+        except ReboundError as exc:
+            name = next(iter(kw))
+            if name not in str(exc):
+                return f"{name}: the message does not name it: {exc}"
+        else:
+            return f"{kw} accepted"
+    return "clean error"
+
+
 def predict_heights_as_text(env: Env) -> str:
     import reboundfit
 
@@ -391,6 +418,11 @@ CASES: list[tuple[str, Callable[[Env], str], str]] = [
     ("predict(ball=np.int64(3))", predict_ball_numpy_int, "accepted"),
     ("predict(ball=True)", predict_ball_true, "clean error"),
     ("predict(heights_mm='25')", predict_heights_as_text, "clean error"),
+    (
+        "fit(fix=[...], bounds={'n': 0.5}, seed=1.5, young_modulus=array, progress=5)",
+        fit_wrong_option_types,
+        "clean error",
+    ),
     ("--params with every key misspelt", params_file_all_keys_misspelt, "clean error"),
     ("--params with no parameter", params_file_without_a_parameter, "clean error"),
     ("critical_height_m holding mm values", critical_height_m_holding_mm, "warned:unit_suspect"),
