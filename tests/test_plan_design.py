@@ -281,7 +281,8 @@ def test_cli_json_and_out_folder(tmp_path):
 @pytest.mark.parametrize(
     ("extra", "words"),
     [
-        (["--drops", "30", "--guess", "m=1"], "unknown parameter 'm'"),
+        (["--drops", "30", "--guess", "q=1"], "unknown parameter 'q'"),
+        (["--drops", "30", "--guess", "m=1"], "inside the fit's bounds"),
         (["--drops", "30", "--indenters", "ball9"], "unknown indenter 'ball9'"),
         (["--drops", "30", "--min-height-mm", "500", "--max-height-mm", "500"], "--max-height-mm"),
         (["--drops", "0"], "--drops"),
@@ -320,3 +321,70 @@ def test_cli_check_with_jobs_2_matches_jobs_1():
         checks.append(json.loads(r.stdout)["check"])
         del checks[-1]["time_s"]
     assert checks[0] == checks[1] and checks[0]["campaigns"] == 16
+
+
+# ------------------------------------------------------------------ rate-dependent α0(v) = α0 (v/v_ref)^m
+def test_power_talc_information_has_the_m_row_of_the_fits_model():
+    """On talc h' = α0 (v/v_ref)^m h: ∂h'/∂m = h' ln(v/v_ref), so I_mm = (h' ln(v/v_ref) / σ(h'))²."""
+    h, m, v_ref = np.array([0.05, 0.4]), 0.1, 2.0
+    talc = np.array(["talc", "talc"], dtype=object)
+    di = drop_information(BALLS, [0, 2], talc, h, RUBBER, NOISE, alpha0_rate=(m, v_ref))
+    log_v = np.log(np.sqrt(2 * 9.80665 * h) / v_ref)
+    hp = RUBBER.alpha0 * np.exp(m * log_v) * h
+    sig = NOISE.rebound_sigma(hp, talc=True)
+    assert di.info.shape == (2, 4, 4)
+    assert di.info[:, 3, 3] == pytest.approx((hp * log_v / sig) ** 2, rel=1e-9)
+    assert di.rebound == pytest.approx(hp, rel=1e-12)
+
+
+def test_power_guess_moves_the_plan_and_costs_precision_on_n():
+    const = plan_campaign(request(drops=40))
+    flat = plan_campaign(request(drops=40, alpha0_rate=(0.0, None)))
+    steep = plan_campaign(request(drops=40, alpha0_rate=(0.1, None)))
+    assert set(flat.predicted) == {"alpha0", "n", "kw", "m"} and set(const.predicted) == {"alpha0", "n", "kw"}
+    # m = 0 under the power model is one parameter more than the constant model: n can only get worse,
+    # on the constant model's own design and on the power model's optimal one.
+    on_const_design = const.design.stderr(flat.request)
+    assert on_const_design["n"] >= const.predicted["n"] * (1 - 1e-9)
+    assert flat.predicted["n"] >= const.predicted["n"] * (1 - 1e-9)
+    differs = not np.array_equal(steep.design.height, flat.design.height)
+    assert differs or abs(steep.predicted["n"] / flat.predicted["n"] - 1) > 0.02
+    # v_ref is the one the fit will take on the planned drops (geometric mean talc impact speed)
+    talc = steep.design.height[steep.design.surface == "talc"]
+    assert steep.request.alpha0_rate[1] == pytest.approx(np.exp(np.mean(0.5 * np.log(2 * 9.80665 * talc))))
+
+
+def test_power_plan_check_scatter_agrees_with_the_prediction():
+    p = plan_campaign(request(drops=40, alpha0_rate=(0.08, None)))
+    c = check_plan(p, 20, seed=2)
+    assert c["converged"] >= 18 and set(c["ratio"]) == {"alpha0", "n", "kw", "m"}
+    for nm in ("alpha0", "n", "kw", "m"):
+        # 20 campaigns: the sample std is within ~±16 % (1 sigma) of the true one; 0.55-1.5 is ~3 sigma.
+        assert 0.55 < c["ratio"][nm] < 1.5, (nm, c["empirical_stderr"][nm], c["predicted_stderr"][nm])
+    # the simulated campaigns carry m: its mean is within one predicted stderr (≈ 4.5 sigma of a mean of 20)
+    assert abs(c["mean"]["m"] - 0.08) < c["predicted_stderr"]["m"]
+
+
+def test_power_guess_from_a_power_report_and_from_guess(tmp_path):
+    from reboundfit.plan.design import build_request
+
+    rep = {"alpha0": {"value": 0.8}, "n": {"value": 0.3}, "kw": {"value": 50.0},
+           "m": {"value": 0.07, "stderr": 0.01}, "v_ref": {"value": 2.5}, "joint_fit": {}}  # fmt: skip
+    path = tmp_path / "report.json"
+    path.write_text(json.dumps(rep))
+    kw = {"indenters": "ball3,ball6", "drops": 30, "min_height_mm": 10.0, "max_height_mm": 1000.0}
+    req, _ = build_request(**kw, params_file=path)
+    assert req.alpha0_rate == (0.07, 2.5) and req.params.alpha0 == 0.8
+    req, _ = build_request(**kw, params_file=path, guess=["m=0.02"])
+    assert req.alpha0_rate == (0.02, 2.5)
+    req, _ = build_request(**kw, guess=["m=0.02", "v_ref=3"])
+    assert req.alpha0_rate == (0.02, 3.0)
+    assert build_request(**kw)[0].alpha0_rate is None
+    with pytest.raises(ReboundError, match="v_ref needs m"):
+        build_request(**kw, guess=["v_ref=3"])
+    # a given v_ref: α0 moves along the same α0(v) curve to the fit's v_ref on the planned drops
+    p = plan_campaign(build_request(**kw, guess=["m=0.1", "v_ref=3"])[0])
+    v_fit = p.request.alpha0_rate[1]
+    from reboundfit.params import PAPER
+
+    assert p.request.params.alpha0 == pytest.approx(PAPER.alpha0 * (v_fit / 3.0) ** 0.1)

@@ -37,7 +37,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -46,7 +46,7 @@ import numpy as np
 from reboundfit.diagnostics import ReboundError
 from reboundfit.outputs import sigint_held
 from reboundfit.plan import information as L
-from reboundfit.plan.information import NAMES, drop_information, standard_errors
+from reboundfit.plan.information import NAMES, drop_information, names_of, standard_errors
 
 #: Relative moves of n and ⟨k·w⟩ of the sensitivity table (and of the robust criterion).
 SHIFT = 0.30
@@ -178,6 +178,10 @@ class PlanRequest:
         makes useless, see :func:`sensitivity`).
     grid_points
         Candidate heights between the limits.
+    alpha0_rate
+        ``(m [1], v_ref [m s^-1])`` of a guessed power-law α0(v) = α0 (v/v_ref)^m (``params.alpha0`` is
+        α0(v_ref)); the design's θ then has m.  None: α0 constant.  v_ref None: the v_ref the fit will
+        take on the planned drops (:func:`plan_campaign` sets it).
     """
 
     params: L.ParameterSet
@@ -189,6 +193,12 @@ class PlanRequest:
     criterion: Criterion = Criterion()
     robust: bool = True
     grid_points: int = GRID_POINTS
+    alpha0_rate: tuple[float, float | None] | None = None
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """Names of θ: alpha0, n, kw (and m with a power-law α0(v))."""
+        return names_of(self.alpha0_rate)
 
     def __post_init__(self) -> None:
         if not self.indenters:
@@ -261,10 +271,12 @@ class Design:
     def information(self, request: PlanRequest, params: L.ParameterSet | None = None):
         """Per-drop :class:`~reboundfit.plan.information.DropInformation` at ``params`` (default the guess)."""
         p = request.params if params is None else params
-        return drop_information(request.indenters, self.which, self.surface, self.height, p, request.errors)
+        return drop_information(
+            request.indenters, self.which, self.surface, self.height, p, request.errors, request.alpha0_rate
+        )
 
     def stderr(self, request: PlanRequest, params: L.ParameterSet | None = None) -> dict[str, float | None]:
-        """Predicted standard errors of α0, n, ⟨k·w⟩ with this design at ``params``."""
+        """Predicted standard errors of α0, n, ⟨k·w⟩ (and m) with this design at ``params``."""
         p = request.params if params is None else params
         return standard_errors(self.information(request, p).info.sum(axis=0), p)
 
@@ -306,8 +318,8 @@ class _Candidates:
     which: np.ndarray
     surface: np.ndarray
     height: np.ndarray
-    info: np.ndarray  # (S, C, 3, 3), one slab per scenario
-    scale: np.ndarray  # (S, 3): 1/α0, 1, 1 (variances on the scales ln α0, n, ln⟨k·w⟩)
+    info: np.ndarray  # (S, C, p, p), one slab per scenario (p = 3, or 4 with m)
+    scale: np.ndarray  # (S, p): 1/α0, 1, 1 (, 1) (variances on the scales ln α0, n, ln⟨k·w⟩, m)
 
 
 def _candidates(request: PlanRequest) -> _Candidates:
@@ -317,18 +329,20 @@ def _candidates(request: PlanRequest) -> _Candidates:
     surface = np.array(["clean"] * (m * len(hs)) + ["talc"] * len(hs), dtype=object)
     height = np.concatenate([np.tile(hs, m), hs])
     sc = scenarios(request.params) if request.robust else [("guess", request.params)]
-    infos = [drop_information(request.indenters, which, surface, height, p, request.errors).info for _, p in sc]
-    scale = np.array([[1.0 / p.alpha0, 1.0, 1.0] for _, p in sc])
+    rate = request.alpha0_rate
+    infos = [drop_information(request.indenters, which, surface, height, p, request.errors, rate).info for _, p in sc]
+    scale = np.array([[1.0 / p.alpha0] + [1.0] * (len(request.names) - 1) for _, p in sc])
     return _Candidates(which, surface, height, np.stack(infos), scale)
 
 
 class _Objective:
-    """The criterion of a stack of information matrices ``(S, ..., 3, 3)`` → ``(...)`` (mean over S, in logs)."""
+    """The criterion of a stack of information matrices ``(S, ..., p, p)`` → ``(...)`` (mean over S, in logs)."""
 
     def __init__(self, criterion: Criterion, scale: np.ndarray) -> None:
         self.d_opt = criterion.kind == "d-optimal"
         w = dict(criterion.weights)
-        self.w = np.array([w.get(nm, 0.0) for nm in NAMES])[None, :] * scale**2  # (S, 3)
+        names = (*NAMES, "m")[: scale.shape[1]]
+        self.w = np.array([w.get(nm, 0.0) for nm in names])[None, :] * scale**2  # (S, p)
 
     def __call__(self, m: np.ndarray) -> np.ndarray:
         with np.errstate(all="ignore"):
@@ -338,7 +352,7 @@ class _Objective:
             else:
                 inv = np.linalg.inv(m)
                 diag = np.einsum("...ii->...i", inv)
-                wshape = (self.w.shape[0],) + (1,) * (m.ndim - 3) + (3,)
+                wshape = (self.w.shape[0],) + (1,) * (m.ndim - 3) + (m.shape[-1],)
                 f = np.sum(diag * self.w.reshape(wshape), axis=-1)
                 val = np.where(f > 0, np.log(f), np.inf)
         return np.mean(val, axis=0)
@@ -347,12 +361,12 @@ class _Objective:
 def _allocate(cand: _Candidates, criterion: Criterion, n_drops: int, max_passes: int = 60) -> np.ndarray:
     """Count per candidate: greedy sequential design, then Fedorov single-drop exchanges."""
     info = cand.info
-    s_, c_ = info.shape[:2]
+    s_, c_, p_ = info.shape[:3]
     objective = _Objective(criterion, cand.scale)
     # A ridge of 1e-6 of one average drop's information keeps partial designs invertible.
     ridge = 1e-6 * np.einsum("scii->sci", info).mean(axis=1) + 1e-300
-    total = np.zeros((s_, 3, 3))
-    total[:, np.arange(3), np.arange(3)] = ridge
+    total = np.zeros((s_, p_, p_))
+    total[:, np.arange(p_), np.arange(p_)] = ridge
     counts = np.zeros(c_, dtype=int)
     chunk = max(1, n_drops // 150)  # large budgets are placed a few drops at a time, then refined
     placed = 0
@@ -515,6 +529,10 @@ def plan_campaign(
         When no design within the limits can determine the parameters (for instance every
         indenter's h_c far above the highest drop), or a target cannot be reached.
     """
+    given_v_ref = request.alpha0_rate is not None and request.alpha0_rate[1] is not None
+    if request.alpha0_rate is not None and not given_v_ref:  # provisional: the middle of the height range
+        v_mid = math.sqrt(2.0 * L.STANDARD_GRAVITY * math.sqrt(request.min_height * request.max_height))
+        request = replace(request, alpha0_rate=(request.alpha0_rate[0], v_mid))
     cand = _candidates(request)
     absolute: dict[str, float] = {}
     if targets:
@@ -564,6 +582,9 @@ def plan_campaign(
             else:
                 lo = mid
         request = _with_drops(request, hi)
+    if request.alpha0_rate is not None:
+        request = _at_fit_v_ref(request, design, given_v_ref)
+        se = design.stderr(request)
     naive = naive_design(request)
     plan = Plan(
         request=request,
@@ -581,9 +602,25 @@ def plan_campaign(
     return plan
 
 
-def _with_drops(request: PlanRequest, drops: int) -> PlanRequest:
-    from dataclasses import replace
+def _at_fit_v_ref(request: PlanRequest, design: Design, given: bool) -> PlanRequest:
+    """Return the request with v_ref the fit's on ``design``'s drops (so the plan's α0 is the fit's α0(v_ref)).
 
+    A ``given`` v_ref moves α0 along the guessed α0(v) = α0 (v/v_ref)^m to the new one (the same curve);
+    otherwise the guessed α0 was meant at the fit's v_ref and is kept.
+    """
+    assert request.alpha0_rate is not None and request.alpha0_rate[1] is not None  # set by plan_campaign
+    m, v_ref = request.alpha0_rate
+    names = [request.indenters[j].name for j in design.which]
+    bounces = np.where(design.information(request).p_stick < 0.5, design.height, 0.0)  # the expected outcome
+    camp = L.campaign_of({i.name: i for i in request.indenters}, names, design.surface, design.height, bounces)
+    v_fit = L.fit_v_ref(camp)
+    params = request.params
+    if given:
+        params = params.with_(alpha0=params.alpha0 * (v_fit / v_ref) ** m)
+    return replace(request, params=params, alpha0_rate=(m, v_fit))
+
+
+def _with_drops(request: PlanRequest, drops: int) -> PlanRequest:
     return replace(request, drops=int(drops))
 
 
@@ -627,6 +664,8 @@ def _singular_message(request: PlanRequest) -> str:
 
 #: Parameters a --guess may set.
 GUESS_NAMES = ("alpha0", "n", "kw")
+#: And those of a power-law α0(v) = α0 (v/v_ref)^m that ``rebound plan`` takes (m [1], v_ref [m s^-1]).
+RATE_NAMES = ("m", "v_ref")
 
 
 def parse_indenters(text: str) -> list[Any]:
@@ -665,16 +704,17 @@ def parse_indenters(text: str) -> list[Any]:
     return out
 
 
-def parse_guesses(items: list[str]) -> dict[str, float]:
-    """``--guess NAME=VALUE`` items (alpha0, n, kw in SI)."""
+def parse_guesses(items: list[str], rate: bool = False) -> dict[str, float]:
+    """``--guess NAME=VALUE`` items (alpha0, n, kw in SI; with ``rate`` also m [1] and v_ref [m s^-1])."""
     out: dict[str, float] = {}
     for item in items:
         name, sep, val = item.partition("=")
         name = name.strip()
         if not sep:
             raise ReboundError(f"--guess must be NAME=VALUE (e.g. n=0.3), got '{item}'")
-        if name not in GUESS_NAMES:
-            raise ReboundError(f"--guess: unknown parameter '{name}' (expected alpha0, n or kw)")
+        if name not in GUESS_NAMES + (RATE_NAMES if rate else ()):
+            expected = "alpha0, n, kw, m or v_ref" if rate else "alpha0, n or kw"
+            raise ReboundError(f"--guess: unknown parameter '{name}' (expected {expected})")
         try:
             x = float(val)
         except ValueError:
@@ -711,7 +751,8 @@ def build_request(
     """
     check_plan_sizes(drops, grid_points, check)
     inds = parse_indenters(indenters)
-    guesses = parse_guesses(list(guess))
+    guesses = parse_guesses(list(guess), rate=True)
+    rate_guess = {nm: guesses.pop(nm) for nm in RATE_NAMES if nm in guesses}
     targets = parse_targets(list(target))
     criterion = parse_criterion(optimise)
     if not (math.isfinite(min_height_mm) and min_height_mm > 0):
@@ -744,6 +785,7 @@ def build_request(
         if value is not None:
             changes[name] = value
     params = base.with_(**changes).with_(name="guess") if changes else base.with_(name="guess")
+    alpha0_rate = _rate_guess(rate_guess, params_file)
     errors = L.ErrorModel(rebound_abs=sigma_abs_mm * 1e-3, rebound_rel=sigma_rel)
     request = PlanRequest(
         params=params,
@@ -755,8 +797,30 @@ def build_request(
         criterion=criterion,
         robust=not local,
         grid_points=grid_points,
+        alpha0_rate=alpha0_rate,
     )
     return request, targets
+
+
+def _rate_guess(guess: dict[str, float], params_file: str | Path | None) -> tuple[float, float | None] | None:
+    """(m, v_ref) of the guessed α0(v) = α0 (v/v_ref)^m: ``--guess m=, v_ref=`` over a power-law report's.
+
+    None when neither gives m (α0 constant); v_ref None: the fit's on the planned drops.
+    """
+    m, v_ref = L.rate_of_report(params_file) if params_file is not None else (None, None)
+    m, v_ref = guess.get("m", m), guess.get("v_ref", v_ref)
+    if m is None:
+        if "v_ref" in guess:
+            raise ReboundError(
+                "--guess v_ref needs m (--guess m=VALUE, or a --params report fitted with --alpha0 power)"
+            )
+        return None
+    lo, hi = L.m_bounds()
+    if not lo < m < hi:
+        raise ReboundError(f"--guess: m must lie inside the fit's bounds ({lo:g}, {hi:g}), got {m:g}")
+    if v_ref is not None and not v_ref > 0:
+        raise ReboundError(f"--guess: v_ref [m/s] must be > 0, got {v_ref:g}")
+    return float(m), v_ref
 
 
 def simulate_plan(request: PlanRequest, design: Design, seed: int, params: L.ParameterSet | None = None) -> L.Campaign:
@@ -772,7 +836,9 @@ def simulate_plan(request: PlanRequest, design: Design, seed: int, params: L.Par
         for surface in ("clean", "talc"):
             rows = np.flatnonzero((design.which == j) & (design.surface == surface))
             if len(rows):
-                rebound[rows] = L.simulate_drops(p, ind, surface, design.height[rows], request.errors, int(seeds[k]))
+                h = design.height[rows]
+                rate = request.alpha0_rate
+                rebound[rows] = L.simulate_drops(p, ind, surface, h, request.errors, int(seeds[k]), rate)
             k += 1
     table = {i.name: i for i in request.indenters}
     names = [request.indenters[j].name for j in design.which]
@@ -798,7 +864,7 @@ def check_plan(
     -------
     dict
         ``{"campaigns", "converged", "seed", "time_s", "empirical_stderr", "predicted_stderr",
-        "ratio", "mean", "truth", "mean_reported_stderr"}``: per parameter (alpha0, n, kw) the
+        "ratio", "mean", "truth", "mean_reported_stderr"}``: per parameter (alpha0, n, kw; and m) the
         standard deviation of the converged fits' estimates, the prediction, their ratio
         (empirical / predicted), the mean estimate, the true value and the mean of the
         stderr the fits themselves reported.
@@ -807,9 +873,12 @@ def check_plan(
         raise L.DomainError("check", f"needs at least 2 campaigns, got {campaigns}")
     check_plan_sizes(None, None, int(campaigns))
     req = plan.request
+    names = req.names
     truth = {"alpha0": req.params.alpha0, "n": req.params.n, "kw": req.params.kw}
-    est: dict[str, list[float]] = {nm: [] for nm in NAMES}
-    rep: dict[str, list[float]] = {nm: [] for nm in NAMES}
+    if req.alpha0_rate is not None:
+        truth["m"] = float(req.alpha0_rate[0])
+    est: dict[str, list[float]] = {nm: [] for nm in names}
+    rep: dict[str, list[float]] = {nm: [] for nm in names}
     seeds = [int(s) for s in np.random.SeedSequence(seed).generate_state(int(campaigns))]
     chunks = [seeds[i : i + CHECK_CHUNK] for i in range(0, len(seeds), CHECK_CHUNK)]
     t0 = time.perf_counter()
@@ -826,7 +895,7 @@ def check_plan(
             if fit is None:
                 continue
             ok += 1
-            for nm, x, se in zip(NAMES, *fit, strict=True):
+            for nm, x, se in zip(names, *fit, strict=True):
                 est[nm].append(x)
                 if se is not None:
                     rep[nm].append(se)
@@ -844,7 +913,7 @@ def check_plan(
         "mean": {},
         "mean_reported_stderr": {},
     }
-    for nm in NAMES:
+    for nm in names:
         xs = np.asarray(est[nm])
         sd = float(np.std(xs, ddof=1)) if len(xs) >= 2 else None
         pred = plan.predicted[nm]
@@ -868,17 +937,18 @@ def check_campaigns(
     The task of :func:`check_plan` on an executor (top level, so it pickles).
     """
     out: list[tuple[list[float], list[float | None]] | None] = []
+    model = "constant" if request.alpha0_rate is None else "power"
     for s in seeds:
         camp = simulate_plan(request, design, int(s))
         try:
-            fit = L.fit_campaign(camp, request.params, request.errors)
+            fit = L.fit_campaign(camp, request.params, request.errors, model)
         except L.ReboundError:
             out.append(None)
             continue
-        values = [fit.value(nm) for nm in NAMES]
+        values = [fit.value(nm) for nm in request.names]
         if not fit.success or any(x is None or not math.isfinite(x) for x in values):
             out.append(None)
             continue
-        errs = [fit.stderr(nm) for nm in NAMES]
+        errs = [fit.stderr(nm) for nm in request.names]
         out.append(([float(x) for x in values], [None if e is None else float(e) for e in errs]))
     return out

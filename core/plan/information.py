@@ -1,7 +1,9 @@
 """Expected Fisher information of single drops under the joint fit's likelihood.
 
-The parameters are those of the joint fit, ``θ = (α0, n, ln⟨k·w⟩)``; every indenter's
-critical height follows from Eq 17.  The likelihood is the fit's own
+The parameters are those of the joint fit, ``θ = (α0, n, ln⟨k·w⟩)``, with ``m`` appended,
+``θ = (α0, n, ln⟨k·w⟩, m)``, for a rate-dependent α0(v) = α0 (v/v_ref)^m (the fit's
+``alpha0_model="power"``; α0 is then α0(v_ref)); every indenter's critical height follows from
+Eq 17 (at α0(v_c) with the power law).  The likelihood is the fit's own
 (:mod:`reboundfit.fitting.likelihood`), so the residuals, their Jacobians and the
 Eq 17 coefficients are taken from a :class:`~reboundfit.fitting.likelihood.Problem`
 built on the planned drops.  Per drop, the *expected* information at θ is
@@ -26,9 +28,11 @@ Heavy modules (scipy, lmfit) are imported by the functions that need them.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -70,6 +74,7 @@ __all__ = [
     "read_campaign",
     "rebound_height",
     "simulate_drops",
+    "simulate_power_drops",
 ]
 
 
@@ -92,15 +97,19 @@ def simulate_drops(
     drop_heights: np.ndarray,
     errors: ErrorModel,
     seed: int,
+    alpha0_rate: tuple[float, float] | None = None,
 ) -> np.ndarray:
     """Draw the rebound heights [m] of one indenter's drops on one surface.
 
     0 = stuck. They are drawn from the closed-form model with the noise of ``errors``
-    (:func:`~reboundfit.simulation.closed_form.synthetic_campaign`).
+    (:func:`~reboundfit.simulation.closed_form.synthetic_campaign`), or with ``alpha0_rate = (m, v_ref)``
+    from the power-law α0(v) model (:func:`simulate_power_drops`).
     """
     from reboundfit.simulation.closed_form import synthetic_campaign
 
     h = np.asarray(drop_heights, dtype=float)
+    if alpha0_rate is not None:
+        return simulate_power_drops(params, indenter, surface, h, errors, seed, alpha0_rate)
     if surface == "talc":
         c = synthetic_campaign(
             params, (), talc_indenters=(indenter,), talc_heights=h, measured_critical=False, errors=errors, seed=seed
@@ -119,11 +128,52 @@ def simulate_drops(
     return np.asarray(c.drops.rebound_height, dtype=float)
 
 
-def fit_campaign(campaign: Campaign, params: ParameterSet, errors: ErrorModel) -> Any:
+def simulate_power_drops(
+    params: ParameterSet,
+    indenter: Indenter,
+    surface: str,
+    drop_heights: np.ndarray,
+    errors: ErrorModel,
+    seed: int,
+    alpha0_rate: tuple[float, float],
+) -> np.ndarray:
+    """Draw rebound heights [m] (0 = stuck) with α0(v) = α0 (v/v_ref)^m, ``alpha0_rate = (m, v_ref)``.
+
+    The fit's power-law model: on talc h' = α0(v) h; on the clean surface the drop sticks when
+    h ≤ h_c exp(s ε) (h_c of Eq 17 at α0(v_c)), else h' is Eq 22 with α0(v).  The noise is
+    ``errors``' (σ_abs, σ_rel, censoring scale s), a normal truncated to (0, h) as in
+    :func:`~reboundfit.simulation.closed_form.synthetic_campaign`.
+    """
+    from reboundfit.equations.heights import alpha0_power_law, critical_height_power_alpha0
+
+    m, v_ref = (float(x) for x in alpha0_rate)
+    rng = np.random.default_rng(seed)
+    h = np.asarray(drop_heights, dtype=float)
+    a0 = np.clip(alpha0_power_law(params.alpha0, m, v_ref, h), 0.0, 1.0)
+    if surface == "talc":
+        mean = a0 * h
+        sigma = np.asarray(errors.rebound_sigma(mean, talc=True), dtype=float) * np.ones_like(h)
+        stuck = np.zeros(len(h), dtype=bool)
+    else:
+        hc = float(critical_height_power_alpha0(indenter_critical_height(indenter, params), params.n, m, v_ref))
+        stuck = h <= hc * np.exp(errors.censor_scale * rng.standard_normal(len(h)))
+        mean = np.asarray(rebound_height(h, hc, a0, params.n), dtype=float)
+        sigma = np.asarray(errors.rebound_sigma(mean), dtype=float) * np.ones_like(h)
+    y = mean + sigma * rng.standard_normal(len(h))
+    for _ in range(100):  # redraw outside (0, h), as synthetic_campaign does
+        bad = ~stuck & ~((y > 0) & (y < h))
+        if not bad.any():
+            break
+        y[bad] = mean[bad] + sigma[bad] * rng.standard_normal(int(bad.sum()))
+    y = np.clip(y, 1e-6 * h, 0.999 * h)
+    return np.where(stuck, 0.0, y)
+
+
+def fit_campaign(campaign: Campaign, params: ParameterSet, errors: ErrorModel, alpha0_model: str = "constant") -> Any:
     """Return the joint fit (analysis B of ``rebound fit``) with a fixed error model, covariance only.
 
     The campaigns are simulated from the model, so the outlier screen (a second, Student-t fit) is not
-    run on them; the design assumes a constant α0 (``alpha0_model="power"`` is a fit option only).
+    run on them; ``alpha0_model`` is the fit's (``"power"``: α0(v) = α0 (v/v_ref)^m, θ gains m).
 
     Returns the :class:`~reboundfit.fitting.joint.JointFit`.
     """
@@ -138,6 +188,7 @@ def fit_campaign(campaign: Campaign, params: ParameterSet, errors: ErrorModel) -
         errors=errors,
         compare_free_hc=False,
         screen_outliers=False,
+        alpha0_model=alpha0_model,
     )
 
 
@@ -169,14 +220,78 @@ def read_campaign(paths) -> Campaign:
     return _read(paths)
 
 
-#: Names of the reported parameters, in the order of θ.
+#: Names of the reported parameters, in the order of θ (``NAMES + ("m",)`` with a power-law α0(v)).
 NAMES: tuple[str, str, str] = ("alpha0", "n", "kw")
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 
 
-def theta_of(params: ParameterSet) -> np.ndarray:
-    """θ = (α0, n, ln⟨k·w⟩) of a parameter set."""
-    return np.array([params.alpha0, params.n, math.log(params.kw)])
+def names_of(alpha0_rate: tuple[float, float] | None) -> tuple[str, ...]:
+    """Names of θ: :data:`NAMES`, with ``"m"`` appended for a power-law α0(v) (``alpha0_rate`` not None)."""
+    return NAMES if alpha0_rate is None else (*NAMES, "m")
+
+
+def theta_of(params: ParameterSet, alpha0_rate: tuple[float, float] | None = None) -> np.ndarray:
+    """θ = (α0, n, ln⟨k·w⟩), and m of ``alpha0_rate = (m, v_ref)`` when given, of a parameter set."""
+    theta = [params.alpha0, params.n, math.log(params.kw)]
+    return np.array(theta if alpha0_rate is None else [*theta, float(alpha0_rate[0])])
+
+
+def fit_v_ref(campaign: Campaign) -> float:
+    """Return the v_ref [m s^-1] the joint fit's power-law α0(v) takes on ``campaign``.
+
+    Read from :func:`~reboundfit.fitting.joint.power_setup` itself (the geometric mean impact speed of
+    the talc rebounds), so that the plan's α0 = α0(v_ref) is the one the fit will report.
+    """
+    from reboundfit.diagnostics import DiagnosticLog
+    from reboundfit.fitting.joint import Plan, power_setup
+
+    prob = build_problem(campaign, 1.0, ErrorModel(), "shared")
+    none = (np.zeros(3), np.ones(3))
+    out = power_setup(
+        campaign, prob, np.zeros((1, 3)), Plan(np.ones(3, dtype=bool)), none, STANDARD_GRAVITY, DiagnosticLog()
+    )
+    return float(out[3])
+
+
+def model_curve(
+    indenter: Indenter, params: ParameterSet, drop_heights: np.ndarray, alpha0_rate: tuple[float, float] | None
+) -> tuple[float, np.ndarray]:
+    """Return h_c [m] (Eq 17) and h' [m] (Eq 22) at ``drop_heights`` [m], with α0(v) for ``alpha0_rate = (m, v_ref)``.
+
+    ``rebound predict``'s :func:`~reboundfit.fitting.prediction.predict`.
+    """
+    from reboundfit.fitting.prediction import predict
+
+    pred = predict(indenter, params, np.asarray(drop_heights, dtype=float), alpha0_rate=alpha0_rate)
+    return float(pred.critical_height), np.asarray(pred.rebound_heights, dtype=float)
+
+
+def m_bounds() -> tuple[float, float]:
+    """Return the joint fit's bounds of m [1] (:data:`reboundfit.fitting.joint.M_BOUNDS`)."""
+    from reboundfit.fitting.joint import M_BOUNDS
+
+    return float(M_BOUNDS[0]), float(M_BOUNDS[1])
+
+
+def rate_of_report(path: str | Path) -> tuple[float | None, float | None]:
+    """Return (m, v_ref [m s^-1]) of a report.json fitted with ``alpha0_model="power"``, (None, None) otherwise.
+
+    A parameter set (no ``m``) or an m the fit left null gives None.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None, None  # load_parameters has read and judged this file already
+    if isinstance(data, dict) and isinstance(data.get("parameters"), dict) and "alpha0" not in data:
+        data = data["parameters"]  # as load_parameters reads it
+    params = data if isinstance(data, dict) else {}
+
+    def value(name: str) -> float | None:
+        entry = params.get(name)
+        x = entry.get("value") if isinstance(entry, dict) else None
+        return float(x) if isinstance(x, int | float) and math.isfinite(x) else None
+
+    return value("m"), value("v_ref")
 
 
 @dataclass(frozen=True)
@@ -208,6 +323,7 @@ def drop_information(
     drop_height: np.ndarray,
     params: ParameterSet,
     errors: ErrorModel,
+    alpha0_rate: tuple[float, float] | None = None,
 ) -> DropInformation:
     """Return the expected information of each drop (module docstring) at the parameters ``params``.
 
@@ -225,6 +341,9 @@ def drop_information(
         The rubber at which the information is evaluated (E, ν and k fixed, θ from α0, n, ⟨k·w⟩).
     errors
         The fit's error model (σ_abs, σ_rel and the censoring scale s).
+    alpha0_rate
+        ``(m [1], v_ref [m s^-1])`` of a power-law α0(v) = α0 (v/v_ref)^m (``params.alpha0`` is
+        α0(v_ref)): the fit's power-law problem, θ with m, ``info`` ``(N, 4, 4)``; None: α0 constant.
     """
     from scipy.special import log_ndtr
 
@@ -238,8 +357,11 @@ def drop_information(
     # Every drop enters as a bounce (a placeholder h' = h/2), so each one gets its residual rows.
     camp = campaign_of(table, names, surface, h, 0.5 * h)
     order = [i.name for i in indenters]
-    theta = theta_of(params)[None, :]
+    theta = theta_of(params, alpha0_rate)[None, :]
     prob = build_problem(camp, params.elastic_constant, errors, "shared", names=order)
+    if alpha0_rate is not None:  # as power_setup does, at the given v_ref
+        offset = 0.5 * math.log(2.0 * STANDARD_GRAVITY) - math.log(float(alpha0_rate[1]))
+        prob = replace(prob, power=True, speed_offset=offset)
     prob = prob.reweighted(theta, errors)
     _, jac_b = prob.evaluate(theta)
     assert jac_b is not None  # the Jacobian was asked for
@@ -250,7 +372,7 @@ def drop_information(
     talc_model, clean_model = prob.model_rebounds(theta)
 
     n = len(h)
-    info = np.zeros((n, 3, 3))
+    info = np.zeros((n, theta.shape[1], theta.shape[1]))
     p_stick = np.zeros(n)
     rebound = np.zeros(n)
     src = prob.obs_src
@@ -281,7 +403,7 @@ def drop_information(
 
 
 def covariance(info: np.ndarray) -> np.ndarray | None:
-    """Inverse of a total information matrix ``(3, 3)``, or None when it is singular."""
+    """Inverse of a total information matrix ``(p, p)`` (p = 3, or 4 with m), or None when it is singular."""
     scale = np.sqrt(np.diag(info))
     if not np.all(np.isfinite(info)) or np.any(scale <= 0):
         return None
@@ -296,13 +418,18 @@ def covariance(info: np.ndarray) -> np.ndarray | None:
 
 
 def standard_errors(info: np.ndarray, params: ParameterSet) -> dict[str, float | None]:
-    """Predicted standard errors of α0 [1], n [1] and ⟨k·w⟩ [SI] from a total information.
+    """Predicted standard errors of α0 [1], n [1] and ⟨k·w⟩ [SI] (and m [1]) from a total information.
 
-    ⟨k·w⟩'s is ⟨k·w⟩·σ(ln⟨k·w⟩), as the joint fit reports it; all None when the
-    information is singular (the design cannot determine every parameter).
+    ⟨k·w⟩'s is ⟨k·w⟩·σ(ln⟨k·w⟩), as the joint fit reports it; m's is given for a ``(4, 4)``
+    information (θ with m); all None when the information is singular (the design cannot
+    determine every parameter).
     """
+    names = NAMES if info.shape[-1] == 3 else (*NAMES, "m")
     cov = covariance(info)
     if cov is None:
-        return dict.fromkeys(NAMES)
+        return dict.fromkeys(names)
     se = np.sqrt(np.diag(cov))
-    return {"alpha0": float(se[0]), "n": float(se[1]), "kw": float(params.kw * se[2])}
+    out = {"alpha0": float(se[0]), "n": float(se[1]), "kw": float(params.kw * se[2])}
+    if len(names) == 4:
+        out["m"] = float(se[3])
+    return out

@@ -19,7 +19,7 @@ import numpy as np
 
 from reboundfit.plan import information as L
 from reboundfit.plan.design import NAIVE_TALC_SHARE, SHIFT, Design, Plan, PlanRequest
-from reboundfit.plan.information import NAMES, covariance, md_text
+from reboundfit.plan.information import covariance, md_text
 
 #: Columns of plan.csv: those of drops.csv.
 COLUMNS: tuple[str, ...] = ("indenter", "diameter_mm", "mass_g", "surface", "drop_height_mm", "rebound_height_mm")
@@ -60,7 +60,8 @@ def config_dict(plan: Plan, seed: int | None = None, check: int | None = None) -
         "young_modulus": p.young_modulus,
         "poisson": p.poisson,
         "k": p.k,
-        "guess": {"alpha0": p.alpha0, "n": p.n, "kw": p.kw},
+        "guess": {"alpha0": p.alpha0, "n": p.n, "kw": p.kw}
+        | ({} if r.alpha0_rate is None else {"m": r.alpha0_rate[0], "v_ref_m_s": r.alpha0_rate[1]}),
         "indenters": [{"name": i.name, "diameter_mm": _mm(i.diameter), "mass_g": _g(i.mass)} for i in r.indenters],
         "drops": int(r.drops),
         "min_height_mm": _mm(r.min_height),
@@ -138,8 +139,8 @@ def figure(plan: Plan) -> Any:
     info = d.information(r)
     for j, ind in enumerate(r.indenters):
         c, mk, ls = colours[j % len(colours)], _MARKERS[j % len(_MARKERS)], _LINESTYLES[j % len(_LINESTYLES)]
-        hc = L.indenter_critical_height(ind, p)
-        ratio = np.asarray(L.rebound_height(grid, hc, p.alpha0, p.n)) / grid
+        hc, hp = L.model_curve(ind, p, grid, r.alpha0_rate)
+        ratio = hp / grid
         label = f"{_literal(ind.name)} ($h_c$ ≈ {hc * 1e3:.3g} mm)"
         ax.plot(grid * 1e3, ratio, color=c, ls=ls, lw=1.2, marker=mk, markevery=[], label=label)
         if r.min_height <= hc <= r.max_height:
@@ -322,23 +323,38 @@ def _why_section(plan: Plan) -> list[str]:
     return lines
 
 
+def _rate_columns(plan: Plan) -> tuple[tuple[str, ...], str, str]:
+    """Names of θ, and the extra header cell and rule of m (empty with α0 constant)."""
+    names = plan.request.names
+    return (names, " m of α0(v) |", "---|") if "m" in names else (names, "", "")
+
+
 def _errors_section(plan: Plan) -> list[str]:
     r = plan.request
+    names, m_head, m_rule = _rate_columns(plan)
     lines = [
         "",
         "## Predicted standard errors",
         "",
-        "| | α0 | n | ⟨k·w⟩ [J m^-(2+n) s^n] |",
-        "|---|---|---|---|",
-        "| this plan | " + " | ".join(_fmt(plan.predicted[nm]) for nm in NAMES) + " |",
-        "| naive design, same budget | " + " | ".join(_fmt(plan.naive_stderr[nm]) for nm in NAMES) + " |",
-        "| naive / plan | " + " | ".join(_gain(plan.naive_stderr[nm], plan.predicted[nm]) for nm in NAMES) + " |",
+        "| | α0 | n | ⟨k·w⟩ [J m^-(2+n) s^n] |" + m_head,
+        "|---|---|---|---|" + m_rule,
+        "| this plan | " + " | ".join(_fmt(plan.predicted[nm]) for nm in names) + " |",
+        "| naive design, same budget | " + " | ".join(_fmt(plan.naive_stderr[nm]) for nm in names) + " |",
+        "| naive / plan | " + " | ".join(_gain(plan.naive_stderr[nm], plan.predicted[nm]) for nm in names) + " |",
         "",
         f"The naive design assumed: {NAIVE_TALC_SHARE:.0%} of the budget (rounded, at least one drop) on talc, "
         "shared in turn by the indenters; the rest on the clean surface, shared evenly by the indenters, each "
         "indenter's drops evenly spaced in log h over the whole height range "
         f"({r.min_height * 1e3:g} to {r.max_height * 1e3:g} mm, both ends included).",
     ]
+    if r.alpha0_rate is not None:
+        m, v_ref = r.alpha0_rate
+        lines += [
+            "",
+            f"α0 is rate dependent, α0(v) = α0 (v/v_ref)^m with m = {m:g} guessed and v_ref = {v_ref:.4g} m/s (the "
+            "v_ref the fit takes on these drops, so α0 here is the fit's α0(v_ref)); the information is over "
+            "(α0, n, ln⟨k·w⟩, m), the fit's own θ with --alpha0 power.",
+        ]
     return lines
 
 
@@ -372,6 +388,7 @@ def _check_section(plan: Plan) -> list[str]:
     lines: list[str] = []
     if plan.check is not None:
         c = plan.check
+        names, m_head, m_rule = _rate_columns(plan)
         lines += [
             "",
             "## Check on simulated campaigns",
@@ -380,13 +397,13 @@ def _check_section(plan: Plan) -> list[str]:
             f"with the stated noise (seed {c['seed']}) and fitted by the joint fit with that error model held "
             f"fixed; {c['converged']} converged ({c['time_s']:.1f} s).",
             "",
-            "| | α0 | n | ⟨k·w⟩ |",
-            "|---|---|---|---|",
-            "| predicted stderr | " + " | ".join(_fmt(c["predicted_stderr"][nm]) for nm in NAMES) + " |",
-            "| empirical scatter (std) | " + " | ".join(_fmt(c["empirical_stderr"][nm]) for nm in NAMES) + " |",
-            "| ratio empirical/predicted | " + " | ".join(_fmt(c["ratio"][nm], 2) for nm in NAMES) + " |",
-            "| mean estimate | " + " | ".join(_fmt(c["mean"][nm], 4) for nm in NAMES) + " |",
-            "| truth | " + " | ".join(f"{c['truth'][nm]:.4g}" for nm in NAMES) + " |",
+            "| | α0 | n | ⟨k·w⟩ |" + m_head,
+            "|---|---|---|---|" + m_rule,
+            "| predicted stderr | " + " | ".join(_fmt(c["predicted_stderr"][nm]) for nm in names) + " |",
+            "| empirical scatter (std) | " + " | ".join(_fmt(c["empirical_stderr"][nm]) for nm in names) + " |",
+            "| ratio empirical/predicted | " + " | ".join(_fmt(c["ratio"][nm], 2) for nm in names) + " |",
+            "| mean estimate | " + " | ".join(_fmt(c["mean"][nm], 4) for nm in names) + " |",
+            "| truth | " + " | ".join(f"{c['truth'][nm]:.4g}" for nm in names) + " |",
         ]
     return lines
 
@@ -457,21 +474,23 @@ def format_plan(plan: Any) -> str:
                 u, c = np.unique(hs, return_counts=True)
                 shown = ", ".join(f"{h * 1e3:g}" + (f"×{n}" if n > 1 else "") for h, n in zip(u, c, strict=True))
                 lines.append(f"  {ind.name:<14} {s:<5} h [mm]: {shown}")
-    lines += ["", f"{'predicted stderr':<28} {'alpha0':>9} {'n':>9} {'kw':>9}"]
+    names = r.names
+    lines += ["", f"{'predicted stderr':<28} " + " ".join(f"{nm:>9}" for nm in names)]
     for label, se in (("this plan", plan.predicted), ("naive design (same budget)", plan.naive_stderr)):
-        lines.append(f"{label:<28} " + " ".join(f"{_f(se[nm]):>9}" for nm in ("alpha0", "n", "kw")))
+        lines.append(f"{label:<28} " + " ".join(f"{_f(se[nm]):>9}" for nm in names))
+    if r.alpha0_rate is not None:
+        lines.append(
+            f"  (alpha0(v) = alpha0 (v/v_ref)^m, m = {r.alpha0_rate[0]:g}, v_ref = {r.alpha0_rate[1]:.4g} m/s)"
+        )
     lines += ["", "if the guess is wrong (design fixed):  σ(n) plan / naive"]
     for row in plan.sensitivity[1:]:
         lines.append(f"  {row['scenario']:<14} {_f(row['plan']['n']):>9} / {_f(row['naive']['n'])}")
     if plan.check is not None:
         c = plan.check
         lines += ["", f"check: {c['converged']}/{c['campaigns']} simulated campaigns fitted ({c['time_s']:.1f} s)"]
-        lines.append(f"{'':<28} {'alpha0':>9} {'n':>9} {'kw':>9}")
+        lines.append(f"{'':<28} " + " ".join(f"{nm:>9}" for nm in names))
         lines.append(
-            f"{'empirical scatter (std)':<28} "
-            + " ".join(f"{_f(c['empirical_stderr'][nm]):>9}" for nm in ("alpha0", "n", "kw"))
+            f"{'empirical scatter (std)':<28} " + " ".join(f"{_f(c['empirical_stderr'][nm]):>9}" for nm in names)
         )
-        lines.append(
-            f"{'predicted':<28} " + " ".join(f"{_f(c['predicted_stderr'][nm]):>9}" for nm in ("alpha0", "n", "kw"))
-        )
+        lines.append(f"{'predicted':<28} " + " ".join(f"{_f(c['predicted_stderr'][nm]):>9}" for nm in names))
     return "\n".join(lines)
