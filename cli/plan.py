@@ -71,7 +71,10 @@ def plan_cmd(
     min_height_mm: float = typer.Option(10.0, "--min-height-mm", help="Lowest drop height of the rig [mm]."),
     max_height_mm: float = typer.Option(1000.0, "--max-height-mm", help="Highest drop height of the rig [mm]."),
     guess: list[str] | None = typer.Option(
-        None, "--guess", help="Guessed NAME=VALUE for alpha0, n or kw (SI); repeatable. Others: --params or the paper."
+        None,
+        "--guess",
+        help="Guessed NAME=VALUE for alpha0, n or kw (SI), or m and v_ref [m/s] of α0(v) = α0·(v/v_ref)^m; "
+        "repeatable. Others: --params or the paper.",
     ),
     params_file: Path | None = typer.Option(
         None, "--params", help="Guess from a parameter JSON or a fit's report.json."

@@ -388,3 +388,11 @@ def test_power_guess_from_a_power_report_and_from_guess(tmp_path):
     from reboundfit.params import PAPER
 
     assert p.request.params.alpha0 == pytest.approx(PAPER.alpha0 * (v_fit / 3.0) ** 0.1)
+
+
+def test_cli_power_guess_reports_m():
+    r = rebound(*GOOD, "--drops", "30", "--json", "--guess", "m=0.05")
+    assert r.returncode == 0, r.stderr
+    obj = json.loads(r.stdout)
+    assert set(obj["predicted_stderr"]) == {"alpha0", "n", "kw", "m"}
+    assert obj["config"]["guess"]["m"] == 0.05 and obj["config"]["guess"]["v_ref_m_s"] > 0
