@@ -198,7 +198,16 @@ class PlanRequest:
     @property
     def names(self) -> tuple[str, ...]:
         """Names of θ: alpha0, n, kw (and m with a power-law α0(v))."""
-        return names_of(self.alpha0_rate)
+        return names_of(None if self.alpha0_rate is None else (self.alpha0_rate[0], 0.0))
+
+    def rate(self) -> tuple[float, float] | None:
+        """Return ``(m, v_ref)`` of a power-law α0(v) once v_ref is set (:func:`plan_campaign` sets it), else None."""
+        if self.alpha0_rate is None:
+            return None
+        m, v_ref = self.alpha0_rate
+        if v_ref is None:
+            raise AssertionError("v_ref is set before the design uses α0(v)")
+        return m, v_ref
 
     def __post_init__(self) -> None:
         if not self.indenters:
@@ -272,7 +281,7 @@ class Design:
         """Per-drop :class:`~reboundfit.plan.information.DropInformation` at ``params`` (default the guess)."""
         p = request.params if params is None else params
         return drop_information(
-            request.indenters, self.which, self.surface, self.height, p, request.errors, request.alpha0_rate
+            request.indenters, self.which, self.surface, self.height, p, request.errors, request.rate()
         )
 
     def stderr(self, request: PlanRequest, params: L.ParameterSet | None = None) -> dict[str, float | None]:
@@ -329,7 +338,7 @@ def _candidates(request: PlanRequest) -> _Candidates:
     surface = np.array(["clean"] * (m * len(hs)) + ["talc"] * len(hs), dtype=object)
     height = np.concatenate([np.tile(hs, m), hs])
     sc = scenarios(request.params) if request.robust else [("guess", request.params)]
-    rate = request.alpha0_rate
+    rate = request.rate()
     infos = [drop_information(request.indenters, which, surface, height, p, request.errors, rate).info for _, p in sc]
     scale = np.array([[1.0 / p.alpha0] + [1.0] * (len(request.names) - 1) for _, p in sc])
     return _Candidates(which, surface, height, np.stack(infos), scale)
@@ -610,6 +619,7 @@ def _at_fit_v_ref(request: PlanRequest, design: Design, given: bool) -> PlanRequ
     """
     assert request.alpha0_rate is not None and request.alpha0_rate[1] is not None  # set by plan_campaign
     m, v_ref = request.alpha0_rate
+    assert v_ref is not None
     names = [request.indenters[j].name for j in design.which]
     bounces = np.where(design.information(request).p_stick < 0.5, design.height, 0.0)  # the expected outcome
     camp = L.campaign_of({i.name: i for i in request.indenters}, names, design.surface, design.height, bounces)
@@ -837,7 +847,7 @@ def simulate_plan(request: PlanRequest, design: Design, seed: int, params: L.Par
             rows = np.flatnonzero((design.which == j) & (design.surface == surface))
             if len(rows):
                 h = design.height[rows]
-                rate = request.alpha0_rate
+                rate = request.rate()
                 rebound[rows] = L.simulate_drops(p, ind, surface, h, request.errors, int(seeds[k]), rate)
             k += 1
     table = {i.name: i for i in request.indenters}

@@ -429,7 +429,7 @@ def standard_errors(info: np.ndarray, params: ParameterSet) -> dict[str, float |
     if cov is None:
         return dict.fromkeys(names)
     se = np.sqrt(np.diag(cov))
-    out = {"alpha0": float(se[0]), "n": float(se[1]), "kw": float(params.kw * se[2])}
+    out: dict[str, float | None] = {"alpha0": float(se[0]), "n": float(se[1]), "kw": float(params.kw * se[2])}
     if len(names) == 4:
         out["m"] = float(se[3])
     return out

@@ -139,7 +139,7 @@ def figure(plan: Plan) -> Any:
     info = d.information(r)
     for j, ind in enumerate(r.indenters):
         c, mk, ls = colours[j % len(colours)], _MARKERS[j % len(_MARKERS)], _LINESTYLES[j % len(_LINESTYLES)]
-        hc, hp = L.model_curve(ind, p, grid, r.alpha0_rate)
+        hc, hp = L.model_curve(ind, p, grid, r.rate())
         ratio = hp / grid
         label = f"{_literal(ind.name)} ($h_c$ ≈ {hc * 1e3:.3g} mm)"
         ax.plot(grid * 1e3, ratio, color=c, ls=ls, lw=1.2, marker=mk, markevery=[], label=label)
