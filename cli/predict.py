@@ -183,7 +183,18 @@ def predict_cmd(
             notes.append("the fit's covariance is not used: it does not cover the values that are not the fit's")
             cov = None
         print_warnings(notes)
-    pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz], covariance=cov)
+    rate = None
+    if params_file is not None and temperature_c is None:
+        from reboundfit.plan.information import rate_of_report
+
+        m, v_ref = rate_of_report(params_file)  # a fit with --alpha0 power: its α0(v), never a constant α0
+        rate = None if m is None or v_ref is None else (m, v_ref)
+        if rate is not None and cov is not None:
+            print_warnings(
+                ["the fit's alpha0(v) = alpha0 (v/v_ref)^m is used; its covariance has no row for m: no interval"]
+            )
+            cov = None
+    pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz], covariance=cov, alpha0_rate=rate)
     if plot is not None:
         from reboundfit.report.figures.context import prediction_figure, save_figure, use_style
 

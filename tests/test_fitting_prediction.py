@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -98,3 +99,23 @@ def test_fit_report_per_indenter_table_has_the_threshold():
 
     md = render_markdown(result)
     assert "Thornton–Ning v_s [mm/s]" in md and "h_TN [µm]" in md
+
+
+def test_predict_params_of_a_power_fit_uses_its_alpha0_v(tmp_path, run_rebound):
+    """A report fitted with --alpha0 power is predicted with its α0(v), never silently with a constant α0."""
+    import json
+
+    from reboundfit.plan.information import rate_of_report
+
+    sample = Path(__file__).resolve().parents[1] / "sample_data" / "synthetic_paper_campaign"
+    out = tmp_path / "power"
+    code, _, err = run_rebound(
+        ["fit", sample / "drops.csv", sample / "critical_heights.csv", "--alpha0", "power", "--no-plots", "-o", out]
+    )
+    assert code == 0, err
+    m, v_ref = rate_of_report(out / "report.json")
+    code, text, err = run_rebound(["predict", "--ball", "3", "--params", out / "report.json", "--json"])
+    assert code == 0, err
+    rate = json.loads(text)["alpha0_rate"]
+    assert rate["m"] == m and rate["v_ref_m_s"] == v_ref
+    assert "no interval" in err  # its covariance has no row for m, and it says so
