@@ -882,3 +882,136 @@ def check_campaigns(
         errs = [fit.stderr(nm) for nm in NAMES]
         out.append(([float(x) for x in values], [None if e is None else float(e) for e in errs]))
     return out
+
+
+#: The series' shared parameters after the α0 of each temperature in φ (as in the series fit).
+SERIES_SHARED = ("n", "kw_ref", "c1", "c2")
+
+
+@dataclass
+class SeriesPlan:
+    """A planned temperature series (issue 23): one design per temperature and the series' predicted errors.
+
+    Attributes
+    ----------
+    temperatures, t_ref
+        The temperatures and T_ref [K].
+    c1, c2
+        The WLF constants at T_ref [1], [K] (the guess when fitted, the held values otherwise).
+    fitted_c
+        Whether the series fit will fit C1 and C2 (as ``rebound fit --temperature-series`` does without them).
+    wlf_source
+        Where C1, C2 come from (the fit's own wording).
+    requests, designs
+        The request at each temperature (the guess with ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ, its share of the
+        budget) and its optimal design.
+    predicted
+        Predicted standard errors of n [1], ⟨k·w⟩_ref [SI], C1 [1], C2 [K]; None where held or not determined.
+    reasons
+        Why an entry of ``predicted`` is None.
+    alpha0_stderr
+        Predicted standard error of α0 at each temperature [1] (None if not determined).
+    """
+
+    temperatures: list[float]
+    t_ref: float
+    c1: float
+    c2: float
+    fitted_c: tuple[bool, bool]
+    wlf_source: str
+    requests: list[PlanRequest]
+    designs: list[Design]
+    predicted: dict[str, float | None]
+    reasons: dict[str, str]
+    alpha0_stderr: list[float | None]
+
+
+def plan_temperature_series(
+    request: PlanRequest,
+    temperatures: Sequence[float],
+    *,
+    t_ref: float | None = None,
+    c1: float | None = None,
+    c2: float | None = None,
+    t_g: float | None = None,
+) -> SeriesPlan:
+    """Plan a temperature series: the budget split evenly over the temperatures, each optimally designed.
+
+    At each T the guess is ``request.params`` with ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ (Eqs 6-7 with the WLF shift;
+    ``params.kw`` is ⟨k·w⟩_ref at T_ref, α0 the same at every T) and its design is :func:`optimise`'s for
+    that T alone.  Each temperature's expected information about θ_T (:mod:`~reboundfit.plan.information`)
+    is mapped to φ = (α0 per T, n, ln⟨k·w⟩_ref, C1, C2) by the chain rule
+    (:func:`~reboundfit.plan.information.series_gradient`), summed, and inverted over the entries the fit frees.
+
+    Parameters
+    ----------
+    request
+        The plan of one temperature; ``drops`` is the budget of the whole series.
+    temperatures
+        The temperatures [K] (at least two, distinct).
+    t_ref
+        Reference temperature [K] (default: the middle of the series, as the fit).
+    c1, c2
+        WLF constants at T_ref ([1], [K]) held by the fit; None: fitted (guessed at the paper's T_g, −68 °C).
+    t_g
+        Glass temperature [K]: the universal constants held (not with ``c1``, ``c2``).
+
+    Raises
+    ------
+    ReboundError
+        Fewer than two temperatures, a temperature repeated, more WLF constants to fit than the temperatures
+        determine (the fit's own refusal), a share of the budget below three drops, or a series that does not
+        determine n.
+    """
+    from dataclasses import replace
+
+    temps = np.array(sorted(float(t) for t in temperatures))
+    if len(temps) < 2:
+        raise L.ReboundError("--temperatures-c: a temperature series needs at least two temperatures")
+    if np.any(np.diff(temps) <= 0):
+        raise L.ReboundError("--temperatures-c: a temperature is given twice")
+    t_ref, c1_0, c2_0, fit_c, src = L.wlf_setup(temps, t_ref, c1, c2, t_g)
+    m = len(temps)
+    shares = [request.drops // m + (1 if i < request.drops % m else 0) for i in range(m)]
+    if min(shares) < MIN_DROPS:
+        raise L.ReboundError(
+            f"--drops {request.drops} over {m} temperatures leaves {min(shares)} drops at some temperature "
+            f"(at least {MIN_DROPS} each): give --drops {MIN_DROPS * m} or more"
+        )
+    p = request.params
+    grads = L.series_gradient(temps, t_ref, p.n, c1_0, c2_0)
+    total = np.zeros((m + 4, m + 4))
+    requests, designs = [], []
+    for i, t in enumerate(temps):
+        kw_t = float(L.kw_at(t, p.kw, p.n, t_ref, c1_0, c2_0))
+        req = replace(request, params=p.with_(kw=kw_t, name=f"guess at {t - L.ZERO_CELSIUS:g} °C"), drops=shares[i])
+        design = optimise(req)
+        info = design.information(req).info.sum(axis=0)
+        total += grads[i].T @ info @ grads[i]
+        requests.append(req)
+        designs.append(design)
+    free = np.array([True] * (m + 2) + [bool(f) for f in fit_c])
+    cov_free = L.covariance(total[np.ix_(free, free)])
+    cov = np.full((m + 4, m + 4), np.nan)
+    if cov_free is not None:
+        cov[np.ix_(free, free)] = cov_free
+    predicted: dict[str, float | None] = {}
+    reasons: dict[str, str] = {}
+    for j, nm in enumerate(SERIES_SHARED):
+        var = cov[m + j, m + j]
+        if not free[m + j]:
+            predicted[nm], reasons[nm] = None, "held: given, not measured"
+        elif not np.isfinite(var) or var <= 0:
+            predicted[nm], reasons[nm] = None, "underdetermined: the planned series does not determine it"
+        else:
+            predicted[nm] = math.sqrt(var) * (p.kw if nm == "kw_ref" else 1.0)
+    if predicted["n"] is None:
+        raise L.ReboundError(
+            "the planned temperature series does not determine n (singular information): widen the heights, "
+            "add indenters or temperatures, or hold the WLF constants (--wlf-tg-c, or --wlf-c1 and --wlf-c2)"
+        )
+    a0 = [math.sqrt(cov[i, i]) if np.isfinite(cov[i, i]) and cov[i, i] > 0 else None for i in range(m)]
+    return SeriesPlan(
+        [float(t) for t in temps], t_ref, c1_0, c2_0, (bool(fit_c[0]), bool(fit_c[1])), src,
+        requests, designs, predicted, reasons, a0,
+    )  # fmt: skip

@@ -38,7 +38,9 @@ from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import DomainError, InputError, ReboundError
 from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
+from reboundfit.equations.viscoelastic import ZERO_CELSIUS, kw_at, log10_shift
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
+from reboundfit.fitting.temperature import _wlf_setup as wlf_setup
 from reboundfit.outputs import json_safe
 from reboundfit.params import PAPER, ParameterSet, load_parameters
 from reboundfit.report.format import md_text
@@ -49,6 +51,7 @@ __all__ = [
     "HERTZ_CONSTANT_PAPER",
     "PAPER",
     "STANDARD_GRAVITY",
+    "ZERO_CELSIUS",
     "Campaign",
     "DomainError",
     "Drops",
@@ -64,12 +67,14 @@ __all__ = [
     "fit_estimated",
     "indenter_critical_height",
     "json_safe",
+    "kw_at",
     "load_parameters",
     "lookup",
     "md_text",
     "read_campaign",
     "rebound_height",
     "simulate_drops",
+    "wlf_setup",
 ]
 
 
@@ -306,3 +311,38 @@ def standard_errors(info: np.ndarray, params: ParameterSet) -> dict[str, float |
         return dict.fromkeys(NAMES)
     se = np.sqrt(np.diag(cov))
     return {"alpha0": float(se[0]), "n": float(se[1]), "kw": float(params.kw * se[2])}
+
+
+#: ln 10, the factor between log10 a_T and ln a_T.
+LN10 = math.log(10.0)
+
+
+def series_gradient(temperatures: np.ndarray, t_ref: float, n: float, c1: float, c2: float) -> np.ndarray:
+    """Return ∂θ_T/∂φ of every temperature, ``(m, 3, m + 4)``: the series' chain rule (Eqs 6-7 with WLF).
+
+    θ_T = (α0_T, n, ln⟨k·w⟩_ref + n·ln10·log10 a_T(T; C1, C2)) is the constant-temperature θ at T and
+    φ = (α0_1 … α0_m, n, ln⟨k·w⟩_ref, C1, C2) the series' parameters, as in
+    :mod:`reboundfit.fitting.temperature`, so that a temperature's information I_T about θ_T is
+    ``Gᵀ I_T G`` about φ.
+
+    Parameters
+    ----------
+    temperatures, t_ref
+        T of each temperature and T_ref [K].
+    n
+        The crack-kinetics exponent [1].
+    c1, c2
+        The WLF constants at T_ref [1], [K].
+    """
+    temps = np.asarray(temperatures, dtype=float)
+    m = len(temps)
+    lg = np.atleast_1d(log10_shift(temps, t_ref, c1, c2))
+    g = np.zeros((m, 3, m + 4))
+    for i, t in enumerate(temps):
+        x = t - t_ref
+        g[i, 0, i] = 1.0
+        g[i, 1, m] = 1.0
+        g[i, 2, m], g[i, 2, m + 1] = LN10 * lg[i], 1.0
+        g[i, 2, m + 2] = n * LN10 * (-x / (c2 + x))
+        g[i, 2, m + 3] = n * LN10 * c1 * x / (c2 + x) ** 2
+    return g
