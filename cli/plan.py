@@ -98,6 +98,17 @@ def plan_cmd(
         None, "--jobs", min=1, help="Worker processes of --check [default: the usable cores]."
     ),
     grid_points: int = typer.Option(121, "--grid-points", min=2, help="Candidate heights between the limits."),
+    temperatures_c: str | None = typer.Option(
+        None, "--temperatures-c", help="Plan a temperature series at these temperatures [°C], comma-separated."
+    ),
+    t_ref_c: float | None = typer.Option(
+        None, "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle)."
+    ),
+    wlf_tg_c: float | None = typer.Option(
+        None, "--wlf-tg-c", help="Temperature series: hold the universal WLF constants at this T_g [°C]."
+    ),
+    wlf_c1: float | None = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1]."),
+    wlf_c2: float | None = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K]."),
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
     ),
@@ -132,6 +143,22 @@ def plan_cmd(
         check=check,
         grid_points=grid_points,
     )
+    wlf = {"--t-ref-c": t_ref_c, "--wlf-tg-c": wlf_tg_c, "--wlf-c1": wlf_c1, "--wlf-c2": wlf_c2}
+    if temperatures_c is not None:
+        for flag, given in (("--target", target), ("--check", check), ("-o/--out", out)):
+            if given:
+                raise typer.BadParameter(f"{flag} is not available with --temperatures-c yet", param_hint=flag)
+        sp = _series_plan(request, temperatures_c, wlf)
+        from reboundfit.plan.sheet import format_series, series_dict
+
+        if json_out:
+            print_json(series_dict(sp))
+        elif level >= 0:
+            typer.echo(format_series(sp))
+        return
+    for flag, val in wlf.items():
+        if val is not None:
+            raise typer.BadParameter(f"{flag} needs --temperatures-c", param_hint=flag)
     if out is not None:
         from reboundfit.outputs import check_output_dir
         from reboundfit.report.figures.context import resolve_style
@@ -157,6 +184,30 @@ def plan_cmd(
     typer.echo(format_plan(plan))
     if out is not None:
         typer.echo(f"\nplan written to {out}/ (plan.csv, plan.md, plan.png, plan.json)")
+
+
+def _series_plan(request, temperatures_c: str, wlf: dict[str, float | None]):
+    """``--temperatures-c``: the planned series (°C at the flags, K inside)."""
+    from reboundfit.plan import information as L
+    from reboundfit.plan.design import plan_temperature_series
+
+    temps = []
+    for item in temperatures_c.split(","):
+        try:
+            t = float(item)
+        except ValueError:
+            raise L.ReboundError(f"--temperatures-c: not a temperature in °C: '{item.strip()}'") from None
+        if not (-273.15 < t < 1000.0):
+            raise L.ReboundError(f"--temperatures-c: must be in (-273.15, 1000) °C, got {t:g}")
+        temps.append(t + L.ZERO_CELSIUS)
+
+    def kelvin(x: float | None) -> float | None:
+        return None if x is None else x + L.ZERO_CELSIUS
+
+    return plan_temperature_series(
+        request, temps, t_ref=kelvin(wlf["--t-ref-c"]), c1=wlf["--wlf-c1"], c2=wlf["--wlf-c2"],
+        t_g=kelvin(wlf["--wlf-tg-c"]),
+    )  # fmt: skip
 
 
 def _request(indenters, target, guess, params_file, young_modulus, poisson, k, lo, hi, step, s_rel, s_abs, local):

@@ -884,6 +884,26 @@ def check_campaigns(
     return out
 
 
+#: Talc drops every temperature of a planned series keeps: the series fit needs α0 from talc at each T.
+SERIES_MIN_TALC = 2
+
+
+def _with_talc(request: PlanRequest, design: Design) -> Design:
+    """Return ``design`` with at least :data:`SERIES_MIN_TALC` talc drops.
+
+    When it has fewer, the optimal design of the remaining budget plus that many talc drops from the highest
+    height (where a talc drop tells most about α0).
+    """
+    if int(np.sum(design.surface == "talc")) >= SERIES_MIN_TALC:
+        return design
+    rest = optimise(request, request.drops - SERIES_MIN_TALC)
+    k = SERIES_MIN_TALC
+    which = np.concatenate([rest.which, np.arange(k) % len(request.indenters)])
+    surface = np.concatenate([rest.surface, np.array(["talc"] * k, dtype=object)])
+    height = np.concatenate([rest.height, np.full(k, request.max_height)])
+    return Design.of(which, surface, height)
+
+
 #: The series' shared parameters after the α0 of each temperature in φ (as in the series fit).
 SERIES_SHARED = ("n", "kw_ref", "c1", "c2")
 
@@ -911,6 +931,8 @@ class SeriesPlan:
         Why an entry of ``predicted`` is None.
     alpha0_stderr
         Predicted standard error of α0 at each temperature [1] (None if not determined).
+    guess
+        The guessed rubber at T_ref (``kw`` is ⟨k·w⟩_ref).
     """
 
     temperatures: list[float]
@@ -924,6 +946,7 @@ class SeriesPlan:
     predicted: dict[str, float | None]
     reasons: dict[str, str]
     alpha0_stderr: list[float | None]
+    guess: L.ParameterSet
 
 
 def plan_temperature_series(
@@ -939,7 +962,8 @@ def plan_temperature_series(
 
     At each T the guess is ``request.params`` with ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ (Eqs 6-7 with the WLF shift;
     ``params.kw`` is ⟨k·w⟩_ref at T_ref, α0 the same at every T) and its design is :func:`optimise`'s for
-    that T alone.  Each temperature's expected information about θ_T (:mod:`~reboundfit.plan.information`)
+    that T alone, keeping :data:`SERIES_MIN_TALC` talc drops (the fit's α0 at each T needs them).  Each
+    temperature's expected information about θ_T (:mod:`~reboundfit.plan.information`)
     is mapped to φ = (α0 per T, n, ln⟨k·w⟩_ref, C1, C2) by the chain rule
     (:func:`~reboundfit.plan.information.series_gradient`), summed, and inverted over the entries the fit frees.
 
@@ -960,7 +984,7 @@ def plan_temperature_series(
     ------
     ReboundError
         Fewer than two temperatures, a temperature repeated, more WLF constants to fit than the temperatures
-        determine (the fit's own refusal), a share of the budget below three drops, or a series that does not
+        determine (the fit's own refusal), a share of the budget below four drops, or a series that does not
         determine n.
     """
     from dataclasses import replace
@@ -973,10 +997,11 @@ def plan_temperature_series(
     t_ref, c1_0, c2_0, fit_c, src = L.wlf_setup(temps, t_ref, c1, c2, t_g)
     m = len(temps)
     shares = [request.drops // m + (1 if i < request.drops % m else 0) for i in range(m)]
-    if min(shares) < MIN_DROPS:
+    need = MIN_DROPS + SERIES_MIN_TALC
+    if min(shares) < need:
         raise L.ReboundError(
             f"--drops {request.drops} over {m} temperatures leaves {min(shares)} drops at some temperature "
-            f"(at least {MIN_DROPS} each): give --drops {MIN_DROPS * m} or more"
+            f"(at least {need} each): give --drops {need * m} or more"
         )
     p = request.params
     grads = L.series_gradient(temps, t_ref, p.n, c1_0, c2_0)
@@ -985,7 +1010,7 @@ def plan_temperature_series(
     for i, t in enumerate(temps):
         kw_t = float(L.kw_at(t, p.kw, p.n, t_ref, c1_0, c2_0))
         req = replace(request, params=p.with_(kw=kw_t, name=f"guess at {t - L.ZERO_CELSIUS:g} °C"), drops=shares[i])
-        design = optimise(req)
+        design = _with_talc(req, optimise(req))
         info = design.information(req).info.sum(axis=0)
         total += grads[i].T @ info @ grads[i]
         requests.append(req)
@@ -1013,5 +1038,5 @@ def plan_temperature_series(
     a0 = [math.sqrt(cov[i, i]) if np.isfinite(cov[i, i]) and cov[i, i] > 0 else None for i in range(m)]
     return SeriesPlan(
         [float(t) for t in temps], t_ref, c1_0, c2_0, (bool(fit_c[0]), bool(fit_c[1])), src,
-        requests, designs, predicted, reasons, a0,
+        requests, designs, predicted, reasons, a0, p,
     )  # fmt: skip

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from reboundfit.plan import information as L
-from reboundfit.plan.design import NAIVE_TALC_SHARE, SHIFT, Design, Plan, PlanRequest
+from reboundfit.plan.design import NAIVE_TALC_SHARE, SHIFT, Design, Plan, PlanRequest, SeriesPlan
 from reboundfit.plan.information import NAMES, covariance, md_text
 
 #: Columns of plan.csv: those of drops.csv.
@@ -474,4 +474,51 @@ def format_plan(plan: Any) -> str:
         lines.append(
             f"{'predicted':<28} " + " ".join(f"{_f(c['predicted_stderr'][nm]):>9}" for nm in ("alpha0", "n", "kw"))
         )
+    return "\n".join(lines)
+
+
+def series_dict(sp: SeriesPlan) -> dict[str, Any]:
+    """Return a planned temperature series as JSON (temperatures in °C, heights in mm, stderr in SI)."""
+    zc = L.ZERO_CELSIUS
+    temps = []
+    for t, req, d, se in zip(sp.temperatures, sp.requests, sp.designs, sp.alpha0_stderr, strict=True):
+        di = d.information(req)
+        hc = {req.indenters[int(j)].name: _mm(float(h)) for j, h in zip(d.which, di.critical_height, strict=True)}
+        temps.append({"temperature_c": t - zc, "kw": req.params.kw, "critical_height_mm": hc,
+                      "expected_stuck": float(di.p_stick.sum()), "alpha0_stderr": se,
+                      "drops": drop_rows(req, d)})  # fmt: skip
+    return {
+        "temperatures_c": [t - zc for t in sp.temperatures],
+        "t_ref_c": sp.t_ref - zc,
+        "wlf": {"c1": sp.c1, "c2": sp.c2, "fitted": list(sp.fitted_c), "source": sp.wlf_source},
+        "guess": {"alpha0": sp.guess.alpha0, "n": sp.guess.n, "kw_ref": sp.guess.kw},
+        "predicted_stderr": dict(sp.predicted),
+        "reasons": dict(sp.reasons),
+        "per_temperature": temps,
+    }
+
+
+def format_series(sp: SeriesPlan) -> str:
+    """Return the terminal summary of a planned temperature series."""
+    zc = L.ZERO_CELSIUS
+    held = "fitted (guess " if any(sp.fitted_c) else "held at "
+    lines = [
+        f"Temperature series: {len(sp.temperatures)} temperatures, T_ref = {sp.t_ref - zc:g} °C; WLF C1 = "
+        f"{sp.c1:.4g}, C2 = {sp.c2:.4g} K {held}{sp.wlf_source}{')' if any(sp.fitted_c) else ''}",
+        "Predicted standard errors of the series fit:",
+    ]
+    lines.insert(1, f"Guess: α0 = {sp.guess.alpha0:g} at every T, n = {sp.guess.n:g}, ⟨k·w⟩_ref = {sp.guess.kw:g}")
+    units = {"n": "", "kw_ref": " J m^-(2+n) s^n", "c1": "", "c2": " K"}
+    for nm, se in sp.predicted.items():
+        lines.append(f"  {nm:7s} " + (f"{se:.3g}{units[nm]}" if se is not None else f"null ({sp.reasons[nm]})"))
+    for t, req, d, se in zip(sp.temperatures, sp.requests, sp.designs, sp.alpha0_stderr, strict=True):
+        di = d.information(req)
+        a0 = f"{se:.3g}" if se is not None else "null (not determined)"
+        lines.append(f"\nT = {t - zc:g} °C: {len(d)} drops, ⟨k·w⟩(T) = {req.params.kw:.4g}, σ(α0) = {a0}, "
+                     f"expected stuck {di.p_stick.sum():.1f}")  # fmt: skip
+        groups: dict[tuple[str, str], list[str]] = {}
+        for j, s, h in zip(d.which, d.surface, d.height, strict=True):
+            groups.setdefault((req.indenters[int(j)].name, str(s)), []).append(f"{_mm(float(h)):g}")
+        for (nm, s), hs in groups.items():
+            lines.append(f"  {nm} {s}: " + ", ".join(hs) + " mm")
     return "\n".join(lines)
