@@ -143,11 +143,13 @@ def plan_cmd(
         check=check,
         grid_points=grid_points,
     )
+    from reboundfit.diagnostics import ReboundError
+
     wlf = {"--t-ref-c": t_ref_c, "--wlf-tg-c": wlf_tg_c, "--wlf-c1": wlf_c1, "--wlf-c2": wlf_c2}
     if temperatures_c is not None:
         for flag, given in (("--target", target), ("--check", check), ("-o/--out", out)):
             if given:
-                raise typer.BadParameter(f"{flag} is not available with --temperatures-c yet", param_hint=flag)
+                raise ReboundError(f"{flag} is not available with --temperatures-c yet")
         sp = _series_plan(request, temperatures_c, wlf)
         from reboundfit.plan.sheet import format_series, series_dict
 
@@ -158,7 +160,7 @@ def plan_cmd(
         return
     for flag, val in wlf.items():
         if val is not None:
-            raise typer.BadParameter(f"{flag} needs --temperatures-c", param_hint=flag)
+            raise ReboundError(f"{flag} needs --temperatures-c")
     if out is not None:
         from reboundfit.outputs import check_output_dir
         from reboundfit.report.figures.context import resolve_style

@@ -1,0 +1,139 @@
+"""``rebound plan --temperatures-c``: the planned temperature series (issue 23 item 4)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from reboundfit.catalog import CATALOG
+from reboundfit.diagnostics import ReboundError
+from reboundfit.equations.viscoelastic import ZERO_CELSIUS, log10_shift
+from reboundfit.fitting.likelihood import ErrorModel
+from reboundfit.fitting.temperature import fit_temperature_series
+from reboundfit.params import PAPER
+from reboundfit.plan import PlanRequest
+from reboundfit.plan import information as L
+from reboundfit.plan.design import SERIES_MIN_TALC, plan_temperature_series
+from reboundfit.plan.information import series_gradient
+
+BALLS = tuple(CATALOG[n] for n in ("ball2", "ball4", "ball6"))
+NOISE = ErrorModel(rebound_abs=1e-3, rebound_rel=0.03)
+T_REF = 25.0 + ZERO_CELSIUS
+T_G = -68.0 + ZERO_CELSIUS
+
+
+def kelvin(*temps_c: float) -> list[float]:
+    return [t + ZERO_CELSIUS for t in temps_c]
+
+
+def request(drops: int, **changes) -> PlanRequest:
+    base = PlanRequest(PAPER, BALLS, drops, 0.01, 1.0, NOISE, robust=False, grid_points=41)
+    return replace(base, **changes)
+
+
+def test_series_gradient_is_the_derivative_of_theta():
+    temps = np.array(kelvin(10, 20, 40))
+    phi = np.array([0.6, 0.62, 0.64, 0.55, np.log(35.0), 6.2, 140.0])
+
+    def theta(p):
+        lg = log10_shift(temps, T_REF, p[5], p[6])
+        return np.stack([p[:3], np.full(3, p[3]), p[4] + p[3] * np.log(10) * lg], axis=1)
+
+    g = series_gradient(temps, T_REF, phi[3], phi[5], phi[6])
+    for j in range(len(phi)):
+        e = np.zeros(len(phi))
+        e[j] = 1e-6 * max(1.0, abs(phi[j]))
+        fd = (theta(phi + e) - theta(phi - e)) / (2 * e[j])
+        np.testing.assert_allclose(g[:, :, j], fd, rtol=1e-6, atol=1e-9)
+
+
+def test_stderr_of_n_falls_as_temperatures_are_added():
+    # The same budget at each temperature (30 drops), the WLF constants held at T_g = -68 °C.
+    se = [
+        plan_temperature_series(request(30 * len(t)), kelvin(*t), t_ref=T_REF, t_g=T_G).predicted["n"]
+        for t in ((10, 20), (10, 20, 30), (10, 20, 30, 40))
+    ]
+    assert se[0] > se[1] > se[2] > 0
+
+
+def test_fitted_wlf_needs_four_temperatures_and_is_reported():
+    with pytest.raises(ReboundError, match="3 temperatures cannot fit 2 WLF constant"):
+        plan_temperature_series(request(60), kelvin(10, 20, 30), t_ref=T_REF)
+    sp = plan_temperature_series(request(80), kelvin(10, 20, 30, 40), t_ref=T_REF)
+    assert sp.fitted_c == (True, True) and sp.predicted["c1"] > 0 and sp.predicted["c2"] > 0
+    held = plan_temperature_series(request(80), kelvin(10, 20, 30, 40), t_ref=T_REF, t_g=T_G)
+    assert held.predicted["c1"] is None and held.reasons["c1"].startswith("held")
+    assert held.predicted["n"] < sp.predicted["n"]  # fitting C1, C2 costs precision on n
+    for d in sp.designs:
+        assert len(d) == 20 and np.sum(d.surface == "talc") >= SERIES_MIN_TALC
+
+
+def test_budget_too_small_and_repeated_temperature_are_refused():
+    with pytest.raises(ReboundError, match="at least 5 each"):
+        plan_temperature_series(request(12), kelvin(10, 20, 30), t_ref=T_REF, t_g=T_G)
+    with pytest.raises(ReboundError, match="given twice"):
+        plan_temperature_series(request(60), kelvin(10, 10, 30), t_ref=T_REF, t_g=T_G)
+
+
+def test_predicted_stderr_of_n_against_simulated_series():
+    # Loose: three simulated series of the plan, fitted by the series fit; the scatter of n and its mean
+    # error against the truth stay within a few predicted standard errors (a wrong chain rule fails this).
+    sp = plan_temperature_series(request(80), kelvin(10, 40), t_ref=T_REF, t_g=T_G)
+    est = []
+    for s in range(3):
+        camps = []
+        for i, (t, r, d) in enumerate(zip(sp.temperatures, sp.requests, sp.designs, strict=True)):
+            reb = np.zeros(len(d))
+            for j in np.unique(d.which):
+                for k, surf in enumerate(("clean", "talc")):
+                    sel = (d.which == j) & (d.surface == surf)
+                    if sel.any():
+                        seed = 1000 * s + 100 * i + 10 * int(j) + k
+                        reb[sel] = L.simulate_drops(r.params, r.indenters[j], surf, d.height[sel], r.errors, seed)
+            names = [r.indenters[j].name for j in d.which]
+            camps.append((t, L.campaign_of({b.name: b for b in BALLS}, names, d.surface, d.height, reb)))
+        fit = fit_temperature_series(camps, t_ref=T_REF, t_g=T_G)
+        est.append(fit.parameters["n"].value)
+    se = sp.predicted["n"]
+    assert abs(np.mean(est) - PAPER.n) < 4 * se
+    assert np.std(est, ddof=1) < 3.5 * se
+
+
+def rebound(*args: str):
+    from typer.testing import CliRunner
+
+    from reboundfit.cli.app import register_commands
+
+    return CliRunner().invoke(register_commands(), list(args))
+
+
+BASE = ["plan", "--indenters", "ball2,ball4,ball6", "--grid-points", "31", "--local"]
+
+
+def test_cli_json():
+    r = rebound(*BASE, "--temperatures-c", "10,30", "--wlf-tg-c", "-68", "--t-ref-c", "25", "--drops", "40", "--json")
+    assert r.exit_code == 0, r.output
+    obj = json.loads(r.stdout)
+    assert obj["temperatures_c"] == [10.0, 30.0] and obj["t_ref_c"] == 25.0
+    assert obj["predicted_stderr"]["n"] > 0 and obj["predicted_stderr"]["c1"] is None
+    assert obj["reasons"]["c1"].startswith("held") and len(obj["per_temperature"][0]["drops"]) == 20
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--temperatures-c", "10,20,30", "--drops", "60"], "3 temperatures cannot fit 2 WLF"),
+        (["--temperatures-c", "10,x", "--drops", "60"], "--temperatures-c: not a temperature"),
+        (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--out", "p"], "not available"),
+        (["--wlf-c1", "8", "--drops", "40"], "--wlf-c1 needs --temperatures-c"),
+    ],
+)
+def test_cli_bad_input_one_line_exit_2(extra, words):
+    r = rebound(*BASE, *extra)
+    assert r.exit_code == 2, r.output
+    lines = r.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in r.output
+    assert words in lines[0]
