@@ -60,6 +60,37 @@ def check_in_parallel(plan, check: int, seed: int, jobs: int | None, show: bool)
         pool.shutdown()
 
 
+_TEMPS = typer.Option(
+    None, "--temperatures-c", help="Plan a temperature series at these temperatures [°C], comma-separated."
+)
+_T_REF = typer.Option(None, "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle).")
+_TG = typer.Option(None, "--wlf-tg-c", help="Temperature series: hold the universal WLF constants at this T_g [°C].")
+_C1 = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1].")
+_C2 = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K].")
+
+
+def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, json_out: bool, level: int) -> bool:
+    """``--temperatures-c``: plan and print the series; return False (nothing done) without it."""
+    from reboundfit.diagnostics import ReboundError
+
+    if temperatures_c is None:
+        for flag, val in wlf.items():
+            if val is not None:
+                raise ReboundError(f"{flag} needs --temperatures-c")
+        return False
+    for flag, given in refused.items():
+        if given:
+            raise ReboundError(f"{flag} is not available with --temperatures-c yet")
+    sp = _series_plan(request, temperatures_c, wlf)
+    from reboundfit.plan.sheet import format_series, series_dict
+
+    if json_out:
+        print_json(series_dict(sp))
+    elif level >= 0:
+        typer.echo(format_series(sp))
+    return True
+
+
 @user_errors
 def plan_cmd(
     indenters: str = typer.Option(
@@ -98,17 +129,11 @@ def plan_cmd(
         None, "--jobs", min=1, help="Worker processes of --check [default: the usable cores]."
     ),
     grid_points: int = typer.Option(121, "--grid-points", min=2, help="Candidate heights between the limits."),
-    temperatures_c: str | None = typer.Option(
-        None, "--temperatures-c", help="Plan a temperature series at these temperatures [°C], comma-separated."
-    ),
-    t_ref_c: float | None = typer.Option(
-        None, "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle)."
-    ),
-    wlf_tg_c: float | None = typer.Option(
-        None, "--wlf-tg-c", help="Temperature series: hold the universal WLF constants at this T_g [°C]."
-    ),
-    wlf_c1: float | None = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1]."),
-    wlf_c2: float | None = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K]."),
+    temperatures_c: str | None = _TEMPS,
+    t_ref_c: float | None = _T_REF,
+    wlf_tg_c: float | None = _TG,
+    wlf_c1: float | None = _C1,
+    wlf_c2: float | None = _C2,
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
     ),
@@ -121,7 +146,6 @@ def plan_cmd(
     """Plan a campaign: surfaces and heights that minimise the predicted error of n (or others)."""
     from reboundfit.plan import plan_campaign
     from reboundfit.plan.design import build_request
-    from reboundfit.plan.sheet import format_plan
 
     level = verbosity(quiet, verbose)
     inputs = [] if params_file is None else [params_file]
@@ -143,24 +167,9 @@ def plan_cmd(
         check=check,
         grid_points=grid_points,
     )
-    from reboundfit.diagnostics import ReboundError
-
     wlf = {"--t-ref-c": t_ref_c, "--wlf-tg-c": wlf_tg_c, "--wlf-c1": wlf_c1, "--wlf-c2": wlf_c2}
-    if temperatures_c is not None:
-        for flag, given in (("--target", target), ("--check", check), ("-o/--out", out)):
-            if given:
-                raise ReboundError(f"{flag} is not available with --temperatures-c yet")
-        sp = _series_plan(request, temperatures_c, wlf)
-        from reboundfit.plan.sheet import format_series, series_dict
-
-        if json_out:
-            print_json(series_dict(sp))
-        elif level >= 0:
-            typer.echo(format_series(sp))
+    if _series(request, temperatures_c, wlf, {"--target": target, "--check": check, "-o/--out": out}, json_out, level):
         return
-    for flag, val in wlf.items():
-        if val is not None:
-            raise ReboundError(f"{flag} needs --temperatures-c")
     if out is not None:
         from reboundfit.outputs import check_output_dir
         from reboundfit.report.figures.context import resolve_style
@@ -170,7 +179,13 @@ def plan_cmd(
     plan = plan_campaign(request, targets or None, max_drops=drops)
     if check:
         check_in_parallel(plan, check, seed, jobs, level >= 0 and not json_out)
-    from reboundfit.plan.sheet import plan_dict, write_sheet
+    _emit(plan, out, force, inputs, style, seed, check, json_out, level)
+
+
+def _emit(plan, out: Path | None, force: bool, inputs: list, style: str, seed: int, check: int, json_out: bool,
+          level: int) -> None:  # fmt: skip
+    """Write the plan's sheet to ``out`` (if given) and print it (JSON, or the summary unless quiet)."""
+    from reboundfit.plan.sheet import format_plan, plan_dict, write_sheet
 
     if out is not None:
         from reboundfit.outputs import atomic_output_dir
