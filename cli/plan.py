@@ -69,7 +69,8 @@ _C1 = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_
 _C2 = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K].")
 
 
-def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, json_out: bool, level: int) -> bool:
+def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, check: tuple[int, int], json_out: bool,
+            level: int) -> bool:  # fmt: skip
     """``--temperatures-c``: plan and print the series; return False (nothing done) without it."""
     from reboundfit.diagnostics import ReboundError
 
@@ -83,6 +84,11 @@ def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, json_
             raise ReboundError(f"{flag} is not available with --temperatures-c yet")
     sp = _series_plan(request, temperatures_c, wlf)
     from reboundfit.plan.sheet import format_series, series_dict
+
+    if check[0]:
+        from reboundfit.plan.design import check_series
+
+        check_series(sp, check[0], check[1])
 
     if json_out:
         print_json(series_dict(sp))
@@ -168,7 +174,15 @@ def plan_cmd(
         grid_points=grid_points,
     )
     wlf = {"--t-ref-c": t_ref_c, "--wlf-tg-c": wlf_tg_c, "--wlf-c1": wlf_c1, "--wlf-c2": wlf_c2}
-    if _series(request, temperatures_c, wlf, {"--target": target, "--check": check, "-o/--out": out}, json_out, level):
+    if _series(
+        request,
+        temperatures_c,
+        wlf,
+        {"--target": target, "-o/--out": out, "--jobs": jobs},
+        (check, seed),
+        json_out,
+        level,
+    ):
         return
     if out is not None:
         from reboundfit.outputs import check_output_dir

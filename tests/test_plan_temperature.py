@@ -113,13 +113,17 @@ def rebound(*args: str):
 BASE = ["plan", "--indenters", "ball2,ball4,ball6", "--grid-points", "31", "--local"]
 
 
-def test_cli_json():
-    r = rebound(*BASE, "--temperatures-c", "10,30", "--wlf-tg-c", "-68", "--t-ref-c", "25", "--drops", "40", "--json")
+def test_cli_json_with_check():
+    r = rebound(*BASE, "--temperatures-c", "10,30", "--wlf-tg-c", "-68", "--t-ref-c", "25", "--drops", "40", "--json",
+                "--check", "2")  # fmt: skip
     assert r.exit_code == 0, r.output
     obj = json.loads(r.stdout)
     assert obj["temperatures_c"] == [10.0, 30.0] and obj["t_ref_c"] == 25.0
     assert obj["predicted_stderr"]["n"] > 0 and obj["predicted_stderr"]["c1"] is None
     assert obj["reasons"]["c1"].startswith("held") and len(obj["per_temperature"][0]["drops"]) == 20
+    chk = obj["check"]
+    assert chk["campaigns"] == 2 and chk["converged"] == 2 and chk["empirical_stderr"]["n"] > 0
+    assert chk["empirical_stderr"]["c1"] is None  # held: no scatter to report
 
 
 @pytest.mark.parametrize(
@@ -129,6 +133,7 @@ def test_cli_json():
         (["--temperatures-c", "10,x", "--drops", "60"], "--temperatures-c: not a temperature"),
         (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--out", "p"], "not available"),
         (["--wlf-c1", "8", "--drops", "40"], "--wlf-c1 needs --temperatures-c"),
+        (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--jobs", "2"], "--jobs is not"),
     ],
 )
 def test_cli_bad_input_one_line_exit_2(extra, words):

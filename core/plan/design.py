@@ -933,6 +933,8 @@ class SeriesPlan:
         Predicted standard error of α0 at each temperature [1] (None if not determined).
     guess
         The guessed rubber at T_ref (``kw`` is ⟨k·w⟩_ref).
+    check
+        Filled in by :func:`check_series`.
     """
 
     temperatures: list[float]
@@ -947,6 +949,7 @@ class SeriesPlan:
     reasons: dict[str, str]
     alpha0_stderr: list[float | None]
     guess: L.ParameterSet
+    check: dict[str, Any] | None = None
 
 
 def plan_temperature_series(
@@ -1040,3 +1043,70 @@ def plan_temperature_series(
         [float(t) for t in temps], t_ref, c1_0, c2_0, (bool(fit_c[0]), bool(fit_c[1])), src,
         requests, designs, predicted, reasons, a0, p,
     )  # fmt: skip
+
+
+def _simulate_series(sp: SeriesPlan, seed: int) -> list[tuple[float, L.Campaign]]:
+    """Return one simulated series of the plan: each temperature's drops drawn at its shifted guess."""
+    out = []
+    states = np.random.SeedSequence(seed).generate_state(4 * len(sp.temperatures) * len(sp.requests[0].indenters))
+    k = 0
+    for t, req, d in zip(sp.temperatures, sp.requests, sp.designs, strict=True):
+        reb = np.zeros(len(d))
+        for j in range(len(req.indenters)):
+            for surf in ("clean", "talc"):
+                sel = (d.which == j) & (d.surface == surf)
+                if sel.any():
+                    reb[sel] = L.simulate_drops(req.params, req.indenters[j], surf, d.height[sel], req.errors,
+                                                int(states[k]))  # fmt: skip
+                k += 1
+        names = [req.indenters[int(j)].name for j in d.which]
+        out.append((t, L.campaign_of({i.name: i for i in req.indenters}, names, d.surface, d.height, reb)))
+    return out
+
+
+def check_series(sp: SeriesPlan, campaigns: int, seed: int = 0) -> dict[str, Any]:
+    """Simulate and fit ``campaigns`` series of the plan (``--check K``); return the scatter beside the prediction.
+
+    Each series is drawn from the closed-form model at each temperature's shifted guess with the stated noise
+    and fitted by the series fit (:func:`~reboundfit.fitting.temperature.fit_temperature_series`, its error
+    model estimated, the WLF constants held or fitted as planned).  A series whose fit fails or leaves a
+    parameter null is not counted for it.
+
+    Returns
+    -------
+    dict
+        ``{"campaigns", "converged", "seed", "time_s", "truth", "predicted_stderr", "empirical_stderr",
+        "ratio", "mean"}`` over n, kw_ref [SI], c1, c2 (None where held or fewer than two fits gave it).
+    """
+    if int(campaigns) < 2:
+        raise L.DomainError("check", f"needs at least 2 series, got {campaigns}")
+    check_plan_sizes(None, None, int(campaigns))
+    g = sp.guess
+    truth = {"n": g.n, "kw_ref": g.kw, "c1": sp.c1, "c2": sp.c2}
+    wlf: dict[str, float | None] = {"t_ref": sp.t_ref}
+    wlf.update({"c1": None, "c2": None} if any(sp.fitted_c) else {"c1": sp.c1, "c2": sp.c2})
+    est: dict[str, list[float]] = {nm: [] for nm in SERIES_SHARED}
+    seeds = [int(s) for s in np.random.SeedSequence(seed).generate_state(int(campaigns))]
+    t0, ok = time.perf_counter(), 0
+    for s in seeds:
+        try:
+            fit = L.fit_series(_simulate_series(sp, s), g, **wlf)
+        except L.ReboundError:
+            continue
+        ok += 1
+        for nm in SERIES_SHARED:
+            p = fit.parameters[nm]
+            if p.fitted and p.value is not None:
+                est[nm].append(float(p.value))
+    out: dict[str, Any] = {"campaigns": int(campaigns), "converged": ok, "seed": int(seed),
+                           "time_s": time.perf_counter() - t0, "truth": truth, "predicted_stderr": dict(sp.predicted),
+                           "empirical_stderr": {}, "ratio": {}, "mean": {}}  # fmt: skip
+    for nm in SERIES_SHARED:
+        xs = np.asarray(est[nm])
+        sd = float(np.std(xs, ddof=1)) if len(xs) >= 2 else None
+        pred = sp.predicted[nm]
+        out["empirical_stderr"][nm] = sd
+        out["ratio"][nm] = sd / pred if sd is not None and pred else None
+        out["mean"][nm] = float(xs.mean()) if len(xs) else None
+    sp.check = out
+    return out

@@ -41,6 +41,7 @@ from reboundfit.equations.model import indenter_critical_height
 from reboundfit.equations.viscoelastic import ZERO_CELSIUS, kw_at, log10_shift
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
 from reboundfit.fitting.temperature import _wlf_setup as wlf_setup
+from reboundfit.fitting.temperature import fit_temperature_series
 from reboundfit.outputs import json_safe
 from reboundfit.params import PAPER, ParameterSet, load_parameters
 from reboundfit.report.format import md_text
@@ -65,6 +66,7 @@ __all__ = [
     "campaign_of",
     "fit_campaign",
     "fit_estimated",
+    "fit_series",
     "indenter_critical_height",
     "json_safe",
     "kw_at",
@@ -164,6 +166,17 @@ def fit_estimated(campaign: Campaign, params: ParameterSet, errors: ErrorModel, 
         error_model="estimate",
         compare_free_hc=False,
         start=start,
+    )
+
+
+def fit_series(campaigns: list[tuple[float, Campaign]], params: ParameterSet, **wlf: float | None) -> Any:
+    """Return ``rebound fit --temperature-series``'s fit of ``(T [K], campaign)`` pairs.
+
+    ``wlf``: ``t_ref`` [K], ``c1`` [1], ``c2`` [K], ``t_g`` [K] as
+    :func:`~reboundfit.fitting.temperature.fit_temperature_series` takes them; E, ν and k from ``params``.
+    """
+    return fit_temperature_series(
+        campaigns, young_modulus=params.young_modulus, poisson=params.poisson, k=params.k, **wlf
     )
 
 

@@ -495,22 +495,33 @@ def series_dict(sp: SeriesPlan) -> dict[str, Any]:
         "predicted_stderr": dict(sp.predicted),
         "reasons": dict(sp.reasons),
         "per_temperature": temps,
+        "check": sp.check,
     }
 
 
 def format_series(sp: SeriesPlan) -> str:
     """Return the terminal summary of a planned temperature series."""
     zc = L.ZERO_CELSIUS
-    held = "fitted (guess " if any(sp.fitted_c) else "held at "
+    if not any(sp.fitted_c):
+        how = f"held at {sp.wlf_source}"
+    else:
+        how = f"{sp.wlf_source}: the fitted ones guessed from the paper's T_g = −68 °C"
     lines = [
         f"Temperature series: {len(sp.temperatures)} temperatures, T_ref = {sp.t_ref - zc:g} °C; WLF C1 = "
-        f"{sp.c1:.4g}, C2 = {sp.c2:.4g} K {held}{sp.wlf_source}{')' if any(sp.fitted_c) else ''}",
+        f"{sp.c1:.4g}, C2 = {sp.c2:.4g} K ({how})",
         "Predicted standard errors of the series fit:",
     ]
     lines.insert(1, f"Guess: α0 = {sp.guess.alpha0:g} at every T, n = {sp.guess.n:g}, ⟨k·w⟩_ref = {sp.guess.kw:g}")
     units = {"n": "", "kw_ref": " J m^-(2+n) s^n", "c1": "", "c2": " K"}
     for nm, se in sp.predicted.items():
         lines.append(f"  {nm:7s} " + (f"{se:.3g}{units[nm]}" if se is not None else f"null ({sp.reasons[nm]})"))
+    if sp.check is not None:
+        c = sp.check
+        lines.append(f"--check: {c['converged']} of {c['campaigns']} simulated series fitted (seed {c['seed']}); "
+                     "simulated σ (simulated/predicted):")  # fmt: skip
+        for nm, sd in c["empirical_stderr"].items():
+            if sd is not None:
+                lines.append(f"  {nm:7s} {sd:.3g}{units[nm]} ({c['ratio'][nm]:.2f})")
     for t, req, d, se in zip(sp.temperatures, sp.requests, sp.designs, sp.alpha0_stderr, strict=True):
         di = d.information(req)
         a0 = f"{se:.3g}" if se is not None else "null (not determined)"
