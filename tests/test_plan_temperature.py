@@ -133,6 +133,7 @@ def test_cli_json_with_check():
         (["--temperatures-c", "10,x", "--drops", "60"], "--temperatures-c: not a temperature"),
         (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--out", "p"], "not available"),
         (["--wlf-c1", "8", "--drops", "40"], "--wlf-c1 needs --temperatures-c"),
+        (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--guess", "m=0.05"], "constant α0"),
         (["--temperatures-c", "10,20", "--wlf-tg-c", "-68", "--drops", "40", "--jobs", "2"], "--jobs is not"),
     ],
 )
