@@ -962,3 +962,235 @@ def check_campaigns(
         errs = [fit.stderr(nm) for nm in request.names]
         out.append(([float(x) for x in values], [None if e is None else float(e) for e in errs]))
     return out
+
+
+#: Talc drops every temperature of a planned series keeps: the series fit needs α0 from talc at each T.
+SERIES_MIN_TALC = 2
+
+
+def _with_talc(request: PlanRequest, design: Design) -> Design:
+    """Return ``design`` with at least :data:`SERIES_MIN_TALC` talc drops.
+
+    When it has fewer, the optimal design of the remaining budget plus that many talc drops from the highest
+    height (where a talc drop tells most about α0).
+    """
+    if int(np.sum(design.surface == "talc")) >= SERIES_MIN_TALC:
+        return design
+    rest = optimise(request, request.drops - SERIES_MIN_TALC)
+    k = SERIES_MIN_TALC
+    which = np.concatenate([rest.which, np.arange(k) % len(request.indenters)])
+    surface = np.concatenate([rest.surface, np.array(["talc"] * k, dtype=object)])
+    height = np.concatenate([rest.height, np.full(k, request.max_height)])
+    return Design.of(which, surface, height)
+
+
+#: The series' shared parameters after the α0 of each temperature in φ (as in the series fit).
+SERIES_SHARED = ("n", "kw_ref", "c1", "c2")
+
+
+@dataclass
+class SeriesPlan:
+    """A planned temperature series (issue 23): one design per temperature and the series' predicted errors.
+
+    Attributes
+    ----------
+    temperatures, t_ref
+        The temperatures and T_ref [K].
+    c1, c2
+        The WLF constants at T_ref [1], [K] (the guess when fitted, the held values otherwise).
+    fitted_c
+        Whether the series fit will fit C1 and C2 (as ``rebound fit --temperature-series`` does without them).
+    wlf_source
+        Where C1, C2 come from (the fit's own wording).
+    requests, designs
+        The request at each temperature (the guess with ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ, its share of the
+        budget) and its optimal design.
+    predicted
+        Predicted standard errors of n [1], ⟨k·w⟩_ref [SI], C1 [1], C2 [K]; None where held or not determined.
+    reasons
+        Why an entry of ``predicted`` is None.
+    alpha0_stderr
+        Predicted standard error of α0 at each temperature [1] (None if not determined).
+    guess
+        The guessed rubber at T_ref (``kw`` is ⟨k·w⟩_ref).
+    check
+        Filled in by :func:`check_series`.
+    """
+
+    temperatures: list[float]
+    t_ref: float
+    c1: float
+    c2: float
+    fitted_c: tuple[bool, bool]
+    wlf_source: str
+    requests: list[PlanRequest]
+    designs: list[Design]
+    predicted: dict[str, float | None]
+    reasons: dict[str, str]
+    alpha0_stderr: list[float | None]
+    guess: L.ParameterSet
+    check: dict[str, Any] | None = None
+
+
+def plan_temperature_series(
+    request: PlanRequest,
+    temperatures: Sequence[float],
+    *,
+    t_ref: float | None = None,
+    c1: float | None = None,
+    c2: float | None = None,
+    t_g: float | None = None,
+) -> SeriesPlan:
+    """Plan a temperature series: the budget split evenly over the temperatures, each optimally designed.
+
+    At each T the guess is ``request.params`` with ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ (Eqs 6-7 with the WLF shift;
+    ``params.kw`` is ⟨k·w⟩_ref at T_ref, α0 the same at every T) and its design is :func:`optimise`'s for
+    that T alone, keeping :data:`SERIES_MIN_TALC` talc drops (the fit's α0 at each T needs them).  Each
+    temperature's expected information about θ_T (:mod:`~reboundfit.plan.information`)
+    is mapped to φ = (α0 per T, n, ln⟨k·w⟩_ref, C1, C2) by the chain rule
+    (:func:`~reboundfit.plan.information.series_gradient`), summed, and inverted over the entries the fit frees.
+
+    Parameters
+    ----------
+    request
+        The plan of one temperature; ``drops`` is the budget of the whole series.
+    temperatures
+        The temperatures [K] (at least two, distinct).
+    t_ref
+        Reference temperature [K] (default: the middle of the series, as the fit).
+    c1, c2
+        WLF constants at T_ref ([1], [K]) held by the fit; None: fitted (guessed at the paper's T_g, −68 °C).
+    t_g
+        Glass temperature [K]: the universal constants held (not with ``c1``, ``c2``).
+
+    Raises
+    ------
+    ReboundError
+        A power-law α0 guess (the series fit has a constant α0), fewer than two temperatures, a temperature
+        repeated, more WLF constants to fit than the temperatures determine (the fit's own refusal), a share of
+        the budget below five drops, or a series that does not determine n.
+    """
+    from dataclasses import replace
+
+    if request.alpha0_rate is not None:
+        raise L.ReboundError(
+            "--temperatures-c plans a constant α0 at each temperature (as the series fit assumes): drop --guess m"
+        )
+    temps = np.array(sorted(float(t) for t in temperatures))
+    if len(temps) < 2:
+        raise L.ReboundError("--temperatures-c: a temperature series needs at least two temperatures")
+    if np.any(np.diff(temps) <= 0):
+        raise L.ReboundError("--temperatures-c: a temperature is given twice")
+    t_ref, c1_0, c2_0, fit_c, src = L.wlf_setup(temps, t_ref, c1, c2, t_g)
+    m = len(temps)
+    shares = [request.drops // m + (1 if i < request.drops % m else 0) for i in range(m)]
+    need = MIN_DROPS + SERIES_MIN_TALC
+    if min(shares) < need:
+        raise L.ReboundError(
+            f"--drops {request.drops} over {m} temperatures leaves {min(shares)} drops at some temperature "
+            f"(at least {need} each): give --drops {need * m} or more"
+        )
+    p = request.params
+    grads = L.series_gradient(temps, t_ref, p.n, c1_0, c2_0)
+    total = np.zeros((m + 4, m + 4))
+    requests, designs = [], []
+    for i, t in enumerate(temps):
+        kw_t = float(L.kw_at(t, p.kw, p.n, t_ref, c1_0, c2_0))
+        req = replace(request, params=p.with_(kw=kw_t, name=f"guess at {t - L.ZERO_CELSIUS:g} °C"), drops=shares[i])
+        design = _with_talc(req, optimise(req))
+        info = design.information(req).info.sum(axis=0)
+        total += grads[i].T @ info @ grads[i]
+        requests.append(req)
+        designs.append(design)
+    free = np.array([True] * (m + 2) + [bool(f) for f in fit_c])
+    cov_free = L.covariance(total[np.ix_(free, free)])
+    cov = np.full((m + 4, m + 4), np.nan)
+    if cov_free is not None:
+        cov[np.ix_(free, free)] = cov_free
+    predicted: dict[str, float | None] = {}
+    reasons: dict[str, str] = {}
+    for j, nm in enumerate(SERIES_SHARED):
+        var = cov[m + j, m + j]
+        if not free[m + j]:
+            predicted[nm], reasons[nm] = None, "held: given, not measured"
+        elif not np.isfinite(var) or var <= 0:
+            predicted[nm], reasons[nm] = None, "underdetermined: the planned series does not determine it"
+        else:
+            predicted[nm] = math.sqrt(var) * (p.kw if nm == "kw_ref" else 1.0)
+    if predicted["n"] is None:
+        raise L.ReboundError(
+            "the planned temperature series does not determine n (singular information): widen the heights, "
+            "add indenters or temperatures, or hold the WLF constants (--wlf-tg-c, or --wlf-c1 and --wlf-c2)"
+        )
+    a0 = [math.sqrt(cov[i, i]) if np.isfinite(cov[i, i]) and cov[i, i] > 0 else None for i in range(m)]
+    return SeriesPlan(
+        [float(t) for t in temps], t_ref, c1_0, c2_0, (bool(fit_c[0]), bool(fit_c[1])), src,
+        requests, designs, predicted, reasons, a0, p,
+    )  # fmt: skip
+
+
+def _simulate_series(sp: SeriesPlan, seed: int) -> list[tuple[float, L.Campaign]]:
+    """Return one simulated series of the plan: each temperature's drops drawn at its shifted guess."""
+    out = []
+    states = np.random.SeedSequence(seed).generate_state(4 * len(sp.temperatures) * len(sp.requests[0].indenters))
+    k = 0
+    for t, req, d in zip(sp.temperatures, sp.requests, sp.designs, strict=True):
+        reb = np.zeros(len(d))
+        for j in range(len(req.indenters)):
+            for surf in ("clean", "talc"):
+                sel = (d.which == j) & (d.surface == surf)
+                if sel.any():
+                    reb[sel] = L.simulate_drops(req.params, req.indenters[j], surf, d.height[sel], req.errors,
+                                                int(states[k]))  # fmt: skip
+                k += 1
+        names = [req.indenters[int(j)].name for j in d.which]
+        out.append((t, L.campaign_of({i.name: i for i in req.indenters}, names, d.surface, d.height, reb)))
+    return out
+
+
+def check_series(sp: SeriesPlan, campaigns: int, seed: int = 0) -> dict[str, Any]:
+    """Simulate and fit ``campaigns`` series of the plan (``--check K``); return the scatter beside the prediction.
+
+    Each series is drawn from the closed-form model at each temperature's shifted guess with the stated noise
+    and fitted by the series fit (:func:`~reboundfit.fitting.temperature.fit_temperature_series`, its error
+    model estimated, the WLF constants held or fitted as planned).  A series whose fit fails or leaves a
+    parameter null is not counted for it.
+
+    Returns
+    -------
+    dict
+        ``{"campaigns", "converged", "seed", "time_s", "truth", "predicted_stderr", "empirical_stderr",
+        "ratio", "mean"}`` over n, kw_ref [SI], c1, c2 (None where held or fewer than two fits gave it).
+    """
+    if int(campaigns) < 2:
+        raise L.DomainError("check", f"needs at least 2 series, got {campaigns}")
+    check_plan_sizes(None, None, int(campaigns))
+    g = sp.guess
+    truth = {"n": g.n, "kw_ref": g.kw, "c1": sp.c1, "c2": sp.c2}
+    wlf: dict[str, float | None] = {"t_ref": sp.t_ref}
+    wlf.update({"c1": None, "c2": None} if any(sp.fitted_c) else {"c1": sp.c1, "c2": sp.c2})
+    est: dict[str, list[float]] = {nm: [] for nm in SERIES_SHARED}
+    seeds = [int(s) for s in np.random.SeedSequence(seed).generate_state(int(campaigns))]
+    t0, ok = time.perf_counter(), 0
+    for s in seeds:
+        try:
+            fit = L.fit_series(_simulate_series(sp, s), g, **wlf)
+        except L.ReboundError:
+            continue
+        ok += 1
+        for nm in SERIES_SHARED:
+            p = fit.parameters[nm]
+            if p.fitted and p.value is not None:
+                est[nm].append(float(p.value))
+    out: dict[str, Any] = {"campaigns": int(campaigns), "converged": ok, "seed": int(seed),
+                           "time_s": time.perf_counter() - t0, "truth": truth, "predicted_stderr": dict(sp.predicted),
+                           "empirical_stderr": {}, "ratio": {}, "mean": {}}  # fmt: skip
+    for nm in SERIES_SHARED:
+        xs = np.asarray(est[nm])
+        sd = float(np.std(xs, ddof=1)) if len(xs) >= 2 else None
+        pred = sp.predicted[nm]
+        out["empirical_stderr"][nm] = sd
+        out["ratio"][nm] = sd / pred if sd is not None and pred else None
+        out["mean"][nm] = float(xs.mean()) if len(xs) else None
+    sp.check = out
+    return out

@@ -42,7 +42,10 @@ from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import DomainError, InputError, ReboundError
 from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
+from reboundfit.equations.viscoelastic import ZERO_CELSIUS, kw_at, log10_shift
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
+from reboundfit.fitting.temperature import _wlf_setup as wlf_setup
+from reboundfit.fitting.temperature import fit_temperature_series
 from reboundfit.outputs import json_safe
 from reboundfit.params import PAPER, ParameterSet, load_parameters
 from reboundfit.report.format import md_text
@@ -53,6 +56,7 @@ __all__ = [
     "HERTZ_CONSTANT_PAPER",
     "PAPER",
     "STANDARD_GRAVITY",
+    "ZERO_CELSIUS",
     "Campaign",
     "DomainError",
     "Drops",
@@ -66,8 +70,10 @@ __all__ = [
     "campaign_of",
     "fit_campaign",
     "fit_estimated",
+    "fit_series",
     "indenter_critical_height",
     "json_safe",
+    "kw_at",
     "load_parameters",
     "lookup",
     "md_text",
@@ -75,6 +81,7 @@ __all__ = [
     "rebound_height",
     "simulate_drops",
     "simulate_power_drops",
+    "wlf_setup",
 ]
 
 
@@ -210,6 +217,17 @@ def fit_estimated(campaign: Campaign, params: ParameterSet, errors: ErrorModel, 
         error_model="estimate",
         compare_free_hc=False,
         start=start,
+    )
+
+
+def fit_series(campaigns: list[tuple[float, Campaign]], params: ParameterSet, **wlf: float | None) -> Any:
+    """Return ``rebound fit --temperature-series``'s fit of ``(T [K], campaign)`` pairs.
+
+    ``wlf``: ``t_ref`` [K], ``c1`` [1], ``c2`` [K], ``t_g`` [K] as
+    :func:`~reboundfit.fitting.temperature.fit_temperature_series` takes them; E, ν and k from ``params``.
+    """
+    return fit_temperature_series(
+        campaigns, young_modulus=params.young_modulus, poisson=params.poisson, k=params.k, **wlf
     )
 
 
@@ -433,3 +451,38 @@ def standard_errors(info: np.ndarray, params: ParameterSet) -> dict[str, float |
     if len(names) == 4:
         out["m"] = float(se[3])
     return out
+
+
+#: ln 10, the factor between log10 a_T and ln a_T.
+LN10 = math.log(10.0)
+
+
+def series_gradient(temperatures: np.ndarray, t_ref: float, n: float, c1: float, c2: float) -> np.ndarray:
+    """Return ∂θ_T/∂φ of every temperature, ``(m, 3, m + 4)``: the series' chain rule (Eqs 6-7 with WLF).
+
+    θ_T = (α0_T, n, ln⟨k·w⟩_ref + n·ln10·log10 a_T(T; C1, C2)) is the constant-temperature θ at T and
+    φ = (α0_1 … α0_m, n, ln⟨k·w⟩_ref, C1, C2) the series' parameters, as in
+    :mod:`reboundfit.fitting.temperature`, so that a temperature's information I_T about θ_T is
+    ``Gᵀ I_T G`` about φ.
+
+    Parameters
+    ----------
+    temperatures, t_ref
+        T of each temperature and T_ref [K].
+    n
+        The crack-kinetics exponent [1].
+    c1, c2
+        The WLF constants at T_ref [1], [K].
+    """
+    temps = np.asarray(temperatures, dtype=float)
+    m = len(temps)
+    lg = np.atleast_1d(log10_shift(temps, t_ref, c1, c2))
+    g = np.zeros((m, 3, m + 4))
+    for i, t in enumerate(temps):
+        x = t - t_ref
+        g[i, 0, i] = 1.0
+        g[i, 1, m] = 1.0
+        g[i, 2, m], g[i, 2, m + 1] = LN10 * lg[i], 1.0
+        g[i, 2, m + 2] = n * LN10 * (-x / (c2 + x))
+        g[i, 2, m + 3] = n * LN10 * c1 * x / (c2 + x) ** 2
+    return g
