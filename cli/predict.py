@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -103,6 +104,25 @@ def series_parameters(params_file: Path | None, temperature_c: float, extrapolat
     return st.params, st.covariance, st.notes
 
 
+def _fit_rate(params_file: Path | None, cov: Any) -> tuple[tuple[float, float] | None, Any]:
+    """Return the α0(v) = α0 (v/v_ref)^m of a report fitted with ``--alpha0 power`` (else None), and the covariance.
+
+    Its covariance has no row for m: with α0(v) the interval is dropped, with a warning.
+    """
+    if params_file is None:
+        return None, cov
+    from reboundfit.plan.information import rate_of_report
+
+    m, v_ref = rate_of_report(params_file)  # a fit with --alpha0 power: its α0(v), never a constant α0
+    rate = None if m is None or v_ref is None else (m, v_ref)
+    if rate is not None and cov is not None:
+        print_warnings(
+            ["the fit's alpha0(v) = alpha0 (v/v_ref)^m is used; its covariance has no row for m: no interval"]
+        )
+        cov = None
+    return rate, cov
+
+
 @user_errors
 def predict_cmd(
     ball: int | None = typer.Option(None, "--ball", help="Table I ball number (1-6)."),
@@ -183,17 +203,7 @@ def predict_cmd(
             notes.append("the fit's covariance is not used: it does not cover the values that are not the fit's")
             cov = None
         print_warnings(notes)
-    rate = None
-    if params_file is not None and temperature_c is None:
-        from reboundfit.plan.information import rate_of_report
-
-        m, v_ref = rate_of_report(params_file)  # a fit with --alpha0 power: its α0(v), never a constant α0
-        rate = None if m is None or v_ref is None else (m, v_ref)
-        if rate is not None and cov is not None:
-            print_warnings(
-                ["the fit's alpha0(v) = alpha0 (v/v_ref)^m is used; its covariance has no row for m: no interval"]
-            )
-            cov = None
+    rate, cov = _fit_rate(params_file if temperature_c is None else None, cov)
     pred = predict(indenter, params, heights, hertz_constant=HERTZ_CONSTANTS[hertz], covariance=cov, alpha0_rate=rate)
     if plot is not None:
         from reboundfit.report.figures.context import prediction_figure, save_figure, use_style
