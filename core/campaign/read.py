@@ -468,13 +468,14 @@ def _frame(
     if len(rows) == 0:
         return None
     heights = [columns[stem].index for stem in DROP_FORMS[drop_form(columns)]]
-    table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";")
+    coded = [columns[stem].index for stem in ("indenter", "surface") if columns[stem].index < ncols]
+    table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";", coded=coded)
     if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
         letters = any(c in body for c in "uUsS")  # one character each: memchr, fast; no u or s, no True/False
         if letters and any(w in body for w in ("rue", "RUE", "alse", "ALSE")):
             table = None  # True/False, maybe: read the heights as text
     if table is None:
-        table = _pandas_read(body, delimiter, ncols, heights, as_float=False)
+        table = _pandas_read(body, delimiter, ncols, heights, as_float=False, coded=coded)
     if table is None or len(table[0]) != len(rows):
         return None  # pandas skipped a blank line, or refused a field count
     if body.count(delimiter, 0, end) != (ncols - 1) * len(rows):
@@ -482,17 +483,23 @@ def _frame(
     return table, rows
 
 
-def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool) -> dict[int, Any] | None:
+def _pandas_read(
+    text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool, coded: Sequence[int] = ()
+) -> dict[int, Any] | None:
     """Return the columns of ``text`` read by pandas, or None if it refuses them.
 
     The ``heights`` columns are float64 arrays (``as_float``) or object arrays of str, as the others
-    are (text as written: a ``category`` dtype would turn the text ``01`` into the number 1).
+    are, but for the ``coded`` columns (the names, the surfaces): ``pandas.Categorical`` of the text
+    as written (`` ball1`` keeps its space), which the C parser codes without making one str per cell
+    and :func:`_codes` takes as they are.  pandas turns categories that all read as numbers into
+    numbers (the text ``01`` into 1): then the columns are read again as str.
     """
     import io
 
     import pandas as pd
 
     dtype: dict[int, Any] = {i: object for i in range(ncols)}
+    dtype.update({i: "category" for i in coded})
     dtype.update({i: (np.float64 if as_float else object) for i in heights})
     try:
         df = pd.read_csv(
@@ -511,13 +518,21 @@ def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_f
         return None
     if df.shape[1] != ncols:
         return None
-    return {i: df[i].to_numpy() for i in range(ncols)}
+    cats = [df[i].array.categories for i in coded]
+    if any(c.inferred_type not in ("string", "empty") for c in cats):
+        return _pandas_read(text, delimiter, ncols, heights, as_float)  # numbers: the text is lost
+    return {i: df[i].array if i in coded else df[i].to_numpy() for i in range(ncols)}
 
 
 def _codes(cells: Any) -> tuple[np.ndarray, list[Any]]:
-    """(code, uniques) of a column by ``pandas.factorize`` (code -1 for a missing cell)."""
+    """(code, uniques) of a column by ``pandas.factorize`` (code -1 for a missing cell).
+
+    A ``pandas.Categorical`` (a file's text column, :func:`_pandas_read`) is coded already.
+    """
     import pandas as pd
 
+    if isinstance(cells, pd.Categorical):
+        return np.asarray(cells.codes, dtype=np.intp), list(cells.categories)
     code, uniques = pd.factorize(np.asarray(cells, dtype=object), use_na_sentinel=True)
     return code, list(uniques)
 
