@@ -718,6 +718,8 @@ _EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
 _THOUSANDS = re.compile(r"[+-]?[0-9]{1,3}(?:\.[0-9]{3})+", re.ASCII)
 # Control characters other than tab, line feed and carriage return (code points below 32).
 _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f]")
+# Every byte but those: bytes.translate deletes them.
+_NOT_CONTROL = bytes(range(32, 256)) + b"\t\n\r"
 # Fields are bounded by the file's size limit, not by csv's default 131,072 characters.
 csv.field_size_limit(max(csv.field_size_limit(), CSV_LIMIT))
 
@@ -969,8 +971,9 @@ def _read_text(source: str | Path, shown: str) -> str:
     path = shown
     if not text or text.isspace():  # as `not text.strip()`, without a copy of the text
         raise InputError("file is empty", file=path)
-    low = np.count_nonzero(np.frombuffer(raw, dtype=np.uint8) < 32)  # no byte of a multi-byte character is
-    if low == raw.count(b"\t") + raw.count(b"\n") + raw.count(b"\r"):  # below 0x80; bytes.count makes no copy
+    # No byte of a multi-byte character is below 0x80: the bytes left when all others are deleted
+    # (one C pass, a copy of the few left) are the control characters.
+    if not raw.translate(None, _NOT_CONTROL):
         return text
     if "\x00" in text:
         raise InputError("is not a text CSV file (binary data: NUL bytes)", file=path)
