@@ -114,10 +114,14 @@ def test_fast_path_across_two_files_and_a_critical_heights_file(tmp_path, monkey
     assert w_fast == w_ref and any(f"{b} row" in w.message for w in w_fast if w.code == "duplicate_rows")
 
 
-@pytest.mark.parametrize("names", [("01", "1", "1.0"), ("True", "1", "0"), ("01", " 01", "1e0")])
+@pytest.mark.parametrize(
+    "names", [("01", "1", "1.0"), ("True", "1", "0"), ("01", " 01", "1e0"), ("True", "false", "TRUE")]
+)
 def test_names_that_read_as_numbers_keep_their_text_on_the_fast_path(tmp_path, monkeypatch, names):
-    # pandas makes categories that all read as numbers (or booleans) numbers: the reader reads them as text again.
-    rows = [[names[i % 3], "4", "0.262", "talc", f"{100 + i}", f"{50 + i / 7:.4g}"] for i in range(300)]
+    # pandas makes categories that all read as numbers (or booleans) numbers or booleans: the text must stay.
+    rows = [
+        [names[i % 3], "4" if i % 2 else "4.0", "0.262", "talc", f"{100 + i}", f"{50 + i / 7:.4g}"] for i in range(300)
+    ]
     p = tmp_path / "d.csv"
     p.write_text(HEADER + "\n" + "\n".join(",".join(r) for r in rows) + "\n", encoding="utf-8")
     calls = []

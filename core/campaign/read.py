@@ -468,7 +468,7 @@ def _frame(
     if len(rows) == 0:
         return None
     heights = [columns[stem].index for stem in DROP_FORMS[drop_form(columns)]]
-    coded = [columns[stem].index for stem in ("indenter", "surface") if columns[stem].index < ncols]
+    coded = [i for i in range(ncols) if i not in heights]  # names, sizes, surfaces
     table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";", coded=coded)
     if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
         letters = any(c in body for c in "uUsS")  # one character each: memchr, fast; no u or s, no True/False
@@ -489,14 +489,19 @@ def _pandas_read(
     """Return the columns of ``text`` read by pandas, or None if it refuses them.
 
     The ``heights`` columns are float64 arrays (``as_float``) or object arrays of str, as the others
-    are, but for the ``coded`` columns (the names, the surfaces): ``pandas.Categorical`` of the text
-    as written (`` ball1`` keeps its space), which the C parser codes without making one str per cell
-    and :func:`_codes` takes as they are.  pandas turns categories that all read as numbers into
-    numbers (the text ``01`` into 1): then the columns are read again as str.
+    are, but for the ``coded`` columns (names, sizes, surfaces): ``pandas.Categorical`` of the text as
+    written (`` ball1`` keeps its space, ``01`` stays ``01``), which the C parser codes without making
+    one str per cell and :func:`_codes` takes as they are.  pandas turns categories that all read as
+    numbers into numbers unless a thousands separator is set: it is set to ``"``, which the text never
+    holds (the caller sends quoted files to the row reader; refused here too).  Categories that all
+    read as booleans (``True``, ``false``) become booleans: then the columns are read again as str.
     """
     import io
 
     import pandas as pd
+
+    if '"' in text:
+        return None  # the thousands separator below, and the caller's rule: for the row reader
 
     dtype: dict[int, Any] = {i: object for i in range(ncols)}
     dtype.update({i: "category" for i in coded})
@@ -511,6 +516,7 @@ def _pandas_read(
             keep_default_na=False,
             na_filter=False,
             quoting=3,  # csv.QUOTE_NONE: the caller sent quoted files to the row reader
+            thousands='"',  # never in the text: keeps the categories str (pandas then makes no numbers of them)
             engine="c",
             encoding="utf-8",
         )
@@ -520,7 +526,7 @@ def _pandas_read(
         return None
     cats = [df[i].array.categories for i in coded]
     if any(c.inferred_type not in ("string", "empty") for c in cats):
-        return _pandas_read(text, delimiter, ncols, heights, as_float)  # numbers: the text is lost
+        return _pandas_read(text, delimiter, ncols, heights, as_float)  # booleans: the text is lost
     return {i: df[i].array if i in coded else df[i].to_numpy() for i in range(ncols)}
 
 
