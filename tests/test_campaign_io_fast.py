@@ -213,3 +213,16 @@ def test_a_quoted_name_or_a_short_row_goes_to_the_row_reader(tmp_path):
     with pytest.raises(InputError, match="has 5 fields but the header has 6") as exc:
         read_campaign([p])
     assert exc.value.row == 2001
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_campaign_order_is_the_lexsort_of_indenter_surface_and_heights(seed):
+    # Ties in every key (repeated heights, stuck drops, -0.0 beside 0.0): equal keys keep reading order.
+    rng = np.random.default_rng(seed)
+    n = 5_000
+    group = rng.integers(0, 7, n)
+    h = np.round(rng.uniform(0.01, 0.9, n), 3)
+    hp = np.where(rng.random(n) < 0.2, 0.0, np.round(h * rng.uniform(0.1, 0.7, n), 4))
+    hp[rng.random(n) < 0.05] = -0.0
+    assert np.array_equal(read._order(group, h, hp), np.lexsort((hp, h, group)))
+    assert read._order(group[:0], h[:0], hp[:0]).size == 0

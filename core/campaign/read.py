@@ -312,16 +312,30 @@ def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
     """Return ``np.lexsort((hp, h, group))``, faster.
 
     The ranks of the three keys and the position, made one int64 key (distinct, so an unstable sort gives the stable
-    order), when it fits in 63 bits.
+    order), when it fits in 63 bits; the position is the key's remainder, so a sort of the keys (not an argsort) gives
+    the order.  A height's rank is that of its distinct value (``pandas.factorize``, a hash: ``-0.0`` is ``0.0``),
+    among the few distinct values sorted.
     """
     n = len(h)
-    uh, ih = np.unique(h, return_inverse=True)
-    up, ip = np.unique(hp, return_inverse=True)
+    if n == 0:
+        return np.zeros(0, dtype=np.intp)
+    nh, ih = _ranks(h)
+    nhp, ip = _ranks(hp)
     ng = int(group.max(initial=0)) + 1
-    if ng * len(uh) * len(up) * max(n, 1) >= 2**63:
+    if ng * nh * nhp * n >= 2**63:
         return np.lexsort((hp, h, group))
-    key = ((group.astype(np.int64) * len(uh) + ih) * len(up) + ip) * n + np.arange(n, dtype=np.int64)
-    return np.argsort(key)
+    key = ((group.astype(np.int64) * nh + ih) * nhp + ip) * n + np.arange(n, dtype=np.int64)
+    return (np.sort(key) % n).astype(np.intp, copy=False)
+
+
+def _ranks(x: np.ndarray) -> tuple[int, np.ndarray]:
+    """Return (the number of distinct values, each value's rank among them) of a finite float array."""
+    import pandas as pd
+
+    code, uniques = pd.factorize(x)
+    rank = np.empty(len(uniques), dtype=np.int64)
+    rank[np.argsort(uniques)] = np.arange(len(uniques))
+    return len(uniques), rank[code]
 
 
 def warn_units(col: Collected, indenters: dict[str, Indenter], ball_density: float | None = None) -> None:
