@@ -456,7 +456,8 @@ def _frame(
 ) -> tuple[dict[int, Any], np.ndarray] | None:
     """Return the data lines as columns by index.
 
-    (heights as float arrays, the rest as object arrays of str) and their 1-based rows, read by ``pandas.read_csv``;
+    (heights as float arrays, the rest as ``pandas.Categorical`` of str, see :func:`_pandas_read`) and their 1-based
+    rows, read by ``pandas.read_csv``;
     None when pandas refuses the lines (a field count).
 
     ``keep_default_na=False, na_filter=False``: an empty cell is ``""`` and ``NaN`` is the text ``NaN``,
@@ -568,7 +569,8 @@ def record_drops(
     """Check and record the drops of a file or DataFrame as columns; False, having recorded nothing, at any doubt.
 
     ``table[columns[stem].index]`` is a column: a float array (values in the column's unit, NaN for
-    an empty cell) or an object array of str (cells as written).  ``rows`` are the 1-based rows.
+    an empty cell), an object array of str or a ``pandas.Categorical`` of str (cells as written).  ``rows`` are
+    the 1-based rows.
     """
     names = _categories(table[columns["indenter"].index], _canonical_name)
     surfaces = _categories(table[columns["surface"].index], _surface)
