@@ -115,6 +115,26 @@ def test_fast_path_across_two_files_and_a_critical_heights_file(tmp_path, monkey
 
 
 @pytest.mark.parametrize(
+    "names", [("01", "1", "1.0"), ("True", "1", "0"), ("01", " 01", "1e0"), ("True", "false", "TRUE")]
+)
+def test_names_that_read_as_numbers_keep_their_text_on_the_fast_path(tmp_path, monkeypatch, names):
+    # pandas makes categories that all read as numbers (or booleans) numbers or booleans: the text must stay.
+    rows = [
+        [names[i % 3], "4" if i % 2 else "4.0", "0.262", "talc", f"{100 + i}", f"{50 + i / 7:.4g}"] for i in range(300)
+    ]
+    p = tmp_path / "d.csv"
+    p.write_text(HEADER + "\n" + "\n".join(",".join(r) for r in rows) + "\n", encoding="utf-8")
+    calls = []
+    real = read.fast_drops
+    monkeypatch.setattr(read, "fast_drops", lambda *a: calls.append(real(*a)) or calls[-1])
+    fast, w_fast, ref, w_ref = read_both(p, monkeypatch)
+    assert calls == [True]
+    assert_same(fast, ref)
+    assert w_fast == w_ref
+    assert sorted(set(fast.drops.indenter.tolist())) == sorted({n.strip() for n in names})
+
+
+@pytest.mark.parametrize(
     ("line", "read_fast"),
     [
         ("#ball3,4,0.262,talc,100,60", True),  # a commented-out data row is a comment
@@ -193,3 +213,16 @@ def test_a_quoted_name_or_a_short_row_goes_to_the_row_reader(tmp_path):
     with pytest.raises(InputError, match="has 5 fields but the header has 6") as exc:
         read_campaign([p])
     assert exc.value.row == 2001
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_campaign_order_is_the_lexsort_of_indenter_surface_and_heights(seed):
+    # Ties in every key (repeated heights, stuck drops, -0.0 beside 0.0): equal keys keep reading order.
+    rng = np.random.default_rng(seed)
+    n = 5_000
+    group = rng.integers(0, 7, n)
+    h = np.round(rng.uniform(0.01, 0.9, n), 3)
+    hp = np.where(rng.random(n) < 0.2, 0.0, np.round(h * rng.uniform(0.1, 0.7, n), 4))
+    hp[rng.random(n) < 0.05] = -0.0
+    assert np.array_equal(read._order(group, h, hp), np.lexsort((hp, h, group)))
+    assert read._order(group[:0], h[:0], hp[:0]).size == 0

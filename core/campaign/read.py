@@ -312,16 +312,30 @@ def _order(group: np.ndarray, h: np.ndarray, hp: np.ndarray) -> np.ndarray:
     """Return ``np.lexsort((hp, h, group))``, faster.
 
     The ranks of the three keys and the position, made one int64 key (distinct, so an unstable sort gives the stable
-    order), when it fits in 63 bits.
+    order), when it fits in 63 bits; the position is the key's remainder, so a sort of the keys (not an argsort) gives
+    the order.  A height's rank is that of its distinct value (``pandas.factorize``, a hash: ``-0.0`` is ``0.0``),
+    among the few distinct values sorted.
     """
     n = len(h)
-    uh, ih = np.unique(h, return_inverse=True)
-    up, ip = np.unique(hp, return_inverse=True)
+    if n == 0:
+        return np.zeros(0, dtype=np.intp)
+    nh, ih = _ranks(h)
+    nhp, ip = _ranks(hp)
     ng = int(group.max(initial=0)) + 1
-    if ng * len(uh) * len(up) * max(n, 1) >= 2**63:
+    if ng * nh * nhp * n >= 2**63:
         return np.lexsort((hp, h, group))
-    key = ((group.astype(np.int64) * len(uh) + ih) * len(up) + ip) * n + np.arange(n, dtype=np.int64)
-    return np.argsort(key)
+    key = ((group.astype(np.int64) * nh + ih) * nhp + ip) * n + np.arange(n, dtype=np.int64)
+    return (np.sort(key) % n).astype(np.intp, copy=False)
+
+
+def _ranks(x: np.ndarray) -> tuple[int, np.ndarray]:
+    """Return (the number of distinct values, each value's rank among them) of a finite float array."""
+    import pandas as pd
+
+    code, uniques = pd.factorize(x)
+    rank = np.empty(len(uniques), dtype=np.int64)
+    rank[np.argsort(uniques)] = np.arange(len(uniques))
+    return len(uniques), rank[code]
 
 
 def warn_units(col: Collected, indenters: dict[str, Indenter], ball_density: float | None = None) -> None:
@@ -442,7 +456,8 @@ def _frame(
 ) -> tuple[dict[int, Any], np.ndarray] | None:
     """Return the data lines as columns by index.
 
-    (heights as float arrays, the rest as object arrays of str) and their 1-based rows, read by ``pandas.read_csv``;
+    (heights as float arrays, the rest as ``pandas.Categorical`` of str, see :func:`_pandas_read`) and their 1-based
+    rows, read by ``pandas.read_csv``;
     None when pandas refuses the lines (a field count).
 
     ``keep_default_na=False, na_filter=False``: an empty cell is ``""`` and ``NaN`` is the text ``NaN``,
@@ -468,13 +483,14 @@ def _frame(
     if len(rows) == 0:
         return None
     heights = [columns[stem].index for stem in DROP_FORMS[drop_form(columns)]]
-    table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";")
+    coded = [i for i in range(ncols) if i not in heights]  # names, sizes, surfaces
+    table = _pandas_read(body, delimiter, ncols, heights, as_float=delimiter != ";", coded=coded)
     if table is not None and delimiter != ";" and any(np.any((table[i] == 0) | (table[i] == 1)) for i in heights):
         letters = any(c in body for c in "uUsS")  # one character each: memchr, fast; no u or s, no True/False
         if letters and any(w in body for w in ("rue", "RUE", "alse", "ALSE")):
             table = None  # True/False, maybe: read the heights as text
     if table is None:
-        table = _pandas_read(body, delimiter, ncols, heights, as_float=False)
+        table = _pandas_read(body, delimiter, ncols, heights, as_float=False, coded=coded)
     if table is None or len(table[0]) != len(rows):
         return None  # pandas skipped a blank line, or refused a field count
     if body.count(delimiter, 0, end) != (ncols - 1) * len(rows):
@@ -482,17 +498,28 @@ def _frame(
     return table, rows
 
 
-def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool) -> dict[int, Any] | None:
+def _pandas_read(
+    text: str, delimiter: str, ncols: int, heights: list[int], as_float: bool, coded: Sequence[int] = ()
+) -> dict[int, Any] | None:
     """Return the columns of ``text`` read by pandas, or None if it refuses them.
 
     The ``heights`` columns are float64 arrays (``as_float``) or object arrays of str, as the others
-    are (text as written: a ``category`` dtype would turn the text ``01`` into the number 1).
+    are, but for the ``coded`` columns (names, sizes, surfaces): ``pandas.Categorical`` of the text as
+    written (`` ball1`` keeps its space, ``01`` stays ``01``), which the C parser codes without making
+    one str per cell and :func:`_codes` takes as they are.  pandas turns categories that all read as
+    numbers into numbers unless a thousands separator is set: it is set to ``"``, which the text never
+    holds (the caller sends quoted files to the row reader; refused here too).  Categories that all
+    read as booleans (``True``, ``false``) become booleans: then the columns are read again as str.
     """
     import io
 
     import pandas as pd
 
+    if '"' in text:
+        return None  # the thousands separator below, and the caller's rule: for the row reader
+
     dtype: dict[int, Any] = {i: object for i in range(ncols)}
+    dtype.update({i: "category" for i in coded})
     dtype.update({i: (np.float64 if as_float else object) for i in heights})
     try:
         df = pd.read_csv(
@@ -504,6 +531,7 @@ def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_f
             keep_default_na=False,
             na_filter=False,
             quoting=3,  # csv.QUOTE_NONE: the caller sent quoted files to the row reader
+            thousands='"',  # never in the text: keeps the categories str (pandas then makes no numbers of them)
             engine="c",
             encoding="utf-8",
         )
@@ -511,13 +539,21 @@ def _pandas_read(text: str, delimiter: str, ncols: int, heights: list[int], as_f
         return None
     if df.shape[1] != ncols:
         return None
-    return {i: df[i].to_numpy() for i in range(ncols)}
+    cats = [df[i].array.categories for i in coded]
+    if any(c.inferred_type not in ("string", "empty") for c in cats):
+        return _pandas_read(text, delimiter, ncols, heights, as_float)  # booleans: the text is lost
+    return {i: df[i].array if i in coded else df[i].to_numpy() for i in range(ncols)}
 
 
 def _codes(cells: Any) -> tuple[np.ndarray, list[Any]]:
-    """(code, uniques) of a column by ``pandas.factorize`` (code -1 for a missing cell)."""
+    """(code, uniques) of a column by ``pandas.factorize`` (code -1 for a missing cell).
+
+    A ``pandas.Categorical`` (a file's text column, :func:`_pandas_read`) is coded already.
+    """
     import pandas as pd
 
+    if isinstance(cells, pd.Categorical):
+        return np.asarray(cells.codes, dtype=np.intp), list(cells.categories)
     code, uniques = pd.factorize(np.asarray(cells, dtype=object), use_na_sentinel=True)
     return code, list(uniques)
 
@@ -533,7 +569,8 @@ def record_drops(
     """Check and record the drops of a file or DataFrame as columns; False, having recorded nothing, at any doubt.
 
     ``table[columns[stem].index]`` is a column: a float array (values in the column's unit, NaN for
-    an empty cell) or an object array of str (cells as written).  ``rows`` are the 1-based rows.
+    an empty cell), an object array of str or a ``pandas.Categorical`` of str (cells as written).  ``rows`` are
+    the 1-based rows.
     """
     names = _categories(table[columns["indenter"].index], _canonical_name)
     surfaces = _categories(table[columns["surface"].index], _surface)
@@ -703,6 +740,8 @@ _EXAMPLE_UNIT = {"length": "mm", "mass": "g"}
 _THOUSANDS = re.compile(r"[+-]?[0-9]{1,3}(?:\.[0-9]{3})+", re.ASCII)
 # Control characters other than tab, line feed and carriage return (code points below 32).
 _CONTROL = re.compile(r"[\x00-\x08\x0b\x0c\x0e-\x1f]")
+# Every byte but those: bytes.translate deletes them.
+_NOT_CONTROL = bytes(range(32, 256)) + b"\t\n\r"
 # Fields are bounded by the file's size limit, not by csv's default 131,072 characters.
 csv.field_size_limit(max(csv.field_size_limit(), CSV_LIMIT))
 
@@ -954,8 +993,9 @@ def _read_text(source: str | Path, shown: str) -> str:
     path = shown
     if not text or text.isspace():  # as `not text.strip()`, without a copy of the text
         raise InputError("file is empty", file=path)
-    low = np.count_nonzero(np.frombuffer(raw, dtype=np.uint8) < 32)  # no byte of a multi-byte character is
-    if low == raw.count(b"\t") + raw.count(b"\n") + raw.count(b"\r"):  # below 0x80; bytes.count makes no copy
+    # No byte of a multi-byte character is below 0x80: the bytes left when all others are deleted
+    # (one C pass, a copy of the few left) are the control characters.
+    if not raw.translate(None, _NOT_CONTROL):
         return text
     if "\x00" in text:
         raise InputError("is not a text CSV file (binary data: NUL bytes)", file=path)
