@@ -9,6 +9,8 @@ from __future__ import annotations
 import html
 import math
 import re
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 from reboundfit.catalog import CATALOG
@@ -125,6 +127,21 @@ MODEL_FIGURE_CAPTIONS: dict[str, str] = {
         "(left) and the time-resolved dynamics fitted with --model dynamics (right)."
     ),
 }
+
+
+#: Plain-text symbols of the reported parameters (report.md and the terminal summary).
+PARAMETER_SYMBOLS: dict[str, str] = {
+    "alpha0": "α0",
+    "n": "n",
+    "kw": "⟨k·w⟩",
+    "w": "w",
+    "beta": "β",
+    "psi": "ψ",
+    "resilience_percent": "R",
+    "restitution": "e0",
+}
+#: A parameter's entry in report.json when nothing is estimated (read only).
+EMPTY_PARAMETER: Mapping[str, None] = MappingProxyType({"value": None, "stderr": None, "ci_low": None, "ci_high": None})
 
 
 def short_float(x: float) -> str:

@@ -10,7 +10,15 @@ from pathlib import Path
 from typing import Any
 
 from reboundfit.fitting.result import FitResult
-from reboundfit.report.format import FIGURE_CAPTIONS, MODEL_FIGURE_CAPTIONS, fmt_pct, md_text, null_tag
+from reboundfit.report.format import (
+    EMPTY_PARAMETER,
+    FIGURE_CAPTIONS,
+    MODEL_FIGURE_CAPTIONS,
+    PARAMETER_SYMBOLS,
+    fmt_pct,
+    md_text,
+    null_tag,
+)
 from reboundfit.report.format import fmt_g as _g
 from reboundfit.report.format import fmt_mm as _mm
 from reboundfit.report.format import format_pm as _pm
@@ -18,17 +26,8 @@ from reboundfit.report.json_report import JOINT_NAMES, report_dict
 from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
-_EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
-_SYMBOL = {
-    "alpha0": "α0",
-    "n": "n",
-    "kw": "⟨k·w⟩",
-    "w": "w",
-    "beta": "β",
-    "psi": "ψ",
-    "resilience_percent": "R",
-    "restitution": "e0",
-}
+_EMPTY = EMPTY_PARAMETER
+_SYMBOL = PARAMETER_SYMBOLS
 
 
 def render_markdown(result: FitResult, rep: dict[str, Any] | None = None) -> str:

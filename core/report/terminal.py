@@ -7,25 +7,16 @@ from typing import Any
 
 from reboundfit.fitting.result import FitResult
 from reboundfit.report import json_report, tables
+from reboundfit.report.format import EMPTY_PARAMETER, PARAMETER_SYMBOLS, null_tag
 from reboundfit.report.format import fmt_g as _g
 from reboundfit.report.format import fmt_mm as _mm
 from reboundfit.report.format import format_pm as _pm
-from reboundfit.report.format import null_tag
 from reboundfit.report.json_report import report_dict
 from reboundfit.report.tables import side_by_side
 from reboundfit.units import PARAMETERS
 
-_EMPTY: dict[str, Any] = {"value": None, "stderr": None, "ci_low": None, "ci_high": None}
-_SYMBOL = {
-    "alpha0": "α0",
-    "n": "n",
-    "kw": "⟨k·w⟩",
-    "w": "w",
-    "beta": "β",
-    "psi": "ψ",
-    "resilience_percent": "R",
-    "restitution": "e0",
-}
+_EMPTY = EMPTY_PARAMETER
+_SYMBOL = PARAMETER_SYMBOLS
 
 
 def format_summary(result: FitResult) -> str:
