@@ -102,7 +102,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -580,6 +580,39 @@ def n_rebounds(prob: Problem) -> int:
     return len(prob.talc_h) + len(prob.bounce_h)
 
 
+def _sigma_at_bounds(
+    x: Sequence[float] | np.ndarray,
+    free: Sequence[bool],
+    bounds: Sequence[tuple[float, float]],
+    prob: Problem,
+    log: DiagnosticLog,
+    at_bound_note: str = "",
+) -> list[bool]:
+    """Return which of the free (ln σ_abs, ln σ_rel) ``x`` sit at a bound, and log each.
+
+    At its default floor a σ is negligible (``fit_note``: held there); at a bound the user set it is
+    ``at_bound`` (its stderr not reported; ``at_bound_note`` is appended to that message).
+    """
+    floors = [False, False]
+    for j, nm, bnd, default, unit in (
+        (0, "sigma_abs_mm", bounds[0], SIGMA_ABS_BOUNDS, 1e3),
+        (1, "sigma_rel", bounds[1], SIGMA_REL_BOUNDS, 1.0),
+    ):
+        if not free[j]:
+            continue
+        for side, b in enumerate(bnd):
+            if abs(x[j] - math.log(b)) <= 1e-6:
+                floors[j] = True
+                if b == default[side]:
+                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
+                    log.add(
+                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
+                    )
+                else:
+                    log.add("at_bound", f"{nm} is at its bound {b * unit:g}: its stderr is not reported{at_bound_note}")
+    return floors
+
+
 def fit_errors(
     prob: Problem,
     theta: np.ndarray,
@@ -632,27 +665,14 @@ def fit_errors(
     # held there, and the sandwich covariance of :func:`uncertainty` guards the physics stderr against the
     # weight this gives the lowest rebounds.  (Holding σ_abs at its 95 % upper limit instead made the n
     # intervals 1.4-1.6x too wide under purely relative noise.)
-    floors = [False, False]
-    for j, nm, bnd, default, unit in (
-        (0, "sigma_abs_mm", settings.abs_bounds, SIGMA_ABS_BOUNDS, 1e3),
-        (1, "sigma_rel", settings.rel_bounds, SIGMA_REL_BOUNDS, 1.0),
-    ):
-        if hold[j]:
-            continue
-        for side, b in enumerate(bnd):
-            if abs(x[j] - math.log(b)) <= 1e-6:
-                floors[j] = True
-                if b == default[side]:
-                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
-                    log.add(
-                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
-                    )
-                else:
-                    log.add(
-                        "at_bound",
-                        f"{nm} is at its bound {b * unit:g}: its stderr is not reported, the other uncertainties "
-                        "are conditional on it",
-                    )
+    floors = _sigma_at_bounds(
+        x,
+        (not hold[0], not hold[1]),
+        (settings.abs_bounds, settings.rel_bounds),
+        prob,
+        log,
+        ", the other uncertainties are conditional on it",
+    )
     estimated = np.array([not hold[0] and not floors[0], not hold[1] and not floors[1]])
     kind = "estimated" if estimated.any() else "fixed"
     dof = max(nreb - p_phys - int(estimated.sum()), 1)
@@ -1093,24 +1113,8 @@ def _student_t_stage(
         )
     if est is None:
         return st, None
-    floors = [False, False]
     x = (math.log(st.errors.rebound_abs), math.log(st.errors.rebound_rel))
-    for j, nm, bnd, default, unit in (
-        (0, "sigma_abs_mm", sb[0], SIGMA_ABS_BOUNDS, 1e3),
-        (1, "sigma_rel", sb[1], SIGMA_REL_BOUNDS, 1.0),
-    ):
-        if not free[j]:
-            continue
-        for side, b in enumerate(bnd):
-            if abs(x[j] - math.log(b)) <= 1e-6:
-                floors[j] = True
-                if b == default[side]:
-                    beside = " beside the known reading errors" if np.any(np.asarray(prob.rebound_known()) > 0) else ""
-                    log.add(
-                        "fit_note", f"the estimated {nm} is negligible{beside} (at its floor {b * unit:g}): held there"
-                    )
-                else:
-                    log.add("at_bound", f"{nm} is at its bound {b * unit:g}: its stderr is not reported")
+    floors = _sigma_at_bounds(x, free, sb, prob, log)
     estimated = np.array([free[0] and not floors[0], free[1] and not floors[1]])
     kind = "estimated" if estimated.any() else "fixed"
     out = ErrorEstimate(
