@@ -309,15 +309,7 @@ class CompactJacobian:
                     for key, other in (("ar", rr), ("aa", blk.a), ("ab", blk.b), ("ac", blk.c)):
                         if other is not None:
                             sums[key] += _per_indenter(wa * other, _rows(blk.ind), m, blk.segments)
-                for col, x in ((1, blk.b), (0, blk.c)):
-                    if x is not None:
-                        wx = x if ww is None else ww * x
-                        g[:, col] += _row_dot(wx, rr)
-                        hess[:, col, col] += _row_dot(wx, x)
-                        if col == 1 and blk.c is not None:
-                            cross = _row_dot(wx, blk.c)
-                            hess[:, 0, 1] += cross
-                            hess[:, 1, 0] += cross
+                _add_global_terms(blk, rr, ww, g, hess)
             if any(blk.e is not None for blk in self.blocks):
                 _add_m_column(self.blocks, r, w, g, hess, sums, m)
             if self.order is not None:
@@ -352,15 +344,7 @@ class CompactJacobian:
                     for col, other in ((1, blk.b), (0, blk.c)):
                         if other is not None:
                             gl[:, col, :] += _per_indenter(wa * other, _rows(blk.ind), m, blk.segments)
-                for col, x in ((1, blk.b), (0, blk.c)):
-                    if x is not None:
-                        wx = x if ww is None else ww * x
-                        g[:, col] += _row_dot(wx, rr)
-                        gg[:, col, col] += _row_dot(wx, x)
-                        if col == 1 and blk.c is not None:
-                            cross = _row_dot(wx, blk.c)
-                            gg[:, 0, 1] += cross
-                            gg[:, 1, 0] += cross
+                _add_global_terms(blk, rr, ww, g, gg)
         arrow = ArrowMatrix(gg, gl, ll)
         return g, (arrow if structured else arrow.dense())
 
@@ -493,6 +477,22 @@ def _add_m_column(
 def _row_dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """``Σ_i x[b, i] y[b, i]`` per row ``(B,)``, without the product array."""
     return np.einsum("bn,bn->b", x, y)
+
+
+def _add_global_terms(blk: JacobianBlock, rr: np.ndarray, ww: np.ndarray | None, g: np.ndarray, h: np.ndarray) -> None:
+    """Add one block's terms of the global columns, n (``b``, column 1) and α0 (``c``, column 0), in place.
+
+    ``g`` is the gradient ``(B, P)``; ``h`` the Gauss-Newton matrix, whose [0:2, 0:2] corner they fill.
+    """
+    for col, x in ((1, blk.b), (0, blk.c)):
+        if x is not None:
+            wx = x if ww is None else ww * x
+            g[:, col] += _row_dot(wx, rr)
+            h[:, col, col] += _row_dot(wx, x)
+            if col == 1 and blk.c is not None:
+                cross = _row_dot(wx, blk.c)
+                h[:, 0, 1] += cross
+                h[:, 1, 0] += cross
 
 
 def _rows(ind: np.ndarray | None) -> np.ndarray:
