@@ -111,7 +111,7 @@ def _fit_rate(params_file: Path | None, cov: Any) -> tuple[tuple[float, float] |
     """
     if params_file is None:
         return None, cov
-    from reboundfit.plan.information import rate_of_report
+    from reboundfit.params import rate_of_report
 
     m, v_ref = rate_of_report(params_file)  # a fit with --alpha0 power: its α0(v), never a constant α0
     rate = None if m is None or v_ref is None else (m, v_ref)

@@ -335,3 +335,24 @@ def load_parameters_filled(
 def save_parameters(params: ParameterSet, path: str | Path) -> None:
     """Write a parameter set as JSON (readable by :func:`load_parameters`)."""
     Path(path).write_text(json.dumps(params.to_dict(), indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def rate_of_report(path: str | Path) -> tuple[float | None, float | None]:
+    """Return (m, v_ref [m s^-1]) of a report.json fitted with ``alpha0_model="power"``, (None, None) otherwise.
+
+    A parameter set (no ``m``) or an m the fit left null gives None.
+    """
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None, None  # load_parameters has read and judged this file already
+    if isinstance(data, dict) and isinstance(data.get("parameters"), dict) and "alpha0" not in data:
+        data = data["parameters"]  # as load_parameters reads it
+    params = data if isinstance(data, dict) else {}
+
+    def value(name: str) -> float | None:
+        entry = params.get(name)
+        x = entry.get("value") if isinstance(entry, dict) else None
+        return float(x) if isinstance(x, int | float) and math.isfinite(x) else None
+
+    return value("m"), value("v_ref")

@@ -105,7 +105,7 @@ def test_predict_params_of_a_power_fit_uses_its_alpha0_v(tmp_path, run_rebound):
     """A report fitted with --alpha0 power is predicted with its α0(v), never silently with a constant α0."""
     import json
 
-    from reboundfit.plan.information import rate_of_report
+    from reboundfit.params import rate_of_report
 
     sample = Path(__file__).resolve().parents[1] / "sample_data" / "synthetic_paper_campaign"
     out = tmp_path / "power"

@@ -45,6 +45,7 @@ import numpy as np
 
 from reboundfit.diagnostics import ReboundError
 from reboundfit.outputs import sigint_held
+from reboundfit.params import rate_of_report
 from reboundfit.plan import information as L
 from reboundfit.plan.information import NAMES, drop_information, names_of, standard_errors
 
@@ -817,7 +818,7 @@ def _rate_guess(guess: dict[str, float], params_file: str | Path | None) -> tupl
 
     None when neither gives m (α0 constant); v_ref None: the fit's on the planned drops.
     """
-    m, v_ref = L.rate_of_report(params_file) if params_file is not None else (None, None)
+    m, v_ref = rate_of_report(params_file) if params_file is not None else (None, None)
     m, v_ref = guess.get("m", m), guess.get("v_ref", v_ref)
     if m is None:
         if "v_ref" in guess:

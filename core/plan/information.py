@@ -28,11 +28,9 @@ Heavy modules (scipy, lmfit) are imported by the functions that need them.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -289,27 +287,6 @@ def m_bounds() -> tuple[float, float]:
     from reboundfit.fitting.joint import M_BOUNDS
 
     return float(M_BOUNDS[0]), float(M_BOUNDS[1])
-
-
-def rate_of_report(path: str | Path) -> tuple[float | None, float | None]:
-    """Return (m, v_ref [m s^-1]) of a report.json fitted with ``alpha0_model="power"``, (None, None) otherwise.
-
-    A parameter set (no ``m``) or an m the fit left null gives None.
-    """
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError, UnicodeDecodeError):
-        return None, None  # load_parameters has read and judged this file already
-    if isinstance(data, dict) and isinstance(data.get("parameters"), dict) and "alpha0" not in data:
-        data = data["parameters"]  # as load_parameters reads it
-    params = data if isinstance(data, dict) else {}
-
-    def value(name: str) -> float | None:
-        entry = params.get(name)
-        x = entry.get("value") if isinstance(entry, dict) else None
-        return float(x) if isinstance(x, int | float) and math.isfinite(x) else None
-
-    return value("m"), value("v_ref")
 
 
 @dataclass(frozen=True)
