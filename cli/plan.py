@@ -67,22 +67,35 @@ _T_REF = typer.Option(None, "--t-ref-c", help="Temperature series: reference tem
 _TG = typer.Option(None, "--wlf-tg-c", help="Temperature series: hold the universal WLF constants at this T_g [°C].")
 _C1 = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1].")
 _C2 = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K].")
+_RANGE = typer.Option(
+    None,
+    "--temperature-range-c",
+    help="Temperature series: choose its temperatures from LO:HI [°C] (--n-temperatures).",
+)
+_N_TEMPS = typer.Option(
+    None,
+    "--n-temperatures",
+    help="Temperature series: choose K temperatures (of --temperature-range-c or --temperatures-c).",
+)
+_STEP = typer.Option(None, "--temperature-step-c", help="Step of the --temperature-range-c candidates [K] (default 1).")
 
 
 def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, check: tuple[int, int], json_out: bool,
-            level: int) -> bool:  # fmt: skip
-    """``--temperatures-c``: plan and print the series; return False (nothing done) without it."""
+            level: int, choose: dict) -> bool:  # fmt: skip
+    """``--temperatures-c`` (or ``--temperature-range-c``): plan and print the series; return False without it."""
     from reboundfit.diagnostics import ReboundError
 
-    if temperatures_c is None:
-        for flag, val in wlf.items():
-            if val is not None:
-                raise ReboundError(f"{flag} needs --temperatures-c")
+    if temperatures_c is None and choose["--temperature-range-c"] is None:
+        for flag, val in (*wlf.items(), *choose.items()):
+            if val is not None and flag != "criterion":
+                needs = {"--n-temperatures": "--temperatures-c or --temperature-range-c"}
+                needs["--temperature-step-c"] = "--temperature-range-c"
+                raise ReboundError(f"{flag} needs " + needs.get(flag, "--temperatures-c"))
         return False
     for flag, given in refused.items():
         if given:
             raise ReboundError(f"{flag} is not available with --temperatures-c yet")
-    sp = _series_plan(request, temperatures_c, wlf)
+    sp = _series_plan(request, temperatures_c, wlf, choose)
     from reboundfit.plan.sheet import format_series, series_dict
 
     if check[0]:
@@ -124,8 +137,11 @@ def plan_cmd(
     target: list[str] | None = typer.Option(
         None, "--target", help="Smallest budget reaching NAME=STDERR (n=0.01, kw=5%, alpha0=0.005); repeatable."
     ),
-    optimise: str = typer.Option(
-        "n", "--optimise", help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal."
+    optimise: str | None = typer.Option(
+        None,
+        "--optimise",
+        help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal (a chosen temperature "
+        "series' temperatures: d-optimal by default).",
     ),
     local: bool = typer.Option(
         False, "--local", help="Optimise at the guess only (default: hedged over n, ⟨k·w⟩ off by ±30 %)."
@@ -143,6 +159,9 @@ def plan_cmd(
     wlf_tg_c: float | None = _TG,
     wlf_c1: float | None = _C1,
     wlf_c2: float | None = _C2,
+    temperature_range_c: str | None = _RANGE,
+    n_temperatures: int | None = _N_TEMPS,
+    temperature_step_c: float | None = _STEP,
     out: Path | None = typer.Option(
         None, "-o", "--out", help="Write plan.csv, plan.md, plan.png, plan.json to this folder."
     ),
@@ -171,7 +190,7 @@ def plan_cmd(
         sigma_rel=sigma_rel,
         sigma_abs_mm=sigma_abs_mm,
         target=target or [],
-        optimise=optimise,
+        optimise=optimise or "n",
         local=local,
         check=check,
         grid_points=grid_points,
@@ -185,7 +204,9 @@ def plan_cmd(
         (check, seed),
         json_out,
         level,
-    ):
+        {"--temperature-range-c": temperature_range_c, "--n-temperatures": n_temperatures,
+         "--temperature-step-c": temperature_step_c, "criterion": optimise},
+    ):  # fmt: skip
         return
     if out is not None:
         from reboundfit.outputs import check_output_dir
@@ -220,28 +241,77 @@ def _emit(plan, out: Path | None, force: bool, inputs: list, style: str, seed: i
         typer.echo(f"\nplan written to {out}/ (plan.csv, plan.md, plan.png, plan.json)")
 
 
-def _series_plan(request, temperatures_c: str, wlf: dict[str, float | None]):
-    """``--temperatures-c``: the planned series (°C at the flags, K inside)."""
+def _celsius(items: list[str], flag: str) -> list[float]:
+    """Parse temperatures [°C] of ``flag``; return them in K."""
     from reboundfit.plan import information as L
-    from reboundfit.plan.design import plan_temperature_series
 
     temps = []
-    for item in temperatures_c.split(","):
+    for item in items:
         try:
             t = float(item)
         except ValueError:
-            raise L.ReboundError(f"--temperatures-c: not a temperature in °C: '{item.strip()}'") from None
+            raise L.ReboundError(f"{flag}: not a temperature in °C: '{item.strip()}'") from None
         if not (-273.15 < t < 1000.0):
-            raise L.ReboundError(f"--temperatures-c: must be in (-273.15, 1000) °C, got {t:g}")
+            raise L.ReboundError(f"{flag}: must be in (-273.15, 1000) °C, got {t:g}")
         temps.append(t + L.ZERO_CELSIUS)
+    return temps
+
+
+def _series_plan(request, temperatures_c: str | None, wlf: dict[str, float | None], choose: dict[str, Any]):
+    """``--temperatures-c`` or ``--temperature-range-c``: the planned series (°C at the flags, K inside)."""
+    from reboundfit.plan import information as L
+    from reboundfit.plan.design import plan_temperature_series
 
     def kelvin(x: float | None) -> float | None:
         return None if x is None else x + L.ZERO_CELSIUS
 
-    return plan_temperature_series(
-        request, temps, t_ref=kelvin(wlf["--t-ref-c"]), c1=wlf["--wlf-c1"], c2=wlf["--wlf-c2"],
-        t_g=kelvin(wlf["--wlf-tg-c"]),
-    )  # fmt: skip
+    given: dict[str, Any] = dict(t_ref=kelvin(wlf["--t-ref-c"]), c1=wlf["--wlf-c1"], c2=wlf["--wlf-c2"])
+    given["t_g"] = kelvin(wlf["--wlf-tg-c"])
+    span, k, step = choose["--temperature-range-c"], choose["--n-temperatures"], choose["--temperature-step-c"]
+    if span is not None and temperatures_c is not None:
+        raise L.ReboundError("give --temperature-range-c or --temperatures-c (the candidates), not both")
+    if span is None and step is not None:
+        raise L.ReboundError("--temperature-step-c needs --temperature-range-c")
+    if k is None:
+        if span is not None:
+            raise L.ReboundError("--temperature-range-c needs --n-temperatures K (how many to choose)")
+        return plan_temperature_series(request, _celsius(str(temperatures_c).split(","), "--temperatures-c"), **given)
+    return _chosen_series(request, temperatures_c, span, int(k), step, given, choose["criterion"])
+
+
+def _chosen_series(request, temperatures_c, span, k: int, step, given: dict, optimise: str | None):
+    """``--n-temperatures K``: choose K of the candidates (a range's grid, or ``--temperatures-c``) and plan them."""
+    import numpy as np
+
+    from reboundfit.plan import information as L
+    from reboundfit.plan.design import (
+        MAX_TEMPERATURE_CANDIDATES,
+        TEMPERATURE_STEP,
+        candidate_temperatures,
+        choose_temperatures,
+        parse_criterion,
+    )
+
+    if span is None:
+        flag, temps = "--temperatures-c", _celsius(temperatures_c.split(","), "--temperatures-c")
+    else:
+        flag, (lo, sep, hi) = "--temperature-range-c", span.partition(":")
+        if not sep:
+            raise L.ReboundError(f"--temperature-range-c must be LO:HI in °C (e.g. 10:40), got '{span}'")
+        lo_k, hi_k = _celsius([lo, hi], flag)
+        if not hi_k > lo_k:
+            raise L.ReboundError(f"--temperature-range-c: LO must be below HI, got '{span}'")
+        dt = TEMPERATURE_STEP if step is None else float(step)
+        if not (dt > 0 and np.isfinite(dt)):
+            raise L.ReboundError(f"--temperature-step-c must be > 0, got {step:g}")
+        count = int(np.floor((hi_k - lo_k) / dt + 1e-9)) + 1
+        if count > MAX_TEMPERATURE_CANDIDATES:
+            raise L.ReboundError(f"--temperature-range-c: {count} candidates of {dt:g} K (at most "
+                                 f"{MAX_TEMPERATURE_CANDIDATES}): give a larger --temperature-step-c")  # fmt: skip
+        temps = list(lo_k + dt * np.arange(count))
+    cands, notes = candidate_temperatures(temps, given["t_g"], flag)
+    criterion = None if optimise is None else parse_criterion(optimise)
+    return choose_temperatures(request, cands, k, **given, criterion=criterion, notes=notes)
 
 
 def _request(indenters, target, guess, params_file, young_modulus, poisson, k, lo, hi, step, s_rel, s_abs, local):

@@ -143,3 +143,99 @@ def test_cli_bad_input_one_line_exit_2(extra, words):
     lines = r.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in r.output
     assert words in lines[0]
+
+
+# --- choosing the temperatures (issue 23 item 4: --temperature-range-c, --n-temperatures) ---
+
+
+def test_chosen_temperatures_are_the_best_subset_and_beat_even_spacing():
+    # Five candidates, three chosen, WLF held, the criterion var(n): the exchange's choice must be the best of all
+    # 10 subsets as plan_temperature_series itself predicts them (a brute force that does not use the chooser),
+    # and no worse than the evenly spaced 0, 20, 40 °C (here strictly better).
+    from itertools import combinations
+
+    from reboundfit.plan.design import Criterion, choose_temperatures
+
+    cands = kelvin(0, 10, 20, 30, 40)
+    req = request(60)
+    sp = choose_temperatures(req, cands, 3, t_ref=T_REF, t_g=T_G, criterion=Criterion())
+    brute = {
+        c: plan_temperature_series(req, list(c), t_ref=T_REF, t_g=T_G).predicted["n"] for c in combinations(cands, 3)
+    }
+    best = min(brute, key=lambda c: brute[c])
+    assert sp.temperatures == pytest.approx(list(best))
+    assert sp.predicted["n"] == pytest.approx(brute[best], rel=1e-9)
+    even = plan_temperature_series(req, kelvin(0, 20, 40), t_ref=T_REF, t_g=T_G).predicted["n"]
+    ch = sp.choice
+    assert ch["evenly_spaced_c"] == pytest.approx([0.0, 20.0, 40.0]) and ch["before"]["n"] == pytest.approx(even)
+    assert sp.predicted["n"] < even and ch["after"]["n"] == sp.predicted["n"]
+
+
+def test_d_optimal_choice_with_fitted_wlf_beats_even_spacing_on_every_parameter():
+    from reboundfit.plan.design import candidate_temperatures, choose_temperatures
+
+    cands, notes = candidate_temperatures(kelvin(*range(-20, 41, 4)), None)
+    sp = choose_temperatures(request(80), cands, 4, notes=notes)
+    ch = sp.choice
+    assert (
+        ch["criterion"].startswith("D-optimal")
+        and ch["criterion_value"]["chosen"] <= ch["criterion_value"]["evenly_spaced"]
+    )
+    for nm in ("n", "kw_ref", "c1", "c2"):  # measured: every σ falls (n by ~25 %, C1, C2 by ~4×)
+        assert ch["after"][nm] < ch["before"][nm]
+    assert len(ch["notes"]) == 1 and "clipped to -20 to 32 °C" in ch["notes"][0]  # WLF: T_g = -68 °C + 100 K
+
+
+def test_candidates_outside_the_wlf_range_and_too_few_temperatures_are_refused():
+    from reboundfit.plan.design import candidate_temperatures, choose_temperatures
+
+    with pytest.raises(ReboundError, match="outside the range where the WLF shift holds, -68 to 32 °C"):
+        candidate_temperatures(kelvin(40, 50, 60), None)
+    with pytest.raises(ReboundError, match="outside the range where the WLF shift holds, -30 to 70 °C"):
+        candidate_temperatures(kelvin(-50, -40), -30 + ZERO_CELSIUS)
+    with pytest.raises(ReboundError, match="needs at least 4 temperatures"):
+        choose_temperatures(request(80), kelvin(0, 10, 20, 30), 3)
+    with pytest.raises(ReboundError, match="more than the 3 candidate"):
+        choose_temperatures(request(80), kelvin(0, 10, 20), 4, t_g=T_G)
+
+
+def test_cli_chosen_series_json_keys():
+    r = rebound(*BASE, "--temperature-range-c", "-80:30", "--temperature-step-c", "5", "--n-temperatures", "3",
+                "--wlf-tg-c", "-68", "--t-ref-c", "0", "--drops", "60", "--json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    obj = json.loads(r.stdout)
+    ch = obj["choice"]
+    assert set(ch) >= {"candidates_c", "chosen_c", "evenly_spaced_c", "criterion", "before", "after", "notes"}
+    assert ch["candidates_c"][0] == pytest.approx(-65.0) and ch["candidates_c"][-1] == pytest.approx(30.0)
+    assert "clipped" in ch["notes"][0] and obj["temperatures_c"] == pytest.approx(ch["chosen_c"])
+    assert ch["after"]["n"] == obj["predicted_stderr"]["n"] and ch["before"]["c1"] is None
+    text = rebound(*BASE, "--temperatures-c", "0,10,20,30", "--n-temperatures", "2", "--wlf-tg-c", "-68",
+                   "--drops", "40")  # fmt: skip
+    assert text.exit_code == 0, text.output
+    assert "Chosen: 2 of 4 candidate temperatures" in text.output and "evenly spaced → chosen" in text.output
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--temperature-range-c", "10:40", "--n-temperatures", "3", "--drops", "60"], "needs at least 4 temperatures"),
+        (
+            ["--temperature-range-c", "40:90", "--n-temperatures", "3", "--drops", "60"],
+            "outside the range where the WLF",
+        ),
+        (["--temperature-range-c", "10:40", "--drops", "60"], "needs --n-temperatures"),
+        (["--temperature-range-c", "10-40", "--n-temperatures", "4", "--drops", "80"], "must be LO:HI"),
+        (["--temperature-range-c", "40:10", "--n-temperatures", "4", "--drops", "80"], "LO must be below HI"),
+        (["--n-temperatures", "4", "--drops", "80"], "--n-temperatures needs --temperatures-c or"),
+        (
+            ["--temperature-range-c", "0:30", "--temperatures-c", "0,30", "--n-temperatures", "2", "--drops", "80"],
+            "not both",
+        ),
+        (
+            ["--temperature-range-c", "0:30", "--n-temperatures", "4", "--temperature-step-c", "0", "--drops", "80"],
+            "must be > 0",
+        ),
+    ],
+)
+def test_cli_chosen_series_refusals_one_line_exit_2(extra, words):
+    test_cli_bad_input_one_line_exit_2(extra, words)

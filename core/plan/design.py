@@ -1016,6 +1016,9 @@ class SeriesPlan:
         The guessed rubber at T_ref (``kw`` is ⟨k·w⟩_ref).
     check
         Filled in by :func:`check_series`.
+    choice
+        Filled in by :func:`choose_temperatures`: the candidates, the chosen and the evenly spaced
+        temperatures and their predicted errors.
     """
 
     temperatures: list[float]
@@ -1031,6 +1034,7 @@ class SeriesPlan:
     alpha0_stderr: list[float | None]
     guess: L.ParameterSet
     check: dict[str, Any] | None = None
+    choice: dict[str, Any] | None = None
 
 
 def plan_temperature_series(
@@ -1041,6 +1045,7 @@ def plan_temperature_series(
     c1: float | None = None,
     c2: float | None = None,
     t_g: float | None = None,
+    cache: dict[tuple[float, int], Any] | None = None,
 ) -> SeriesPlan:
     """Plan a temperature series: the budget split evenly over the temperatures, each optimally designed.
 
@@ -1063,6 +1068,8 @@ def plan_temperature_series(
         WLF constants at T_ref ([1], [K]) held by the fit; None: fitted (guessed at the paper's T_g, −68 °C).
     t_g
         Glass temperature [K]: the universal constants held (not with ``c1``, ``c2``).
+    cache
+        Each temperature's design by ``(T, share)``, filled and reused (:func:`choose_temperatures`).
 
     Raises
     ------
@@ -1071,8 +1078,6 @@ def plan_temperature_series(
         repeated, more WLF constants to fit than the temperatures determine (the fit's own refusal), a share of
         the budget below five drops, or a series that does not determine n.
     """
-    from dataclasses import replace
-
     if request.alpha0_rate is not None:
         raise L.ReboundError(
             "--temperatures-c plans a constant α0 at each temperature (as the series fit assumes): drop --guess m"
@@ -1096,10 +1101,7 @@ def plan_temperature_series(
     total = np.zeros((m + 4, m + 4))
     requests, designs = [], []
     for i, t in enumerate(temps):
-        kw_t = float(L.kw_at(t, p.kw, p.n, t_ref, c1_0, c2_0))
-        req = replace(request, params=p.with_(kw=kw_t, name=f"guess at {t - L.ZERO_CELSIUS:g} °C"), drops=shares[i])
-        design = _with_talc(req, optimise(req))
-        info = design.information(req).info.sum(axis=0)
+        req, design, info = _series_member(request, float(t), shares[i], (t_ref, c1_0, c2_0), cache)
         total += grads[i].T @ info @ grads[i]
         requests.append(req)
         designs.append(design)
@@ -1128,6 +1130,26 @@ def plan_temperature_series(
         [float(t) for t in temps], t_ref, c1_0, c2_0, (bool(fit_c[0]), bool(fit_c[1])), src,
         requests, designs, predicted, reasons, a0, p,
     )  # fmt: skip
+
+
+def _series_member(
+    request: PlanRequest, t: float, share: int, wlf: tuple[float, float, float], cache: dict | None
+) -> tuple[PlanRequest, Design, np.ndarray]:
+    """Return one temperature's request, design and total information about θ_T (``cache``: by ``(T, share)``).
+
+    ``wlf`` = (T_ref [K], C1 [1], C2 [K]) shifts the guess: ⟨k·w⟩(T) = ⟨k·w⟩_ref·a_T(T)ⁿ (Eqs 6-7 with WLF).
+    """
+    key = (round(t, 9), int(share))
+    if cache is not None and key in cache:
+        return cast(tuple[PlanRequest, Design, np.ndarray], cache[key])
+    p = request.params
+    kw_t = float(L.kw_at(t, p.kw, p.n, *wlf))
+    req = replace(request, params=p.with_(kw=kw_t, name=f"guess at {t - L.ZERO_CELSIUS:g} °C"), drops=int(share))
+    design = _with_talc(req, optimise(req))
+    out = (req, design, design.information(req).info.sum(axis=0))
+    if cache is not None:
+        cache[key] = out
+    return out
 
 
 def _simulate_series(sp: SeriesPlan, seed: int) -> list[tuple[float, L.Campaign]]:
@@ -1195,3 +1217,257 @@ def check_series(sp: SeriesPlan, campaigns: int, seed: int = 0) -> dict[str, Any
         out["mean"][nm] = float(xs.mean()) if len(xs) else None
     sp.check = out
     return out
+
+
+#: The WLF form holds from T_g to about T_g + 100 K (docs/temperature.md): the span a chosen series keeps to [K].
+WLF_SPAN = 100.0
+#: Step of the candidate temperatures of ``--temperature-range-c`` [K] (``--temperature-step-c``).
+TEMPERATURE_STEP = 1.0
+#: Most candidate temperatures of a chosen series (each is one constant-temperature design).
+MAX_TEMPERATURE_CANDIDATES = 1000
+
+
+def candidate_temperatures(
+    candidates: Sequence[float], t_g: float | None, label: str = "--temperature-range-c"
+) -> tuple[np.ndarray, list[str]]:
+    """Return the candidate temperatures [K] inside the WLF range T_g … T_g + 100 K, and a note when some were not.
+
+    Parameters
+    ----------
+    candidates
+        The temperatures [K] to choose from (a range's grid, or the given list).
+    t_g
+        The rubber's glass temperature [K]; None: the paper's, −68 °C (the guess the fit starts from).
+    label
+        The flag named in the messages.
+
+    Raises
+    ------
+    ReboundError
+        No candidate inside the WLF range, or more than :data:`MAX_TEMPERATURE_CANDIDATES`.
+    """
+    zc = L.ZERO_CELSIUS
+    temps = np.unique(np.asarray(candidates, dtype=float))
+    tg = L.PAPER_TG if t_g is None else float(t_g)
+    whose = "the paper's T_g = −68 °C; give --wlf-tg-c for your rubber" if t_g is None else f"T_g = {tg - zc:g} °C"
+    lo, hi = tg, tg + WLF_SPAN
+    inside = temps[(temps >= lo - 1e-9) & (temps <= hi + 1e-9)]
+    span = f"{lo - zc:g} to {hi - zc:g} °C (T_g to T_g + 100 K, {whose})"
+    shown = f"{temps.min() - zc:g} to {temps.max() - zc:g} °C"
+    if len(inside) == 0:
+        raise L.ReboundError(f"{label}: {shown} is outside the range where the WLF shift holds, {span}")
+    if len(inside) > MAX_TEMPERATURE_CANDIDATES:
+        raise L.ReboundError(
+            f"{label}: {len(inside)} candidate temperatures (at most {MAX_TEMPERATURE_CANDIDATES}): "
+            "give a larger --temperature-step-c"
+        )
+    notes = []
+    if len(inside) < len(temps):
+        notes.append(
+            f"{label}: candidates clipped to {inside.min() - zc:g} to {inside.max() - zc:g} °C "
+            f"({len(temps) - len(inside)} of {len(temps)} outside the WLF range {span})"
+        )
+    return inside, notes
+
+
+def _reduced(info: np.ndarray, grad: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Return one temperature's information about the shared (n, ln⟨k·w⟩_ref, C1, C2)[free], its α0 profiled out.
+
+    ``info`` is the ``(3, 3)`` information about θ_T and ``grad`` its ``(3, 5)`` ∂θ_T/∂(α0_T, n, ln⟨k·w⟩_ref, C1,
+    C2) (:func:`~reboundfit.plan.information.series_gradient`); the α0 of a temperature is in no other, so the
+    series' information about the shared entries is the sum of these Schur complements.
+    """
+    j = grad.T @ info @ grad
+    keep = np.concatenate([[True, True, True], free])
+    j = j[np.ix_(keep, keep)]
+    return j[1:, 1:] - np.outer(j[1:, 0], j[0, 1:]) / j[0, 0]
+
+
+class _SeriesObjective:
+    """The series' criterion of reduced informations ``(..., q, q)``: the constant-T planner's on the shared entries.
+
+    Weighted: Σ weight × predicted variance of n and ln⟨k·w⟩_ref (in logs; α0 differs per temperature and is not
+    weighed); D-optimal: −ln det of the information about (n, ln⟨k·w⟩_ref, and C1, C2 when fitted).
+    """
+
+    def __init__(self, criterion: Criterion, q: int) -> None:
+        self.d_opt = criterion.kind == "d-optimal"
+        w = dict(criterion.weights)
+        if not self.d_opt and not ({"n", "kw"} & set(w)):
+            w = {"n": 1.0}  # only α0 asked: its weight does not choose temperatures
+        self.w = np.zeros(q)
+        self.w[:2] = [w.get("n", 0.0), w.get("kw", 0.0)]
+
+    @staticmethod
+    def describe(criterion: Criterion, fitted_c: bool) -> str:
+        """Return the phrase of the series' criterion for the plan."""
+        if criterion.kind == "d-optimal":
+            return "D-optimal (the determinant of the information about n, ln⟨k·w⟩_ref" + (
+                ", C1, C2)" if fitted_c else ")"
+            )
+        w = {nm: x for nm, x in criterion.weights if nm in ("n", "kw")} or {"n": 1.0}
+        shown = {"n": "n", "kw": "ln⟨k·w⟩_ref"}
+        parts = [f"{x:g}×var({shown[nm]})" if x != 1 else f"var({shown[nm]})" for nm, x in w.items()]
+        return "minimum " + " + ".join(parts)
+
+    def __call__(self, m: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            if self.d_opt:
+                sign, logdet = np.linalg.slogdet(m)
+                return np.where(sign > 0, -logdet, np.inf)
+            try:
+                inv = np.linalg.inv(m)
+            except np.linalg.LinAlgError:
+                return np.full(m.shape[:-2], np.inf)
+            f = np.einsum("...ii->...i", inv) @ self.w
+            ok = (f > 0) & np.all(np.einsum("...ii->...i", inv) > 0, axis=-1)
+            return np.where(ok, np.log(np.where(ok, f, 1.0)), np.inf)
+
+
+def _exchange(s: np.ndarray, objective: _SeriesObjective, chosen: list[int], max_passes: int = 50) -> list[int]:
+    """Fedorov exchanges of whole temperatures: swap a chosen one for a candidate while the criterion improves."""
+    chosen = list(chosen)
+    total = s[chosen].sum(axis=0)
+    current = float(objective(total))
+    for _ in range(max_passes):
+        improved = False
+        for i in range(len(chosen)):
+            vals = objective(total - s[chosen[i]] + s)
+            vals[chosen] = np.inf
+            b = int(np.argmin(vals))
+            if vals[b] < current - 1e-10 * (1.0 + abs(current)):
+                total = total - s[chosen[i]] + s[b]
+                chosen[i], current, improved = b, float(vals[b]), True
+        if not improved:
+            break
+    return sorted(chosen)
+
+
+def _greedy(s: np.ndarray, objective: _SeriesObjective, k: int) -> list[int]:
+    """Add the temperature that lowers the criterion most, ``k`` times (a ridge keeps the first ones invertible)."""
+    ridge = 1e-6 * np.einsum("pii->pi", s).mean(axis=0) + 1e-300
+    total = np.diag(ridge)
+    chosen: list[int] = []
+    for _ in range(k):
+        vals = objective(total + s)
+        vals[chosen] = np.inf
+        b = int(np.argmin(vals))
+        chosen.append(b)
+        total = total + s[b]
+    return chosen
+
+
+def _series_value(sp: SeriesPlan, objective: _SeriesObjective, free: np.ndarray) -> float:
+    """Return the criterion of a planned series (its temperatures' reduced informations summed)."""
+    grads = L.series_gradient(np.asarray(sp.temperatures), sp.t_ref, sp.guess.n, sp.c1, sp.c2)
+    total = sum(
+        _reduced(d.information(r).info.sum(axis=0), grads[i][:, [i, -4, -3, -2, -1]], free)
+        for i, (r, d) in enumerate(zip(sp.requests, sp.designs, strict=True))
+    )
+    return float(objective(np.asarray(total)))
+
+
+def choose_temperatures(
+    request: PlanRequest,
+    candidates: Sequence[float] | np.ndarray,
+    k: int,
+    *,
+    t_ref: float | None = None,
+    c1: float | None = None,
+    c2: float | None = None,
+    t_g: float | None = None,
+    criterion: Criterion | None = None,
+    notes: Sequence[str] = (),
+) -> SeriesPlan:
+    """Choose ``k`` of the candidate temperatures for a series, then plan it (:func:`plan_temperature_series`).
+
+    Each candidate T gets the design of its share of the budget (``drops // k``) at the guess shifted to T; its
+    information about the shared φ = (n, ln⟨k·w⟩_ref, and C1, C2 when fitted), its α0 profiled out
+    (:func:`_reduced`), adds over the temperatures.  The ``k`` are chosen by greedy addition and by Fedorov
+    exchanges of whole temperatures (started from the greedy set and from the evenly spaced one, the better kept)
+    to minimise ``criterion`` on φ: by default D-optimality (n, ⟨k·w⟩_ref and the WLF constants at once), or
+    the constant-temperature planner's weighted variances of n and ln⟨k·w⟩_ref.  The evenly spaced set is
+    planned beside it (``choice["before"]``) and kept when the chosen set is not better (which can happen only
+    with unequal shares of the budget).
+
+    Parameters
+    ----------
+    request
+        The plan of one temperature; ``drops`` is the budget of the whole series.
+    candidates
+        The temperatures to choose from [K] (:func:`candidate_temperatures`).
+    k
+        How many temperatures (at least 2, and 2 + the WLF constants fitted, as the series fit refuses).
+    t_ref
+        Reference temperature [K] of the guess and of the WLF constants; default the middle of the candidates.
+    c1, c2, t_g
+        As :func:`plan_temperature_series`.
+    criterion
+        What the temperatures minimise (None: D-optimal on φ); each temperature's drops follow ``request.criterion``.
+    notes
+        Messages to carry into ``choice["notes"]`` (the clipping of the candidates).
+
+    Raises
+    ------
+    ReboundError
+        ``k`` too small for what is fitted, above the number of candidates, or a share below five drops.
+    """
+    zc = L.ZERO_CELSIUS
+    cands = np.unique(np.asarray(candidates, dtype=float))
+    k = int(k)
+    fitted = 0 if t_g is not None else int(c1 is None) + int(c2 is None)
+    if k < 2 + fitted:
+        what = {0: "⟨k·w⟩_ref with the WLF constants held", 1: "⟨k·w⟩_ref and one WLF constant"}
+        hold = " (or hold them: --wlf-tg-c, or --wlf-c1 and --wlf-c2)" if fitted else ""
+        raise L.ReboundError(
+            f"--n-temperatures {k}: a series fitting {what.get(fitted, '⟨k·w⟩_ref, C1 and C2')} needs at least "
+            f"{2 + fitted} temperatures{hold}"
+        )
+    if k > len(cands):
+        raise L.ReboundError(f"--n-temperatures {k} is more than the {len(cands)} candidate temperatures")
+    need = MIN_DROPS + SERIES_MIN_TALC
+    if request.drops // k < need:
+        raise L.ReboundError(
+            f"--drops {request.drops} over {k} temperatures leaves {request.drops // k} drops at some temperature "
+            f"(at least {need} each): give --drops {need * k} or more"
+        )
+    even = np.linspace(cands.min(), cands.max(), k)
+    pool = np.unique(np.concatenate([cands, even]))
+    t_ref = float(0.5 * (cands.min() + cands.max())) if t_ref is None else float(t_ref)
+    wlf = dict(t_ref=t_ref, c1=c1, c2=c2, t_g=t_g)
+    _, c1_0, c2_0, fit_c, _ = L.wlf_setup(pool, t_ref, c1, c2, t_g)
+    free = np.asarray(fit_c, dtype=bool)
+    criterion = Criterion("d-optimal", ()) if criterion is None else criterion
+    objective = _SeriesObjective(criterion, 2 + int(free.sum()))
+    cache: dict[tuple[float, int], Any] = {}
+    grads = L.series_gradient(pool, t_ref, request.params.n, c1_0, c2_0)
+    s = np.stack([
+        _reduced(_series_member(request, float(t), request.drops // k, (t_ref, c1_0, c2_0), cache)[2],
+                 grads[i][:, [i, -4, -3, -2, -1]], free)
+        for i, t in enumerate(pool)
+    ])  # fmt: skip
+    start = [int(np.argmin(np.abs(pool - t))) for t in even]
+    sets = [_exchange(s, objective, start), _exchange(s, objective, _greedy(s, objective, k))]
+    best = min(sets, key=lambda c: float(objective(s[c].sum(axis=0))))
+    before = plan_temperature_series(request, [float(t) for t in even], **wlf, cache=cache)
+    after = plan_temperature_series(request, [float(t) for t in pool[best]], **wlf, cache=cache)
+    v_before, v_after = (_series_value(x, objective, free) for x in (before, after))
+    out_notes = list(notes)
+    if not v_after <= v_before:
+        after, v_after = before, v_before
+        out_notes.append("the evenly spaced temperatures are kept: no chosen set predicts a smaller target")
+    target = _SeriesObjective.describe(criterion, bool(free.any()))
+    if criterion.kind != "d-optimal" and "alpha0" in dict(criterion.weights):
+        out_notes.append("--optimise alpha0: α0 is each temperature's own, so its weight does not choose temperatures")
+    after.choice = {
+        "candidates_c": [round(float(t) - zc, 6) for t in cands],
+        "n_temperatures": k,
+        "chosen_c": [round(t - zc, 6) for t in after.temperatures],
+        "evenly_spaced_c": [round(float(t) - zc, 6) for t in even],
+        "criterion": target,
+        "criterion_value": {"evenly_spaced": v_before, "chosen": v_after},
+        "before": dict(before.predicted),
+        "after": dict(after.predicted),
+        "notes": out_notes,
+    }
+    return after

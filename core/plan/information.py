@@ -42,8 +42,8 @@ from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.equations.viscoelastic import ZERO_CELSIUS, kw_at, log10_shift
 from reboundfit.fitting.likelihood import ErrorModel, Problem, build_problem
+from reboundfit.fitting.temperature import PAPER_TG, fit_temperature_series
 from reboundfit.fitting.temperature import _wlf_setup as wlf_setup
-from reboundfit.fitting.temperature import fit_temperature_series
 from reboundfit.outputs import json_safe
 from reboundfit.params import PAPER, ParameterSet, load_parameters
 from reboundfit.report.format import md_text
@@ -53,6 +53,7 @@ __all__ = [
     "CATALOG",
     "HERTZ_CONSTANT_PAPER",
     "PAPER",
+    "PAPER_TG",
     "STANDARD_GRAVITY",
     "ZERO_CELSIUS",
     "Campaign",

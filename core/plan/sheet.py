@@ -515,6 +515,7 @@ def series_dict(sp: SeriesPlan) -> dict[str, Any]:
         "reasons": dict(sp.reasons),
         "per_temperature": temps,
         "check": sp.check,
+        "choice": sp.choice,
     }
 
 
@@ -541,6 +542,8 @@ def format_series(sp: SeriesPlan) -> str:
         for nm, sd in c["empirical_stderr"].items():
             if sd is not None:
                 lines.append(f"  {nm:7s} {sd:.3g}{units[nm]} ({c['ratio'][nm]:.2f})")
+    if sp.choice is not None:
+        lines += _choice_lines(sp.choice, units)
     for t, req, d, se in zip(sp.temperatures, sp.requests, sp.designs, sp.alpha0_stderr, strict=True):
         di = d.information(req)
         a0 = f"{se:.3g}" if se is not None else "null (not determined)"
@@ -552,3 +555,27 @@ def format_series(sp: SeriesPlan) -> str:
         for (nm, s), hs in groups.items():
             lines.append(f"  {nm} {s}: " + ", ".join(hs) + " mm")
     return "\n".join(lines)
+
+
+def _choice_lines(choice: dict[str, Any], units: dict[str, str]) -> list[str]:
+    """Return the terminal lines of a chosen series: which temperatures, and why (before/after)."""
+    c = choice["candidates_c"]
+
+    def temps(ts: list[float]) -> str:
+        return ", ".join(f"{t:g}" for t in ts) + " °C"
+
+    lines = [
+        f"Chosen: {choice['n_temperatures']} of {len(c)} candidate temperatures ({c[0]:g} to {c[-1]:g} °C): "
+        f"{temps(choice['chosen_c'])}",
+        f"  why: {choice['criterion']} of the series' shared parameters",
+        f"  evenly spaced instead: {temps(choice['evenly_spaced_c'])}",
+        "  predicted σ, evenly spaced → chosen:",
+    ]
+    for nm, after in choice["after"].items():
+        before = choice["before"][nm]
+        if before is None and after is None:
+            continue
+        shown = [f"{x:.3g}" if x is not None else "null" for x in (before, after)]
+        lines.append(f"    {nm:7s} {shown[0]} → {shown[1]}{units[nm]}")
+    lines += [f"  note: {note}" for note in choice["notes"]]
+    return lines
