@@ -81,6 +81,7 @@ from reboundfit.campaign.data import (
 )
 from reboundfit.catalog import CATALOG, Indenter, lookup
 from reboundfit.diagnostics import Diagnostic, InputError
+from reboundfit.equations.viscoelastic import ZERO_CELSIUS
 from reboundfit.inputs import CSV_LIMIT, CSV_MEMORY_FACTOR, STDIN_NAME, STDIN_PATH, decode_utf8, read_input_bytes
 from reboundfit.units import LENGTH_SUFFIXES, MASS_SUFFIXES
 from reboundfit.validate import density_diagnostic, height_column_diagnostic
@@ -873,11 +874,11 @@ def _with_surface(header: list[str], path: str, surface: str | None) -> tuple[li
     return [*header, "surface"], True
 
 
-def _parse_text(text: str, path: str, col: Collected, surface: str | None = None) -> None:
-    """Read the CSV text of one file (its header, then its rows) into ``col`` (``surface``: :func:`read_campaign`)."""
+def _header_and_body(text: str, path: str) -> tuple[str, str]:
+    """Return the header line (after leading blank and comment lines) and the text below it, line ends as LF."""
     if "\r" in text:
         text = text.replace("\r\n", "\n").replace("\r", "\n")
-    start, end = 0, 0  # the header line: after leading blank and comment lines
+    start, end = 0, 0
     while True:
         end = text.find("\n", start)
         header_line = text[start:] if end < 0 else text[start:end]
@@ -886,12 +887,21 @@ def _parse_text(text: str, path: str, col: Collected, surface: str | None = None
         if end < 0:
             raise InputError("file is empty (no header line)", file=path)
         start = end + 1
-    body = "" if end < 0 else text[end + 1 :]
+    return header_line, "" if end < 0 else text[end + 1 :]
+
+
+def _parse_text(text: str, path: str, col: Collected, surface: str | None = None) -> None:
+    """Read the CSV text of one file (its header, then its rows) into ``col`` (``surface``: :func:`read_campaign`)."""
+    header_line, body = _header_and_body(text, path)
     delimiter = _delimiter(header_line)
     own = [h.strip() for h in _cells(header_line, delimiter, path, None)]
     header, added = _with_surface(own, path, surface)
     header, wide = _wide(header, path)
     kind, columns, ignored = _columns(header, path)
+    if any(c.strip().lower() == TEMPERATURE_COLUMN for c in ignored):
+        ignored = [c for c in ignored if c.strip().lower() != TEMPERATURE_COLUMN]
+        col.warn("input_note", f"{path}: column '{TEMPERATURE_COLUMN}' is read by --temperature-series only "
+                 "(a single fit's report takes its temperature from [conditions] temperature_c)")  # fmt: skip
     if ignored:
         col.warn("input_note", f"{path}: ignored column(s) {', '.join(repr(c) for c in ignored)}")
     ncols = len(header)
@@ -1593,3 +1603,91 @@ def as_sources(items: Sequence[Any], label: str) -> list[str | Path | FrameSourc
         else:
             raise InputError(f"{label}: expected a path or a pandas DataFrame, got {type(x).__name__}")
     return out
+
+
+#: The optional test-temperature column of a campaign file [°C] (issue 23): the sample's temperature, the
+#: alternative to the fit.toml's ``[conditions] temperature_c``.  :func:`read_campaign` leaves it out (with a note);
+#: :func:`read_temperatures` reads it for ``rebound fit --temperature-series``.
+TEMPERATURE_COLUMN = "temperature_c"
+#: The range of a temperature [°C], open at both ends (as ``[conditions] temperature_c``).
+TEMPERATURE_RANGE_C = (-273.15, 1000.0)
+
+
+@dataclass(frozen=True)
+class FileTemperatures:
+    """The ``temperature_c`` column of one campaign file.
+
+    Attributes
+    ----------
+    path
+        The file as messages name it (as :attr:`~reboundfit.campaign.data.Drops.source` holds it).
+    header
+        The column's header as written.
+    row
+        1-based data row of each value (as :attr:`~reboundfit.campaign.data.Drops.row`).
+    temperature
+        T [K] of each row.
+    """
+
+    path: str
+    header: str
+    row: np.ndarray
+    temperature: np.ndarray
+
+
+def read_temperatures(sources: Sequence[str | Path | FrameSource | CsvText]) -> list[FileTemperatures]:
+    """Read the ``temperature_c`` column [°C] of each campaign file that has one; return it in K.
+
+    The rows are numbered as :func:`read_campaign` numbers them (the k-th line after the header; a DataFrame's
+    ``df.iloc[row - 1]``), so a value belongs to the drops of that row.  Files without the column are left out.
+
+    Raises
+    ------
+    InputError
+        Naming file, row and column: an empty cell, not a number, or a temperature outside (-273.15, 1000) °C.
+    """
+    out = []
+    for src in sources:
+        if isinstance(src, FrameSource):
+            name = next((c for c in src.frame.columns if str(c).strip().lower() == TEMPERATURE_COLUMN), None)
+            if name is None:
+                continue
+            path, header, delimiter = src.name, str(name), ","
+            rows = [(i + 1, _cell(x)) for i, x in enumerate(src.frame[name].tolist())]
+        else:
+            path = src.name if isinstance(src, CsvText) else str(src)
+            text = src.text if isinstance(src, CsvText) else _read_text(_as_file(src), shown=path)
+            header_line, body = _header_and_body(text, path)
+            delimiter = _delimiter(header_line)
+            cells = [h.strip() for h in _cells(header_line, delimiter, path, None)]
+            at = next((i for i, h in enumerate(cells) if h.lower() == TEMPERATURE_COLUMN), None)
+            if at is None:
+                continue
+            header, rows = cells[at], []
+            for row_no, line in enumerate(body.split("\n"), start=1):
+                if line.strip() and not line.startswith("#"):
+                    fields = _cells(line, delimiter, path, row_no)
+                    if any(f.strip() for f in fields):
+                        rows.append((row_no, fields[at] if at < len(fields) else ""))
+        out.append(_temperature_column(path, header, rows, delimiter == ";"))
+    return out
+
+
+def _temperature_column(path: str, header: str, rows: list[tuple[int, str]], decimal_comma: bool) -> FileTemperatures:
+    """Check the cells of one file's ``temperature_c`` column (naming file, row and column); return them in K."""
+    lo, hi = TEMPERATURE_RANGE_C
+    values = []
+    for row, text in rows:
+        t = _number(text, path, row, header, decimal_comma)
+        if t is None:
+            raise InputError(
+                "empty temperature: give every row its temperature, or leave the column out", file=path, row=row,
+                column=header,
+            )  # fmt: skip
+        if not lo < t < hi:
+            raise InputError(f"must be a temperature in °C in ({lo:g}, {hi:g}), got {t:g}", file=path, row=row,
+                             column=header)  # fmt: skip
+        values.append(t + ZERO_CELSIUS)
+    if not values:
+        raise InputError("has a header but no data rows", file=path)
+    return FileTemperatures(path, header, np.array([r for r, _ in rows], dtype=int), np.array(values, dtype=float))

@@ -395,28 +395,95 @@ class SeriesRun:
 
 
 def series_inputs(samples: list[Sample], settings: FitSettings) -> list[tuple[float, Any, str]]:
-    """Return ``(T [K], campaign, sample name)`` of each sample; T from its fit.toml ``[conditions] temperature_c``.
+    """Return ``(T [K], campaign, sample name)`` of each sample (:func:`sample_series`).
+
+    T is from the sample's fit.toml ``[conditions] temperature_c`` or its files' ``temperature_c`` column; a
+    column of several temperatures splits the sample into one campaign per temperature.
 
     Raises
     ------
     InputError
-        A sample without ``temperature_c`` or without CSV files (naming its folder).
+        A sample without a temperature or without CSV files (naming its folder), or as :func:`sample_series`.
     """
     from reboundfit.campaign.read import read_campaign
-    from reboundfit.equations.viscoelastic import celsius_to_kelvin
 
     out = []
     for sample in samples:
         s = sample_settings(sample, settings)
-        t_c = s.conditions.get("temperature_c")
-        if t_c is None:
-            where = str(sample.config or sample.folder / SAMPLE_CONFIG_NAME)
-            raise InputError("a temperature series needs [conditions] temperature_c in each sample", file=where)
         if not sample.files:
             raise InputError("no CSV files in the sample folder", file=str(sample.folder))
-        c = read_campaign([str(f) for f in sample.files], warnings=[], ball_density=s.ball_density)
-        out.append((float(celsius_to_kelvin(t_c)), c, sample.name))
+        c = read_campaign(list(sample.files), warnings=[], ball_density=s.ball_density)
+        out += sample_series(sample, s, c)
     return out
+
+
+def sample_series(sample: Sample, s: FitSettings, campaign: Any) -> list[tuple[float, Any, str]]:
+    """Return the ``(T [K], campaign, name)`` of one sample: one, or one per value of its ``temperature_c`` column.
+
+    Raises
+    ------
+    InputError
+        No temperature (neither column nor ``[conditions] temperature_c``); a column value that differs from
+        ``[conditions] temperature_c`` (naming both); a column of several temperatures with a file of the sample
+        that has none (naming it); or a bad cell (:func:`~reboundfit.campaign.read.read_temperatures`).
+    """
+    import numpy as np
+
+    from reboundfit.campaign.read import TEMPERATURE_COLUMN, read_temperatures
+    from reboundfit.equations.viscoelastic import ZERO_CELSIUS, celsius_to_kelvin
+
+    cols = read_temperatures(sample.files)
+    t_c = s.conditions.get("temperature_c")
+    t_k = None if t_c is None else float(celsius_to_kelvin(t_c))
+    where = str(sample.config or sample.folder / SAMPLE_CONFIG_NAME)
+    if not cols:
+        if t_k is None:
+            msg = "a temperature series needs [conditions] temperature_c in each sample"
+            raise InputError(f"{msg} (or a {TEMPERATURE_COLUMN} column in its files)", file=where)
+        return [(t_k, campaign, sample.name)]
+    for f in cols:
+        if t_k is None:
+            break
+        bad = np.flatnonzero(np.abs(f.temperature - t_k) > 1e-6)
+        if bad.size:
+            i, given = int(bad[0]), t_k - ZERO_CELSIUS
+            raise InputError(
+                f"{f.temperature[i] - ZERO_CELSIUS:g} °C disagrees with [conditions] temperature_c = {given:g} °C "
+                f"({where}): give the temperature in one place", file=f.path, row=int(f.row[i]), column=f.header,
+            )  # fmt: skip
+    temps = np.unique(np.concatenate([f.temperature for f in cols]))
+    if len(temps) == 1:
+        return [(float(temps[0]), campaign, sample.name)]
+    named = {f.path for f in cols}
+    missing = [p for p in sample.files if (p.name if isinstance(p, CsvText | FrameSource) else str(p)) not in named]
+    if missing:
+        raise InputError(
+            f"has no {TEMPERATURE_COLUMN} column, but {cols[0].path} holds {len(temps)} temperatures: give every "
+            "file of the sample the column (or one sample folder per temperature)",
+            file=missing[0].name if isinstance(missing[0], CsvText | FrameSource) else str(missing[0]),
+        )
+    return [(float(t), _at_temperature(campaign, cols, float(t)), f"{sample.name} @ {t - ZERO_CELSIUS:g} °C")
+            for t in temps]  # fmt: skip
+
+
+def _at_temperature(campaign: Any, cols: list[Any], t: float) -> Any:
+    """Return the part of ``campaign`` whose rows hold temperature ``t`` [K] (drops, critical heights, unread)."""
+    import numpy as np
+
+    from reboundfit.campaign.data import Campaign, CriticalHeights, Unread
+
+    at = {(f.path, int(r)): float(x) for f in cols for r, x in zip(f.row, f.temperature, strict=True)}
+
+    def rows(source: Any, row: Any) -> Any:
+        return np.array([at.get((str(p), int(r))) == t for p, r in zip(source, row, strict=True)], dtype=bool)
+
+    d, cr, u = campaign.drops, campaign.critical, campaign.unread
+    md, mc, mu = rows(d.source, d.row), rows(cr.source, cr.row), rows(u.source, u.row)
+    drops = d.select(md)
+    critical = CriticalHeights(cr.indenter[mc], cr.critical_height[mc], cr.row[mc], cr.source[mc])
+    unread = Unread(u.indenter[mu], u.surface[mu], u.drop_height[mu], u.status[mu], u.row[mu], u.source[mu])
+    used = set(drops.indenter) | set(critical.indenter)
+    return Campaign(drops, critical, {k: v for k, v in campaign.indenters.items() if k in used}, unread)
 
 
 def run_temperature_series(
