@@ -181,9 +181,10 @@ def test_d_optimal_choice_with_fitted_wlf_beats_even_spacing_on_every_parameter(
         ch["criterion"].startswith("D-optimal")
         and ch["criterion_value"]["chosen"] <= ch["criterion_value"]["evenly_spaced"]
     )
-    for nm in ("n", "kw_ref", "c1", "c2"):  # measured: every σ falls (n by ~25 %, C1, C2 by ~4×)
+    for nm in ("n", "kw_ref", "c1", "c2"):  # every predicted σ falls (first-order: simulated, only n's gain held)
         assert ch["after"][nm] < ch["before"][nm]
-    assert len(ch["notes"]) == 1 and "clipped to -20 to 32 °C" in ch["notes"][0]  # WLF: T_g = -68 °C + 100 K
+    assert len(ch["notes"]) == 2 and "clipped to -20 to 32 °C" in ch["notes"][0]  # WLF: T_g = -68 °C + 100 K
+    assert ch["notes"][1].startswith("C1, C2 fitted: their predicted σ")
 
 
 def test_candidates_outside_the_wlf_range_and_too_few_temperatures_are_refused():

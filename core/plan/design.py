@@ -1457,6 +1457,12 @@ def choose_temperatures(
         after, v_after = before, v_before
         out_notes.append("the evenly spaced temperatures are kept: no chosen set predicts a smaller target")
     target = _SeriesObjective.describe(criterion, bool(free.any()))
+    if free.any():
+        out_notes.append(
+            "C1, C2 fitted: their predicted σ (and ⟨k·w⟩_ref's) are first-order at the guess; in simulation a chosen "
+            "set's came out up to 4× larger and no better than evenly spaced (docs/temperature.md): trust the gain "
+            "in n, check the rest with --check"
+        )
     if criterion.kind != "d-optimal" and "alpha0" in dict(criterion.weights):
         out_notes.append("--optimise alpha0: α0 is each temperature's own, so its weight does not choose temperatures")
     after.choice = {
