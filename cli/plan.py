@@ -77,6 +77,12 @@ _N_TEMPS = typer.Option(
     "--n-temperatures",
     help="Temperature series: choose K temperatures (of --temperature-range-c or --temperatures-c).",
 )
+_OPTIMISE = typer.Option(
+    None,
+    "--optimise",
+    help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal (a chosen temperature "
+    "series' temperatures: d-optimal by default).",
+)
 _STEP = typer.Option(None, "--temperature-step-c", help="Step of the --temperature-range-c candidates [K] (default 1).")
 
 
@@ -137,12 +143,7 @@ def plan_cmd(
     target: list[str] | None = typer.Option(
         None, "--target", help="Smallest budget reaching NAME=STDERR (n=0.01, kw=5%, alpha0=0.005); repeatable."
     ),
-    optimise: str | None = typer.Option(
-        None,
-        "--optimise",
-        help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal (a chosen temperature "
-        "series' temperatures: d-optimal by default).",
-    ),
+    optimise: str | None = _OPTIMISE,
     local: bool = typer.Option(
         False, "--local", help="Optimise at the guess only (default: hedged over n, ⟨k·w⟩ off by ±30 %)."
     ),
@@ -196,17 +197,10 @@ def plan_cmd(
         grid_points=grid_points,
     )
     wlf = {"--t-ref-c": t_ref_c, "--wlf-tg-c": wlf_tg_c, "--wlf-c1": wlf_c1, "--wlf-c2": wlf_c2}
-    if _series(
-        request,
-        temperatures_c,
-        wlf,
-        {"--target": target, "-o/--out": out, "--jobs": jobs},
-        (check, seed),
-        json_out,
-        level,
-        {"--temperature-range-c": temperature_range_c, "--n-temperatures": n_temperatures,
-         "--temperature-step-c": temperature_step_c, "criterion": optimise},
-    ):  # fmt: skip
+    choose = {"--temperature-range-c": temperature_range_c, "--n-temperatures": n_temperatures,
+              "--temperature-step-c": temperature_step_c, "criterion": optimise}  # fmt: skip
+    refused = {"--target": target, "-o/--out": out, "--jobs": jobs}
+    if _series(request, temperatures_c, wlf, refused, (check, seed), json_out, level, choose):
         return
     if out is not None:
         from reboundfit.outputs import check_output_dir
@@ -345,6 +339,12 @@ _NU = typer.Option(None, "--poisson", help="Poisson's ratio ν of the rubber.")
 _K = typer.Option(None, "--k", help="Crack-kinetics prefactor k [m^-n s^n].")
 _LO = typer.Option(10.0, "--min-height-mm", help="Lowest drop height of the rig [mm].")
 _HI = typer.Option(1000.0, "--max-height-mm", help="Highest drop height of the rig [mm].")
+_OPTIMISE = typer.Option(
+    None,
+    "--optimise",
+    help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal (a chosen temperature "
+    "series' temperatures: d-optimal by default).",
+)
 _STEP = typer.Option(1.0, "--height-step-mm", help="Resolution of the rig's height scale [mm].")
 _SREL = typer.Option(0.03, "--sigma-rel", help="Starting relative σ of a rebound [1] (then estimated).")
 _SABS = typer.Option(1.0, "--sigma-abs-mm", help="Starting absolute σ of a rebound [mm] (then estimated).")

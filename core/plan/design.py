@@ -1412,25 +1412,9 @@ def choose_temperatures(
     ReboundError
         ``k`` too small for what is fitted, above the number of candidates, or a share below five drops.
     """
-    zc = L.ZERO_CELSIUS
     cands = np.unique(np.asarray(candidates, dtype=float))
     k = int(k)
-    fitted = 0 if t_g is not None else int(c1 is None) + int(c2 is None)
-    if k < 2 + fitted:
-        what = {0: "⟨k·w⟩_ref with the WLF constants held", 1: "⟨k·w⟩_ref and one WLF constant"}
-        hold = " (or hold them: --wlf-tg-c, or --wlf-c1 and --wlf-c2)" if fitted else ""
-        raise L.ReboundError(
-            f"--n-temperatures {k}: a series fitting {what.get(fitted, '⟨k·w⟩_ref, C1 and C2')} needs at least "
-            f"{2 + fitted} temperatures{hold}"
-        )
-    if k > len(cands):
-        raise L.ReboundError(f"--n-temperatures {k} is more than the {len(cands)} candidate temperatures")
-    need = MIN_DROPS + SERIES_MIN_TALC
-    if request.drops // k < need:
-        raise L.ReboundError(
-            f"--drops {request.drops} over {k} temperatures leaves {request.drops // k} drops at some temperature "
-            f"(at least {need} each): give --drops {need * k} or more"
-        )
+    _check_choice(request, len(cands), k, 0 if t_g is not None else int(c1 is None) + int(c2 is None))
     even = np.linspace(cands.min(), cands.max(), k)
     pool = np.unique(np.concatenate([cands, even]))
     t_ref = float(0.5 * (cands.min() + cands.max())) if t_ref is None else float(t_ref)
@@ -1456,7 +1440,6 @@ def choose_temperatures(
     if not v_after <= v_before:
         after, v_after = before, v_before
         out_notes.append("the evenly spaced temperatures are kept: no chosen set predicts a smaller target")
-    target = _SeriesObjective.describe(criterion, bool(free.any()))
     if free.any():
         out_notes.append(
             "C1, C2 fitted: their predicted σ (and ⟨k·w⟩_ref's) are first-order at the guess; in simulation a chosen "
@@ -1465,15 +1448,35 @@ def choose_temperatures(
         )
     if criterion.kind != "d-optimal" and "alpha0" in dict(criterion.weights):
         out_notes.append("--optimise alpha0: α0 is each temperature's own, so its weight does not choose temperatures")
+    zc = L.ZERO_CELSIUS
     after.choice = {
         "candidates_c": [round(float(t) - zc, 6) for t in cands],
         "n_temperatures": k,
         "chosen_c": [round(t - zc, 6) for t in after.temperatures],
         "evenly_spaced_c": [round(float(t) - zc, 6) for t in even],
-        "criterion": target,
+        "criterion": _SeriesObjective.describe(criterion, bool(free.any())),
         "criterion_value": {"evenly_spaced": v_before, "chosen": v_after},
         "before": dict(before.predicted),
         "after": dict(after.predicted),
         "notes": out_notes,
     }
     return after
+
+
+def _check_choice(request: PlanRequest, n_candidates: int, k: int, fitted: int) -> None:
+    """Refuse a choice of ``k`` temperatures below what the fit needs (2 + ``fitted`` WLF constants) or the budget."""
+    if k < 2 + fitted:
+        what = {0: "⟨k·w⟩_ref with the WLF constants held", 1: "⟨k·w⟩_ref and one WLF constant"}
+        hold = " (or hold them: --wlf-tg-c, or --wlf-c1 and --wlf-c2)" if fitted else ""
+        raise L.ReboundError(
+            f"--n-temperatures {k}: a series fitting {what.get(fitted, '⟨k·w⟩_ref, C1 and C2')} needs at least "
+            f"{2 + fitted} temperatures{hold}"
+        )
+    if k > n_candidates:
+        raise L.ReboundError(f"--n-temperatures {k} is more than the {n_candidates} candidate temperatures")
+    need = MIN_DROPS + SERIES_MIN_TALC
+    if request.drops // k < need:
+        raise L.ReboundError(
+            f"--drops {request.drops} over {k} temperatures leaves {request.drops // k} drops at some temperature "
+            f"(at least {need} each): give --drops {need * k} or more"
+        )
