@@ -124,3 +124,19 @@ def test_cli_series_from_one_file_and_single_fit_note(tmp_path):
     texts = [d.message for d in notes]
     assert any("'temperature_c' is read by --temperature-series only" in t for t in texts)
     assert not any("ignored column" in t for t in texts)
+
+
+def test_unread_rows_and_a_dataframe_column_follow_their_temperature(tmp_path):
+    import pandas as pd
+
+    from reboundfit.campaign.read import FrameSource, read_temperatures
+
+    f = write_csvs(tmp_path / "A", ts.series(0)[:2])
+    with (f / "drops.csv").open("a", encoding="utf-8") as fh:
+        fh.write("ball4,clean,300,,25\n")  # a drop whose rebound was not read, at 25 °C
+    got = inputs(f)
+    assert [len(c.unread) for _, c, _ in got] == [0, 1] and got[1][1].unread.drop_height[0] == pytest.approx(0.3)
+    df = pd.DataFrame({"indenter": ["ball4"] * 2, "Temperature_C": [20.0, 30.0]})
+    (col,) = read_temperatures([FrameSource("df", df)])
+    assert col.path == "df" and col.header == "Temperature_C" and list(col.row) == [1, 2]
+    assert col.temperature == pytest.approx([293.15, 303.15])
