@@ -83,7 +83,9 @@ _OPTIMISE = typer.Option(
     help="Minimise var of: n (default), a list like n,kw or n=2,kw=1, or d-optimal (a chosen temperature "
     "series' temperatures: d-optimal by default).",
 )
-_STEP = typer.Option(None, "--temperature-step-c", help="Step of the --temperature-range-c candidates [K] (default 1).")
+_STEP = typer.Option(
+    None, "--temperature-step-c", help="Step of the --temperature-range-c candidates [°C] (default 1)."
+)
 
 
 def _series(request, temperatures_c: str | None, wlf: dict, refused: dict, check: tuple[int, int], json_out: bool,
