@@ -17,7 +17,8 @@ covered for a parameter when its 95 % interval holds the truth; every warning co
 (they are all false alarms: the campaigns follow the model).  ``sd/se`` is sd(n̂)/median stderr(n) (1 when
 the stderr are right), ``pull`` the mean of (n̂ − n)/stderr (0 when n̂ is unbiased).
 
-    python benchmarks/coverage.py [--trials 200] [--cells grid|issue18|all] [--jobs 2] [--quick] [--seed0 0]
+    python benchmarks/coverage.py [--trials 200] [--cells grid|issue18|all] [--only CELL,...] [--jobs 2]
+        [--quick] [--seed0 0]
 
 Hooks: a cell is a name in :data:`DESIGNS` mapped to ``seed -> (Campaign, ParameterSet)``; the Student-t
 noise and rate-dependent α0 models being added elsewhere come in as more entries (a campaign drawn with
@@ -277,6 +278,7 @@ def main() -> None:
     ap.add_argument("--seed0", type=int, default=0)
     ap.add_argument("--cells", default="all", choices=("grid", "issue18", "all"))
     ap.add_argument("--quick", action="store_true", help="grid: the paper's rubber only")
+    ap.add_argument("--only", default="", help="comma-separated cell names (e.g. 3x5,grid:paper:1%%+0.2mm:no)")
     a = ap.parse_args()
     rubbers = ("paper",) if a.quick else tuple(RUBBERS)
     cells = []
@@ -286,6 +288,11 @@ def main() -> None:
         cells += [
             f"grid:{r}:{nz}:{'yes' if c else 'no'}" for r, nz, c in itertools.product(rubbers, NOISE, (True, False))
         ]
+    if a.only:
+        cells = [c for c in a.only.split(",") if c]
+        for c in cells:
+            if c not in DESIGNS and not (c.startswith("grid:") and len(c.split(":")) == 4):
+                ap.error(f"--only: unknown cell {c!r}")
     t0 = time.perf_counter()
     rows = run(cells, a.trials, a.jobs, a.seed0, each=lambda cell, s: print(f"done {cell}: {s}", flush=True))
     load = os.getloadavg()
