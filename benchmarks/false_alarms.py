@@ -18,7 +18,8 @@ test on a correct model is ≤ 0.1 % per campaign (more only where the test is a
 
 Measured with ``--seeds 200`` (2026-12-21, 758 s on a loaded 2-core machine), campaigns raising each code:
 lack of fit 2/200 on the paper-rubber control, 1/200 on case 4's null and 1/200 on the simulated scene
-(all three made of pairs), 0/200 on every other kind; alpha0_rate_dependent 1/200 on the talc-only
+(all three made of pairs; 0, 0 and 1 since a lack of fit must also hold at σ_abs's upper limit from the
+replicates), 0/200 on every other kind; alpha0_rate_dependent 1/200 on the talc-only
 control and on case 3's null, 0 elsewhere; alpha0_inconsistent and unit_suspect 0 everywhere;
 stuck_and_bounced 0 on every real_like kind and 156/200 on the simulated scene (its sticking threshold
 scatters by 3 %, so pairs near h_c split: a fact of the data, not a false alarm).  The README's table

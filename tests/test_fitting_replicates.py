@@ -251,3 +251,14 @@ def test_correct_model_campaigns_raise_none_of_the_new_codes(seed):
         fit, notes = _fit(case)
         assert not new & set(_codes(fit, notes)), (case.case, seed, [str(d) for d in fit.warnings])
         assert np.isfinite(fit.value("alpha0"))
+
+
+def test_lack_of_fit_must_hold_at_sigma_abs_upper_limit_with_pairs():
+    """Paper-rubber control seed 106 (pairs): the pure error's σ_abs (0.055 mm, true 0.3 mm) made the F test
+    fire at p = 2e-5; at σ_abs's 95 % upper limit from the replicates p = 0.016, so no alarm, and a note."""
+    fit, _ = _fit(R.paper_rubber_control(seed=106))
+    assert not any(d.code == "model_inadequate" and "lack-of-fit" in d.message for d in fit.warnings)
+    notes = [d.message for d in fit.warnings if d.code == "fit_note" and "upper limit from the replicates" in d.message]
+    assert len(notes) == 1 and "not flagged" in notes[0]
+    lof = fit.error_model["lack_of_fit"]
+    assert lof is not None and lof["p"] > 1e-3

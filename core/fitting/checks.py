@@ -385,11 +385,14 @@ def _best_mixing(objective: Callable[[float], float]) -> float:
     return phi
 
 
-def _upper95(d: FloatArray, ss: FloatArray, q: FloatArray, est: tuple[float, float], j: int) -> float | None:
-    """One-sided 95 % profile upper limit of component j (0: a, 1: rr, units of the scale) at its bound 0.
+def _upper95(
+    d: FloatArray, ss: FloatArray, q: FloatArray, est: tuple[float, float], j: int, start: float = 0.0
+) -> float | None:
+    """One-sided 95 % profile upper limit of component j (0: a, 1: rr, units of the scale).
 
     ``ss`` is in units of the scale, ``est`` the estimate (a, rr); −2 ln L is profiled over the other
-    component and the limit is where it has risen by :data:`UPPER95_BOUNDARY`.
+    component and the limit is where it has risen by :data:`UPPER95_BOUNDARY`, searched above ``start``
+    (0 for a component at its bound; the estimate itself for one inside).
     """
     from scipy.optimize import brentq, minimize_scalar
 
@@ -408,12 +411,14 @@ def _upper95(d: FloatArray, ss: FloatArray, q: FloatArray, est: tuple[float, flo
         best = min(float(r.fun), other(0.0)) if x > 0 else float(r.fun)  # σ² = 0 at (0, 0)
         return best - fmin - UPPER95_BOUNDARY
 
-    hi = 1.0
+    hi = max(1.0, 2.0 * start)
     while prof(hi) < 0:
         hi *= 4.0
         if hi > 1e6:
             return None
-    return float(brentq(prof, 0.0, hi, xtol=1e-12))
+    if prof(start) >= 0:
+        return float(start)
+    return float(brentq(prof, start, hi, xtol=1e-12))
 
 
 # --------------------------------------------------------------------------------------- lack of fit

@@ -2094,7 +2094,9 @@ def fit_joint(
         log,
     )
     if sol.success:
-        lof = replicates.adequacy_notes(campaign, prob, unc.theta, int(np.sum(pl.vary)), log)
+        lof = replicates.adequacy_notes(
+            campaign, prob, unc.theta, int(np.sum(pl.vary)), log, sigma_abs=sol.errors.errors.rebound_abs
+        )
         sol.errors.lack_of_fit = replicates.lack_of_fit_summary(lof)
     # The residual table is e/σ, not e/(σ/sqrt(w)): a down-weighted reading shows how far off it is.
     plain = prob if sol.student_t is None else sol.student_t.plain

@@ -130,6 +130,59 @@ def _abs_upper_if_indistinct(pe: checks.PureError, campaign: Campaign, prob: Pro
     return None if up is None else float(np.sqrt(up * unit))
 
 
+def replicate_abs_upper(campaign: Campaign, prob: Problem) -> float | None:
+    """σ_abs's one-sided 95 % profile upper limit [m] from the replicate scatter alone (None: no estimate)."""
+    rows = rebound_rows(prob)
+    if rows.size == 0 or np.any(np.asarray(prob.rebound_known()) > 0):
+        return None
+    groups = rebound_groups(campaign, prob)
+    y = campaign.drops.rebound_height[rows]
+    pe = checks.pure_error(groups, y)
+    if not pe or pe.sigma_abs is None or pe.sigma_rel is None:
+        return None
+    d, m, ss = checks._within(groups, y)
+    unit = pe.sigma_combined**2  # the scale: σ² at h_ref is 1
+    m2 = pe.reference_rebound**2
+    est = (pe.sigma_abs**2 / unit, pe.sigma_rel**2 * m2 / unit)
+    up = checks._upper95(d, ss / unit, m * m / m2, est, 0, start=est[0])
+    return None if up is None else float(np.sqrt(up * unit))
+
+
+def _lack_of_fit_at_upper(
+    campaign: Campaign,
+    prob: Problem,
+    data: tuple[np.ndarray, np.ndarray, np.ndarray],
+    n_params: int,
+    lof: checks.LackOfFit,
+    sigma_abs: float,
+    log: DiagnosticLog,
+) -> checks.LackOfFit:
+    """Return the lack-of-fit test to report: ``lof``, or the same test at σ_abs's 95 % upper limit.
+
+    The F test weighs the rows by 1/σ², and with pairs the pure error fixes σ_abs from the few low
+    rebounds whose pairs happen to agree: a σ_abs of 0.06 mm against the true 0.3 mm over-weights them,
+    and the test fired in 4 of 600 correct-model campaigns of pairs (nominal 0.6).  An alarm must
+    therefore also hold at the largest σ_abs the replicates allow (a supremum over that end of σ_abs's
+    confidence interval, in the spirit of Berger & Boos 1994): if it does not, the test at the upper
+    limit is reported with a ``fit_note`` giving both p-values.
+    """
+    up = replicate_abs_upper(campaign, prob)
+    if up is None or up <= sigma_abs:
+        return lof
+    y, model, sigma = data
+    wide = np.sqrt(sigma * sigma + (up * up - sigma_abs * sigma_abs))
+    alt = checks.lack_of_fit(y, model, wide, rebound_groups(campaign, prob), n_params)
+    if not alt or alt.p < checks.ALARM_P:
+        return lof
+    log.add(
+        "fit_note",
+        f"lack-of-fit F test: p = {lof.p:.2g} at the estimated sigma_abs = {sigma_abs * 1e3:.3g} mm, but "
+        f"p = {alt.p:.2g} at its 95 % upper limit from the replicates, {up * 1e3:.3g} mm: not flagged (the "
+        "replicates do not fix sigma_abs well enough to weigh the lowest rebounds)",
+    )
+    return alt
+
+
 def adequacy_notes(
     campaign: Campaign,
     prob: Problem,
@@ -138,6 +191,7 @@ def adequacy_notes(
     log: DiagnosticLog,
     *,
     sigma_estimated: bool = True,
+    sigma_abs: float | None = None,
 ) -> checks.LackOfFit | checks.Untested:
     """Lack of fit against the replicates, and the talc rate-trend and consistency tests, into ``log``.
 
@@ -152,6 +206,9 @@ def adequacy_notes(
         ``fit_note`` go.
     sigma_estimated
         Whether σ came from the data (scales the talc trend's stderr by sqrt(max(1, χ²_red))).
+    sigma_abs
+        The fit's σ_abs [m]; given, a lack of fit must also hold at σ_abs's upper limit from the
+        replicates (:func:`_lack_of_fit_at_upper`).
 
     Returns
     -------
@@ -166,6 +223,8 @@ def adequacy_notes(
     lof: checks.LackOfFit | checks.Untested = checks.Untested("lack_of_fit", "no rebound heights")
     if nt + nb:
         lof = checks.lack_of_fit(y, model, sigma, rebound_groups(campaign, prob), n_params)
+    if lof and lof.p < checks.ALARM_P and sigma_abs is not None:
+        lof = _lack_of_fit_at_upper(campaign, prob, (y, model, sigma), n_params, lof, sigma_abs, log)
     if lof:
         d = lof.diagnostic(checks.ALARM_P, what="the rebound heights")
         if d is not None:
