@@ -1885,6 +1885,50 @@ INTERVAL_METHODS = ("covariance", "profile", "bootstrap")
 _compare_free_hc = compare_free_hc
 
 
+def _checked_options(
+    young_modulus: float, poisson: float, k: float, intervals: str, likelihood: str, nu: float, alpha0_model: str
+) -> tuple[float, float | None, float, float, float]:
+    """Check :func:`fit_joint`'s model options.
+
+    Returns
+    -------
+    tuple
+        ν of the Student-t fits [1], the same ν or None when the likelihood is Gaussian, E [Pa], Poisson's
+        ratio ν [1] and k [m^-n s^n].
+    """
+    if alpha0_model not in ALPHA0_MODELS:
+        raise ReboundError(f"alpha0_model must be one of {', '.join(ALPHA0_MODELS)}, got '{alpha0_model}'")
+    if likelihood not in LIKELIHOODS:
+        raise ReboundError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got '{likelihood}'")
+    nu_t = float(v.positive("nu", nu))
+    nu_fit = nu_t if likelihood == "student_t" else None
+    e_mod = float(v.positive("young_modulus", young_modulus))
+    nu, kk = float(v.poisson_ratio(poisson)), float(v.positive("k", k))
+    if intervals not in INTERVAL_METHODS:
+        raise ReboundError(f"intervals must be one of {', '.join(INTERVAL_METHODS)}, got '{intervals}'")
+    return nu_t, nu_fit, e_mod, nu, kk
+
+
+def _refit_options(given: dict[str, Any]) -> dict[str, Any]:
+    """Return the keywords of :func:`fit_joint`, as given, that its refits repeat (outlier screen, rate verdict)."""
+    refit_options: dict[str, Any] = {
+        "young_modulus": given["young_modulus"],
+        "poisson": given["poisson"],
+        "k": given["k"],
+        "errors": given["errors"],
+        "max_nfev": given["max_nfev"],
+        "g": given["g"],
+        "hertz_constant": given["hertz_constant"],
+        "error_model": given["error_model"],
+        "sigma_abs": given["sigma_abs"],
+        "sigma_rel": given["sigma_rel"],
+        "fix": given["fix"],
+        "bounds": given["bounds"],
+        "alpha0_model": given["alpha0_model"],
+    }
+    return refit_options
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -1982,32 +2026,10 @@ def fit_joint(
         When nothing at all can be fitted (no talc rebound, no clean bounce and no measured
         critical height), or for an invalid option.
     """
+    given = dict(locals())  # the first statement: exactly the keywords as given, for the refits below
     t_start = time.perf_counter()
-    if alpha0_model not in ALPHA0_MODELS:
-        raise ReboundError(f"alpha0_model must be one of {', '.join(ALPHA0_MODELS)}, got '{alpha0_model}'")
-    if likelihood not in LIKELIHOODS:
-        raise ReboundError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got '{likelihood}'")
-    nu_t = float(v.positive("nu", nu))
-    nu_fit = nu_t if likelihood == "student_t" else None
-    refit_options: dict[str, Any] = {
-        "young_modulus": young_modulus,
-        "poisson": poisson,
-        "k": k,
-        "errors": errors,
-        "max_nfev": max_nfev,
-        "g": g,
-        "hertz_constant": hertz_constant,
-        "error_model": error_model,
-        "sigma_abs": sigma_abs,
-        "sigma_rel": sigma_rel,
-        "fix": fix,
-        "bounds": bounds,
-        "alpha0_model": alpha0_model,
-    }
-    e_mod = float(v.positive("young_modulus", young_modulus))
-    nu, kk = float(v.poisson_ratio(poisson)), float(v.positive("k", k))
-    if intervals not in INTERVAL_METHODS:
-        raise ReboundError(f"intervals must be one of {', '.join(INTERVAL_METHODS)}, got '{intervals}'")
+    nu_t, nu_fit, e_mod, nu, kk = _checked_options(young_modulus, poisson, k, intervals, likelihood, nu, alpha0_model)
+    refit_options = _refit_options(given)
     kind = error_model or ("fixed" if errors is not None else "estimate")
     hold, theta_bounds, settings = user_options(kind, sigma_abs, sigma_rel, fix, bounds)
     err = _initial_errors(campaign, errors, settings)
