@@ -1929,6 +1929,49 @@ def _refit_options(given: dict[str, Any]) -> dict[str, Any]:
     return refit_options
 
 
+def _error_setup(
+    campaign: Campaign,
+    errors: ErrorModel | None,
+    error_model: str | None,
+    sigma_abs: float | None,
+    sigma_rel: float | None,
+    fix: dict[str, float] | None,
+    bounds: dict[str, tuple[float | None, float | None]] | None,
+    max_nfev: int | None,
+    e_mod: float,
+    nu: float,
+    g: float,
+    hertz_constant: float,
+) -> tuple[str, dict[str, float], tuple[np.ndarray, np.ndarray], ErrorSettings, ErrorModel, ModelSetup]:
+    """Return :func:`fit_joint`'s error model and the model's constants (E [Pa] and Poisson's ν [1] checked).
+
+    Returns
+    -------
+    tuple
+        The error model's kind (``"estimate"`` or ``"fixed"``), the held parameters, the bounds of θ, the
+        error settings, the starting :class:`ErrorModel` and the :class:`ModelSetup`.
+    """
+    kind = error_model or ("fixed" if errors is not None else "estimate")
+    hold, theta_bounds, settings = user_options(kind, sigma_abs, sigma_rel, fix, bounds)
+    err = _initial_errors(campaign, errors, settings)
+    max_iter = 200 if max_nfev is None else max(1, int(max_nfev))
+    ms = ModelSetup(float(elastic_constant(e_mod, nu)), err, g, hertz_constant, max_iter)
+    return kind, hold, theta_bounds, settings, err, ms
+
+
+def _plan_problem(
+    campaign: Campaign, ms: ModelSetup, hold: dict[str, float]
+) -> tuple[DiagnosticLog, Inventory, Plan, Problem]:
+    """Take the inventory of a campaign, warn about its data, plan what is fitted and build the problem."""
+    log = DiagnosticLog()
+    inv = inventory(campaign)
+    data_warnings(campaign, inv, log)
+    replicates.contradictory_drops(campaign, log)
+    pl = plan(campaign, inv, log, hold)
+    prob = shared_problem(campaign, ms, pl)
+    return log, inv, pl, prob
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -2030,17 +2073,10 @@ def fit_joint(
     t_start = time.perf_counter()
     nu_t, nu_fit, e_mod, nu, kk = _checked_options(young_modulus, poisson, k, intervals, likelihood, nu, alpha0_model)
     refit_options = _refit_options(given)
-    kind = error_model or ("fixed" if errors is not None else "estimate")
-    hold, theta_bounds, settings = user_options(kind, sigma_abs, sigma_rel, fix, bounds)
-    err = _initial_errors(campaign, errors, settings)
-    max_iter = 200 if max_nfev is None else max(1, int(max_nfev))
-    ms = ModelSetup(float(elastic_constant(e_mod, nu)), err, g, hertz_constant, max_iter)
-    log = DiagnosticLog()
-    inv = inventory(campaign)
-    data_warnings(campaign, inv, log)
-    replicates.contradictory_drops(campaign, log)
-    pl = plan(campaign, inv, log, hold)
-    prob = shared_problem(campaign, ms, pl)
+    kind, hold, theta_bounds, settings, err, ms = _error_setup(
+        campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, nu, g, hertz_constant
+    )
+    log, inv, pl, prob = _plan_problem(campaign, ms, hold)
     # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
     pe = (
         replicates.replicate_sigma(campaign, prob) if settings.kind == "estimate" and not hold_sigma(settings) else None
