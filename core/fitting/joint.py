@@ -1972,6 +1972,67 @@ def _plan_problem(
     return log, inv, pl, prob
 
 
+def _minimum(
+    campaign: Campaign,
+    ms: ModelSetup,
+    pl: Plan,
+    prob: Problem,
+    err: ErrorModel,
+    settings: ErrorSettings,
+    theta_bounds: tuple[np.ndarray, np.ndarray],
+    start: np.ndarray | None,
+    alpha0_model: str,
+    g: float,
+    max_nfev: int | None,
+    log: DiagnosticLog,
+    nu_fit: float | None,
+) -> tuple[Problem, Solution, ErrorSettings, tuple[np.ndarray, np.ndarray], float | None]:
+    """Find :func:`fit_joint`'s minimum, σ held from replicate scatter when there is some.
+
+    Returns
+    -------
+    tuple
+        The (possibly reweighted, power-law) problem, the :class:`Solution` (``errors`` set), the error
+        settings (σ from replicates held in them), the bounds of θ and v_ref [m s^-1] (None unless
+        ``alpha0_model == "power"``).
+    """
+    # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
+    pe = (
+        replicates.replicate_sigma(campaign, prob) if settings.kind == "estimate" and not hold_sigma(settings) else None
+    )
+    if pe:
+        s_abs, s_rel, raised = replicates.held_sigma(pe, campaign, prob)
+        if raised:
+            log.add(
+                "fit_note",
+                f"sigma_abs is not distinguishable from 0 in the replicate scatter: held at its 95 % upper limit "
+                f"{s_abs * 1e3:.3g} mm (a conservative weighting of the lowest rebounds)",
+            )
+        settings = replace(settings, sigma_abs=s_abs, sigma_rel=s_rel)
+        err = replace(err, rebound_abs=s_abs, rebound_rel=s_rel)
+        ms = replace(ms, errors=err)
+        prob = shared_problem(campaign, ms, pl)
+    theta0 = starts(prob, campaign, err, pl)
+    if start is not None and np.all(np.isfinite(start)):  # a warm start: the only start of the varied components
+        theta0 = np.where(pl.vary, np.clip(np.asarray(start, dtype=float), *theta_bounds), theta0[0])[None, :]
+    v_ref = None
+    if alpha0_model == "power":
+        prob, theta0, theta_bounds, v_ref = power_setup(campaign, prob, theta0, pl, theta_bounds, g, log)
+    prob, sol = minimise(prob, theta0, pl.vary, err, max_nfev, log, settings, theta_bounds, nu_fit)
+    if sol.errors is None:
+        sol.errors = ErrorEstimate("fixed", err, np.zeros(2, bool), np.full((2, 2), np.nan), 0, n_rebounds(prob))
+    if pe:
+        sol.errors = replace(
+            sol.errors,
+            kind="estimated",
+            source="replicates",
+            replicate_dof=pe.dof,
+            replicate_stderr=(pe.sigma_abs_stderr, pe.sigma_rel_stderr),
+        )
+    sol.errors.critical_dof = crit_dof(campaign, settings)
+    return prob, sol, settings, theta_bounds, v_ref
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -2077,40 +2138,10 @@ def fit_joint(
         campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, nu, g, hertz_constant
     )
     log, inv, pl, prob = _plan_problem(campaign, ms, hold)
-    # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
-    pe = (
-        replicates.replicate_sigma(campaign, prob) if settings.kind == "estimate" and not hold_sigma(settings) else None
+    prob, sol, settings, theta_bounds, v_ref = _minimum(
+        campaign, ms, pl, prob, err, settings, theta_bounds, start, alpha0_model, g, max_nfev, log, nu_fit
     )
-    if pe:
-        s_abs, s_rel, raised = replicates.held_sigma(pe, campaign, prob)
-        if raised:
-            log.add(
-                "fit_note",
-                f"sigma_abs is not distinguishable from 0 in the replicate scatter: held at its 95 % upper limit "
-                f"{s_abs * 1e3:.3g} mm (a conservative weighting of the lowest rebounds)",
-            )
-        settings = replace(settings, sigma_abs=s_abs, sigma_rel=s_rel)
-        err = replace(err, rebound_abs=s_abs, rebound_rel=s_rel)
-        ms = replace(ms, errors=err)
-        prob = shared_problem(campaign, ms, pl)
-    theta0 = starts(prob, campaign, err, pl)
-    if start is not None and np.all(np.isfinite(start)):  # a warm start: the only start of the varied components
-        theta0 = np.where(pl.vary, np.clip(np.asarray(start, dtype=float), *theta_bounds), theta0[0])[None, :]
-    v_ref = None
-    if alpha0_model == "power":
-        prob, theta0, theta_bounds, v_ref = power_setup(campaign, prob, theta0, pl, theta_bounds, g, log)
-    prob, sol = minimise(prob, theta0, pl.vary, err, max_nfev, log, settings, theta_bounds, nu_fit)
-    if sol.errors is None:
-        sol.errors = ErrorEstimate("fixed", err, np.zeros(2, bool), np.full((2, 2), np.nan), 0, n_rebounds(prob))
-    if pe:
-        sol.errors = replace(
-            sol.errors,
-            kind="estimated",
-            source="replicates",
-            replicate_dof=pe.dof,
-            replicate_stderr=(pe.sigma_abs_stderr, pe.sigma_rel_stderr),
-        )
-    sol.errors.critical_dof = crit_dof(campaign, settings)
+    assert sol.errors is not None  # set by _minimum
     err = sol.errors.errors
     ms = replace(ms, errors=err)
     t_fit = time.perf_counter() - t_start
