@@ -2033,6 +2033,55 @@ def _minimum(
     return prob, sol, settings, theta_bounds, v_ref
 
 
+def _uncertainty_stage(
+    prob: Problem,
+    campaign: Campaign,
+    sol: Solution,
+    pl: Plan,
+    interval_options: IntervalOptions,
+    log: DiagnosticLog,
+    theta_bounds: tuple[np.ndarray, np.ndarray],
+    nu_fit: float | None,
+    settings: ErrorSettings,
+) -> tuple[Uncertainty, np.ndarray, float]:
+    """Return the covariance and intervals of :func:`fit_joint`'s minimum, the unidentified components and the time.
+
+    Returns
+    -------
+    tuple
+        The :class:`Uncertainty` (stderr, interval and covariance NaN for an unidentified component), the mask
+        of unidentified components (each with an ``underdetermined`` warning) and the time of the intervals [s].
+    """
+    t0 = time.perf_counter()
+    unc = uncertainty(
+        prob,
+        campaign,
+        sol,
+        pl.vary,
+        interval_options,
+        log,
+        theta_bounds,
+        nu_fit,
+        settings,
+    )
+    t_int = time.perf_counter() - t0
+    # No stderr (or one wider than the parameter's whole range: a covariance singular but for rounding)
+    # and no profile interval bounded on both sides inside the range: not identified.
+    bounded = np.isfinite(unc.ci).all(axis=1) & (unc.ci[:, 0] > theta_bounds[0]) & (unc.ci[:, 1] < theta_bounds[1])
+    no_se = ~(unc.se <= theta_bounds[1] - theta_bounds[0])
+    unidentified = unc.est & no_se & ~bounded if sol.success else np.zeros(len(unc.se), dtype=bool)
+    for j in np.flatnonzero(unidentified):
+        unc.se[j] = np.nan
+        unc.ci[j] = np.nan
+        unc.cov[j, :] = unc.cov[:, j] = np.nan
+        log.add(
+            "underdetermined",
+            f"{NAMES[j]} cannot be identified by these data (its covariance is singular): reported as "
+            "null, not as a number",
+        )
+    return unc, unidentified, t_int
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -2145,33 +2194,10 @@ def fit_joint(
     err = sol.errors.errors
     ms = replace(ms, errors=err)
     t_fit = time.perf_counter() - t_start
-    t0 = time.perf_counter()
-    unc = uncertainty(
-        prob,
-        campaign,
-        sol,
-        pl.vary,
-        IntervalOptions(intervals, bootstrap, seed, progress),
-        log,
-        theta_bounds,
-        nu_fit,
-        settings,
+    interval_options = IntervalOptions(intervals, bootstrap, seed, progress)
+    unc, unidentified, t_int = _uncertainty_stage(
+        prob, campaign, sol, pl, interval_options, log, theta_bounds, nu_fit, settings
     )
-    t_int = time.perf_counter() - t0
-    # No stderr (or one wider than the parameter's whole range: a covariance singular but for rounding)
-    # and no profile interval bounded on both sides inside the range: not identified.
-    bounded = np.isfinite(unc.ci).all(axis=1) & (unc.ci[:, 0] > theta_bounds[0]) & (unc.ci[:, 1] < theta_bounds[1])
-    no_se = ~(unc.se <= theta_bounds[1] - theta_bounds[0])
-    unidentified = unc.est & no_se & ~bounded if sol.success else np.zeros(len(unc.se), dtype=bool)
-    for j in np.flatnonzero(unidentified):
-        unc.se[j] = np.nan
-        unc.ci[j] = np.nan
-        unc.cov[j, :] = unc.cov[:, j] = np.nan
-        log.add(
-            "underdetermined",
-            f"{NAMES[j]} cannot be identified by these data (its covariance is singular): reported as "
-            "null, not as a number",
-        )
     stats = statistics(prob, unc.theta, pl.vary)
     _quality_notes(
         campaign,
