@@ -2082,6 +2082,83 @@ def _uncertainty_stage(
     return unc, unidentified, t_int
 
 
+@dataclass
+class _AtMinimum:
+    """What :func:`fit_joint`'s stages after the minimum share: the data, the plan, the solution, its intervals."""
+
+    campaign: Campaign
+    inv: Inventory
+    pl: Plan
+    prob: Problem
+    sol: Solution
+    unc: Uncertainty
+    unidentified: np.ndarray
+    theta_bounds: tuple[np.ndarray, np.ndarray]
+    settings: ErrorSettings
+    err: ErrorModel
+    v_ref: float | None
+    log: DiagnosticLog
+
+
+def _checks_at_minimum(
+    at: _AtMinimum, nu_t: float, refit_options: dict[str, Any], screen_outliers: bool
+) -> tuple[Statistics, list[IndenterFit], Residuals, dict[str, Any] | None]:
+    """Test the fit's adequacy, tabulate its residuals and screen the rebounds for outliers.
+
+    Returns
+    -------
+    tuple
+        The fit statistics, the per-indenter results, the residual table and ``without_outliers`` (the rows
+        left out and the Gaussian fit of the rest; None when the screen flags none or does not run).
+    """
+    campaign, inv, pl, prob, sol, unc, log = at.campaign, at.inv, at.pl, at.prob, at.sol, at.unc, at.log
+    theta_bounds = at.theta_bounds
+    assert sol.errors is not None  # set by _minimum
+    stats = statistics(prob, unc.theta, pl.vary)
+    _quality_notes(
+        campaign,
+        prob,
+        unc.theta,
+        stats,
+        unc.theta[0] if pl.has_hc and sol.success else None,
+        bool(sol.errors.estimated.any()) or sol.errors.source == "replicates",  # then the lack-of-fit F test
+        log,
+    )
+    if sol.success:
+        lof = replicates.adequacy_notes(campaign, prob, unc.theta, int(np.sum(pl.vary)), log)
+        sol.errors.lack_of_fit = replicates.lack_of_fit_summary(lof)
+    # The residual table is e/σ, not e/(σ/sqrt(w)): a down-weighted reading shows how far off it is.
+    plain = prob if sol.student_t is None else sol.student_t.plain
+    kw_at_bound = bound_reason(2, unc.theta) if unc.at_bound[2] else None
+    indenters, residuals = per_indenter(campaign, inv, plain, unc.theta, pl.has_hc, unc.cov, unc.est, kw_at_bound)
+    without = None
+    if screen_outliers and sol.success:
+        without = _screen_outliers(campaign, prob, sol, unc.theta, pl.vary, theta_bounds, nu_t, log, refit_options)
+    return stats, indenters, residuals, without
+
+
+def _free_hc_stage(
+    at: _AtMinimum, stats: Statistics, ms: ModelSetup, compare_free_hc: bool, alpha0_model: str
+) -> tuple[FreeHcComparison | None, float]:
+    """Fit the variant with one free h_c per indenter when asked and possible; return it and its time [s]."""
+    campaign, inv, pl, prob, unc, log = at.campaign, at.inv, at.pl, at.prob, at.unc, at.log
+    t1 = time.perf_counter()
+    shared = SharedFit(prob, unc.theta, pl.vary, stats)
+    free = None
+    if compare_free_hc and pl.has_hc and alpha0_model == "power":
+        log.add("fit_note", "the free-h_c comparison is not made with alpha0_model='power' (not implemented for it)")
+    elif compare_free_hc and pl.has_hc:
+        free = _compare_free_hc(campaign, inv, shared, ms, log)
+    if free is not None and free.success and free.lr_pvalue is not None and free.lr_pvalue < INADEQUATE_P:
+        log.add(
+            "model_inadequate",
+            f"free-h_c likelihood-ratio test: one h_c per indenter fits better than Eq 17 with one ⟨k·w⟩ "
+            f"(p = {free.lr_pvalue:.2g}, {free.lr_dof} dof): ⟨k·w⟩ or n is not common to every indenter",
+        )
+    t_free = time.perf_counter() - t1
+    return free, t_free
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -2198,40 +2275,9 @@ def fit_joint(
     unc, unidentified, t_int = _uncertainty_stage(
         prob, campaign, sol, pl, interval_options, log, theta_bounds, nu_fit, settings
     )
-    stats = statistics(prob, unc.theta, pl.vary)
-    _quality_notes(
-        campaign,
-        prob,
-        unc.theta,
-        stats,
-        unc.theta[0] if pl.has_hc and sol.success else None,
-        bool(sol.errors.estimated.any()) or sol.errors.source == "replicates",  # then the lack-of-fit F test
-        log,
-    )
-    if sol.success:
-        lof = replicates.adequacy_notes(campaign, prob, unc.theta, int(np.sum(pl.vary)), log)
-        sol.errors.lack_of_fit = replicates.lack_of_fit_summary(lof)
-    # The residual table is e/σ, not e/(σ/sqrt(w)): a down-weighted reading shows how far off it is.
-    plain = prob if sol.student_t is None else sol.student_t.plain
-    kw_at_bound = bound_reason(2, unc.theta) if unc.at_bound[2] else None
-    indenters, residuals = per_indenter(campaign, inv, plain, unc.theta, pl.has_hc, unc.cov, unc.est, kw_at_bound)
-    without = None
-    if screen_outliers and sol.success:
-        without = _screen_outliers(campaign, prob, sol, unc.theta, pl.vary, theta_bounds, nu_t, log, refit_options)
-    t1 = time.perf_counter()
-    shared = SharedFit(prob, unc.theta, pl.vary, stats)
-    free = None
-    if compare_free_hc and pl.has_hc and alpha0_model == "power":
-        log.add("fit_note", "the free-h_c comparison is not made with alpha0_model='power' (not implemented for it)")
-    elif compare_free_hc and pl.has_hc:
-        free = _compare_free_hc(campaign, inv, shared, ms, log)
-    if free is not None and free.success and free.lr_pvalue is not None and free.lr_pvalue < INADEQUATE_P:
-        log.add(
-            "model_inadequate",
-            f"free-h_c likelihood-ratio test: one h_c per indenter fits better than Eq 17 with one ⟨k·w⟩ "
-            f"(p = {free.lr_pvalue:.2g}, {free.lr_dof} dof): ⟨k·w⟩ or n is not common to every indenter",
-        )
-    t_free = time.perf_counter() - t1
+    at = _AtMinimum(campaign, inv, pl, prob, sol, unc, unidentified, theta_bounds, settings, err, v_ref, log)
+    stats, indenters, residuals, without = _checks_at_minimum(at, nu_t, refit_options, screen_outliers)
+    free, t_free = _free_hc_stage(at, stats, ms, compare_free_hc, alpha0_model)
     fit = JointFit(
         success=sol.success,
         message=sol.message if pl.talc_only_message is None else f"{sol.message}; {pl.talc_only_message}",
