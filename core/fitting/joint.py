@@ -2159,6 +2159,60 @@ def _free_hc_stage(
     return free, t_free
 
 
+def _joint_fit_of(
+    at: _AtMinimum,
+    stats: Statistics,
+    indenters: list[IndenterFit],
+    residuals: Residuals,
+    free: FreeHcComparison | None,
+    without: dict[str, Any] | None,
+    e_mod: float,
+    nu: float,
+    kk: float,
+    intervals: str,
+    likelihood: str,
+    nu_fit: float | None,
+    timing: dict[str, float],
+) -> JointFit:
+    """Return the :class:`JointFit` of :func:`fit_joint`'s stages (before the adhesion verdict).
+
+    ``e_mod`` [Pa], ``nu`` [1] and ``kk`` [m^-n s^n] are E, Poisson's ratio and k; ``timing`` [s] the stages' times.
+    """
+    campaign, pl, prob, sol, unc, log = at.campaign, at.pl, at.prob, at.sol, at.unc, at.log
+    unidentified, theta_bounds, settings, err, v_ref = at.unidentified, at.theta_bounds, at.settings, at.err, at.v_ref
+    assert sol.errors is not None  # set by _minimum
+    return JointFit(
+        success=sol.success,
+        message=sol.message if pl.talc_only_message is None else f"{sol.message}; {pl.talc_only_message}",
+        fitted=[NAMES[j] for j in range(len(pl.vary)) if pl.vary[j]],
+        fixed=pl.fixed,
+        parameters=parameters(
+            unc.theta, pl.vary, pl.fixed, unc.se, unc.ci, kk, unidentified, unc.at_bound, v_ref=v_ref
+        ),
+        interval_method=intervals,
+        covariance=unc.cov,
+        correlation=correlation(unc.cov, unc.se, unc.est, sol.success),
+        **vars(stats),
+        indenters=indenters,
+        residuals=residuals,
+        free_hc=free,
+        warnings=list(log),
+        young_modulus=e_mod,
+        poisson=nu,
+        k=kk,
+        error_model={**sol.errors.to_dict(), "known_errors": known_errors(campaign, prob)},
+        bootstrap=unc.bootstrap,
+        likelihood={"kind": likelihood, "nu": nu_fit},
+        without_outliers=without,
+        timing_s=timing,
+        neg2_loglik=neg2_loglik(prob, unc.theta, err, settings, stats),
+        problem=prob,
+        theta=unc.theta.copy(),
+        vary=pl.vary.copy(),
+        theta_bounds=(np.asarray(theta_bounds[0], float), np.asarray(theta_bounds[1], float)),
+    )
+
+
 def fit_joint(
     campaign: Campaign,
     *,
@@ -2278,35 +2332,9 @@ def fit_joint(
     at = _AtMinimum(campaign, inv, pl, prob, sol, unc, unidentified, theta_bounds, settings, err, v_ref, log)
     stats, indenters, residuals, without = _checks_at_minimum(at, nu_t, refit_options, screen_outliers)
     free, t_free = _free_hc_stage(at, stats, ms, compare_free_hc, alpha0_model)
-    fit = JointFit(
-        success=sol.success,
-        message=sol.message if pl.talc_only_message is None else f"{sol.message}; {pl.talc_only_message}",
-        fitted=[NAMES[j] for j in range(len(pl.vary)) if pl.vary[j]],
-        fixed=pl.fixed,
-        parameters=parameters(
-            unc.theta, pl.vary, pl.fixed, unc.se, unc.ci, kk, unidentified, unc.at_bound, v_ref=v_ref
-        ),
-        interval_method=intervals,
-        covariance=unc.cov,
-        correlation=correlation(unc.cov, unc.se, unc.est, sol.success),
-        **vars(stats),
-        indenters=indenters,
-        residuals=residuals,
-        free_hc=free,
-        warnings=list(log),
-        young_modulus=e_mod,
-        poisson=nu,
-        k=kk,
-        error_model={**sol.errors.to_dict(), "known_errors": known_errors(campaign, prob)},
-        bootstrap=unc.bootstrap,
-        likelihood={"kind": likelihood, "nu": nu_fit},
-        without_outliers=without,
-        timing_s={"fit": t_fit, "intervals": t_int, "free_hc": t_free, "total": time.perf_counter() - t_start},
-        neg2_loglik=neg2_loglik(prob, unc.theta, err, settings, stats),
-        problem=prob,
-        theta=unc.theta.copy(),
-        vary=pl.vary.copy(),
-        theta_bounds=(np.asarray(theta_bounds[0], float), np.asarray(theta_bounds[1], float)),
+    timing = {"fit": t_fit, "intervals": t_int, "free_hc": t_free, "total": time.perf_counter() - t_start}
+    fit = _joint_fit_of(
+        at, stats, indenters, residuals, free, without, e_mod, nu, kk, intervals, likelihood, nu_fit, timing
     )
     null_options = {
         "young_modulus": e_mod,
