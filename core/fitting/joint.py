@@ -1929,6 +1929,35 @@ def _refit_options(given: dict[str, Any]) -> dict[str, Any]:
     return refit_options
 
 
+def _null_options(given: dict[str, Any], e_mod: float, nu: float, kk: float, kind: str) -> dict[str, Any]:
+    """Return the keywords of :func:`fit_joint`'s null model h' = α0·h (n and ⟨k·w⟩ neither held nor bounded).
+
+    ``given`` holds the keywords as given; ``e_mod`` [Pa], ``nu`` [1], ``kk`` [m^-n s^n] are E, Poisson's ratio
+    and k as checked, ``kind`` the error model's kind.
+    """
+    null_options = {
+        "young_modulus": e_mod,
+        "poisson": nu,
+        "k": kk,
+        "intervals": given["intervals"],
+        "bootstrap": given["bootstrap"],
+        "seed": given["seed"],
+        "errors": given["errors"],
+        "error_model": kind,
+        "sigma_abs": given["sigma_abs"],
+        "sigma_rel": given["sigma_rel"],
+        "fix": {nm: x for nm, x in (given["fix"] or {}).items() if nm != "n" and nm != "kw"},
+        "bounds": {nm: x for nm, x in (given["bounds"] or {}).items() if nm != "n" and nm != "kw"},
+        "max_nfev": given["max_nfev"],
+        "g": given["g"],
+        "hertz_constant": given["hertz_constant"],
+        "compare_free_hc": False,
+        # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
+        "alpha0_model": given["alpha0_model"],
+    }
+    return null_options
+
+
 def _error_setup(
     campaign: Campaign,
     errors: ErrorModel | None,
@@ -2336,25 +2365,7 @@ def fit_joint(
     fit = _joint_fit_of(
         at, stats, indenters, residuals, free, without, e_mod, nu, kk, intervals, likelihood, nu_fit, timing
     )
-    null_options = {
-        "young_modulus": e_mod,
-        "poisson": nu,
-        "k": kk,
-        "intervals": intervals,
-        "bootstrap": bootstrap,
-        "seed": seed,
-        "errors": errors,
-        "error_model": kind,
-        "sigma_abs": sigma_abs,
-        "sigma_rel": sigma_rel,
-        "fix": {nm: x for nm, x in (fix or {}).items() if nm != "n" and nm != "kw"},
-        "bounds": {nm: x for nm, x in (bounds or {}).items() if nm != "n" and nm != "kw"},
-        "max_nfev": max_nfev,
-        "g": g,
-        "hertz_constant": hertz_constant,
-        "compare_free_hc": False,
-        "alpha0_model": alpha0_model,  # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
-    }
+    null_options = _null_options(given, e_mod, nu, kk, kind)
     fit = with_adhesion_verdict(fit, campaign, inv, pl, null_options, level=adhesion_level, unidentified=unidentified)
     if alpha0_model == "constant" and any(w.code == "alpha0_rate_dependent" for w in fit.warnings):
         options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu}
