@@ -2271,73 +2271,43 @@ def fit_joint(
 ) -> JointFit:
     """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22).
 
-    What is fitted depends on the data
-    (:func:`~reboundfit.fitting.joint.plan`, the module docstring), and whether the data show adhesion at all is a
-    verdict (:func:`with_adhesion_verdict`).
+    What is fitted depends on the data (:func:`plan`, the module docstring); whether the data show adhesion
+    at all is a verdict (:func:`with_adhesion_verdict`).
 
     Parameters
     ----------
     campaign
         The data (drops and measured critical heights), in SI.
-    young_modulus, poisson, k
-        E [Pa], ν [1] and the crack-kinetics prefactor [m^-n s^n], fixed; w = ⟨k·w⟩/k.
-    intervals
-        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"``
-        (profile likelihood, the default) or ``"bootstrap"`` (percentiles).
-    bootstrap, seed, progress
-        Resamples when ``intervals == "bootstrap"`` (1000 if 0), their seed, and a callback
-        called with 1 per resample done.
+    young_modulus, poisson, k, error_model, alpha0_model, likelihood, nu, screen_outliers, adhesion_level
+        The fit settings of these names, in SI: see :class:`reboundfit.settings.FitSettings` (E [Pa], ν [1],
+        k [m^-n s^n]; ``error_model`` None: ``"fixed"`` when ``errors`` is given, else ``"estimate"``;
+        ``likelihood="student_t"``: :func:`fit_student_t`; ``alpha0_model="power"``: :func:`power_setup`, the
+        ``parameters`` then also hold ``m`` and ``v_ref``; ``adhesion_level`` None: :data:`ADHESION_P`).
+    sigma_abs, sigma_rel, fix, bounds
+        Hold σ_abs [m] or σ_rel [1]; hold or bound parameters (keys of :data:`FIT_PARAMETERS`, SI; a bound is
+        ``(low, high)``, None for an open side), as the settings' ``fix`` and ``bounds``.  A held parameter is
+        reported with ``fitted`` false and no stderr; a fitted value at a bound gets an ``at_bound`` warning.
+    intervals, bootstrap, seed, progress
+        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"`` (profile likelihood, the
+        default) or ``"bootstrap"`` (percentiles of ``bootstrap`` resamples, 1000 if 0, drawn from ``seed``);
+        ``progress`` is called with 1 per resample done.
     errors
-        Measurement-error model to start from (or to use, with ``error_model="fixed"``); ``None`` =
-        :class:`ErrorModel` defaults (σ_abs = 1 mm, σ_rel = 3 % on rebounds, 3 % on measured h_c and
-        as censoring scale).
-    error_model
-        ``"estimate"`` (σ_abs, σ_rel of the rebounds by maximum likelihood with the physics, the
-        relative σ of measured h_c from repeats: :mod:`~reboundfit.fitting.joint`) or
-        ``"fixed"``; ``None`` = ``"fixed"`` when ``errors`` is given, else ``"estimate"``.
-    sigma_abs, sigma_rel
-        Hold σ_abs [m] or σ_rel [1] at this value (the other may still be estimated).
-    fix, bounds
-        Hold parameters at a value, or bound them: keys of :data:`FIT_PARAMETERS` (``alpha0``, ``n``,
-        ``kw``, ``sigma_abs`` [m] and ``sigma_rel``, SI); a bound is ``(low, high)``, ``None`` for
-        no bound on that side.  A held parameter is reported with ``fitted`` false and no stderr; a
-        fitted value at a bound gets an ``at_bound`` warning.
-    compare_free_hc
-        Also fit the variant with one free h_c per indenter and compare (AIC/BIC).
-    start
-        A warm start θ = (α0, n, ln⟨k·w⟩) (a previous fit's): the only starting point of the varied
-        components, instead of the grid over n; None = the grid.
-    max_nfev
-        Cap on iterations / function evaluations (None = generous defaults); a
-        fit stopped by it is reported as not converged.
-    g, hertz_constant
-        Gravity [m s^-2] and the 3.29 of Eqs 11, 17.
-    likelihood, nu
-        ``"gaussian"`` (the default) or ``"student_t"``: the rebound heights' scatter as Student-t with
-        ``nu`` degrees of freedom (fixed, default 4), fitted by iterative reweighting
-        (:func:`fit_student_t`), so that a few gross readings cannot own σ nor bend α0, n, ⟨k·w⟩.
-    screen_outliers
-        Look for outlying rebounds (a Student-t fit with ν = 2, then a Šidák threshold at a 1 %
-        family-wise false-flag level, :func:`_screen_outliers`): flagged rows get an ``outlier`` warning
-        naming file and row, and the Gaussian fit without them is ``without_outliers``.
-    alpha0_model
-        ``"constant"`` (the paper's α0) or ``"power"``: α0(v) = α0·(v/v_ref)^m, v = sqrt(2 g h) the impact
-        speed, fitted jointly with the adhesion parameters (θ = (α0, n, ln⟨k·w⟩, m); see
-        :func:`power_setup`); ``parameters`` then also hold ``m`` and ``v_ref``.
-    adhesion_level
-        p below which the adhesion test declares adhesion (None: :data:`ADHESION_P`, 0.01).
+        The :class:`ErrorModel` to start from (or to use, with ``error_model="fixed"``); None: its defaults.
+    compare_free_hc, start
+        Also fit the variant with one free h_c per indenter and compare (AIC/BIC); a warm start
+        θ = (α0, n, ln⟨k·w⟩), the only start of the varied components (None: the grid over n).
+    max_nfev, g, hertz_constant
+        Cap on iterations (None: generous; a fit stopped by it is not converged); g [m s^-2]; 3.29 of Eqs 11, 17.
 
     Returns
     -------
     JointFit
-        A fit that fails to converge or a singular covariance do not raise: they are in
-        ``success``, ``message`` and ``warnings``.
+        Non-convergence or a singular covariance do not raise: they are in ``success``, ``message``, ``warnings``.
 
     Raises
     ------
     ReboundError
-        When nothing at all can be fitted (no talc rebound, no clean bounce and no measured
-        critical height), or for an invalid option.
+        When nothing can be fitted (no talc rebound, no clean bounce, no measured h_c), or an option is invalid.
     """
     given = dict(locals())  # the first statement: exactly the keywords as given, for the refits below
     t_start = time.perf_counter()
