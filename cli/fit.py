@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 from enum import StrEnum
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 
@@ -26,6 +26,7 @@ from reboundfit.cli.common import (
 from reboundfit.cli.console import ProgressCounter, StageLine
 
 if TYPE_CHECKING:
+    from reboundfit.run.fit import FitReport
     from reboundfit.settings import FitSettings
 
 
@@ -149,6 +150,179 @@ EXIT_NOTHING_FITTED = 1
 #: The report folder when --out is not given (and --json is not either).
 DEFAULT_OUT = Path("rebound-report")
 
+# The options of ``rebound fit``, one alias each, so that its signature is one short line per option.
+# str, not Path: Path("./-") is "-", which would read stdin
+FilesArg = Annotated[
+    list[str],
+    typer.Argument(
+        metavar="CSV...",
+        help="Campaign CSV files: drops, and optionally critical heights ('-': stdin; './-' is a file); or sample "
+        "folders (a batch: one report per folder, and summary.csv).",
+    ),
+]
+OutOpt = Annotated[
+    Path | None,
+    typer.Option(
+        "-o",
+        "--out",
+        help="Output folder (report.md, report.json, figures) [default: rebound-report; "
+        "with --json and no --out nothing is written].",
+    ),
+]
+ForceOpt = Annotated[
+    bool,
+    typer.Option("--force", help="Replace an earlier rebound report in --out (never a folder rebound did not write)."),
+]
+JsonOutOpt = Annotated[bool, typer.Option("--json", help="Print the result object (SI) to stdout.")]
+NoPlotsOpt = Annotated[bool, typer.Option("--no-plots", help="Do not draw the figures.")]
+FiguresOpt = Annotated[
+    str,
+    typer.Option("--figures", metavar="FORMATS", help="Figure formats, comma-separated: png (default), svg, pdf, ..."),
+]
+BootstrapOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--bootstrap", min=0, help="Bootstrap resamples for the joint fit's intervals (0: profile likelihood)."
+    ),
+]
+SeedOpt = Annotated[int | None, typer.Option("--seed", help="Seed of the bootstrap (0 <= seed < 2**32; default 0).")]
+YoungModulusOpt = Annotated[
+    float | None, typer.Option("--young-modulus", help="Young's modulus E of the rubber [Pa] (default 0.89e6).")
+]
+BulkLossOpt = Annotated[
+    BulkLoss | None,
+    typer.Option(
+        "--bulk-loss",
+        help="Also fit a rate-dependent talc loss: 'viscoelastic' (dissipative constant A, Padé e(v)) "
+        "beside the constant α0 (default 'constant': α0 only).",
+    ),
+]
+ModelOpt = Annotated[
+    Model | None,
+    typer.Option(
+        "--model",
+        help="'dynamics': also refit α0, n, ⟨k·w⟩ with the time-resolved dynamics (slow: seconds to minutes) "
+        "beside the closed form (default 'closed-form').",
+    ),
+]
+PoissonOpt = Annotated[float | None, typer.Option("--poisson", help="Poisson's ratio ν of the rubber (default 0.5).")]
+KOpt = Annotated[
+    float | None, typer.Option("--k", help="Crack-kinetics prefactor k [m^-n s^n] (SI; default 1440); w = ⟨k·w⟩/k.")
+]
+ProcedureNOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--procedure-n",
+        help="n assumed by the paper's procedure in Eq 17 (default the paper's 0.55), or 'auto': its own n from ψ.",
+    ),
+]
+FixOpt = Annotated[
+    list[str] | None,
+    typer.Option("--fix", metavar="NAME=VALUE", help="Hold alpha0, n, kw, sigma_abs_mm or sigma_rel (repeatable)."),
+]
+BoundOpt = Annotated[
+    list[str] | None,
+    typer.Option("--bound", metavar="NAME=LO:HI", help="Bound a fitted parameter; LO or HI may be empty (repeatable)."),
+]
+ConditionOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--condition",
+        metavar="KEY=VALUE",
+        help="A test condition for the reports, e.g. temperature_c=23, operator=AB (repeatable; as [conditions]).",
+    ),
+]
+ConfigOpt = Annotated[
+    Path | None,
+    typer.Option("--config", help="A fit file (TOML) with these options; flags override it (report.json 'config')."),
+]
+ErrorModelOpt = Annotated[
+    ErrorModel | None,
+    typer.Option(
+        "--error-model",
+        help="estimate: σ_abs and σ_rel of the rebound heights fitted with the physics; fixed: 1 mm and 3 %.",
+    ),
+]
+SigmaAbsMmOpt = Annotated[float | None, typer.Option("--sigma-abs-mm", help="Hold σ_abs of a rebound height [mm].")]
+SigmaRelOpt = Annotated[float | None, typer.Option("--sigma-rel", help="Hold σ_rel of a rebound height (0.03 = 3 %).")]
+Alpha0ModelOpt = Annotated[
+    Alpha0Model | None,
+    typer.Option("--alpha0", help="'power': fit α0(v) = α0·(v/v_ref)^m with the adhesion (default 'constant')."),
+]
+LikelihoodOpt = Annotated[
+    Likelihood | None,
+    typer.Option("--likelihood", help="Scatter of the rebound heights: 'gaussian' (default) or 'student-t' (robust)."),
+]
+NuOpt = Annotated[
+    float | None, typer.Option("--nu", help="Degrees of freedom of the Student-t likelihood (default 4).")
+]
+NoOutlierScreenOpt = Annotated[
+    bool, typer.Option("--no-outlier-screen", help="Do not look for outlying rebounds (the screen runs by default).")
+]
+AdhesionLevelOpt = Annotated[
+    float | None,
+    typer.Option("--adhesion-level", help="p below which the test against h' = α0·h declares adhesion (default 0.01)."),
+]
+BallDensityOpt = Annotated[
+    float | None,
+    typer.Option("--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."),
+]
+SurfaceOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--surface",
+        help="talc or clean: the surface of every drop, for drops files without a surface column "
+        "(a file that has one is refused).",
+    ),
+]
+TimingErrorSOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--timing-error-s", help="Hold σ of an acoustic flight time [s] (default: estimated from the scatter)."
+    ),
+]
+AirDragOpt = Annotated[
+    float | None,
+    typer.Option("--air-drag", help="Drag coefficient C_d of the balls: correct acoustic apexes for air drag (0.47)."),
+]
+AirDensityOpt = Annotated[
+    float | None,
+    typer.Option("--air-density", help="Air density of the --air-drag correction [kg m^-3] (default 1.204)."),
+]
+TemperatureSeriesOpt = Annotated[
+    bool,
+    typer.Option(
+        "--temperature-series",
+        help="Sample folders at several temperatures (fit.toml [conditions] temperature_c): one fit through the "
+        "WLF shift, shared n and ⟨k·w⟩_ref, α0 per temperature.",
+    ),
+]
+WlfC1Opt = Annotated[float | None, typer.Option("--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1].")]
+WlfC2Opt = Annotated[float | None, typer.Option("--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K].")]
+WlfTgCOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--wlf-tg-c", help="Temperature series: the universal WLF constants (17.44, 51.6 K) at this T_g [°C]."
+    ),
+]
+TRefCOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle of the series)."
+    ),
+]
+NotebookOpt = Annotated[
+    bool,
+    typer.Option(
+        "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
+    ),
+]
+JobsOpt = Annotated[
+    int | None,
+    typer.Option("--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."),
+]
+TimingsOpt = Annotated[bool, typer.Option("--timings", hidden=True, help="Print stage timings to stderr.")]
+
 
 def columns_help() -> str:
     """Return the CSV columns and unit suffixes ``rebound fit`` reads, from the reader's own tables."""
@@ -190,174 +364,62 @@ def register(app: typer.Typer) -> None:
     app.command("fit", epilog=columns_help())(fit_cmd)
 
 
-@user_errors
-def fit_cmd(
-    files: list[str] = typer.Argument(  # str, not Path: Path("./-") is "-", which would read stdin
-        ...,
-        metavar="CSV...",
-        help="Campaign CSV files: drops, and optionally critical heights ('-': stdin; './-' is a file); or sample "
-        "folders (a batch: one report per folder, and summary.csv).",
-    ),
-    out: Path | None = typer.Option(
-        None,
-        "-o",
-        "--out",
-        help="Output folder (report.md, report.json, figures) [default: rebound-report; "
-        "with --json and no --out nothing is written].",
-    ),
-    force: bool = typer.Option(
-        False, "--force", help="Replace an earlier rebound report in --out (never a folder rebound did not write)."
-    ),
-    json_out: bool = typer.Option(False, "--json", help="Print the result object (SI) to stdout."),
-    no_plots: bool = typer.Option(False, "--no-plots", help="Do not draw the figures."),
-    figures: str = typer.Option(
-        "png", "--figures", metavar="FORMATS", help="Figure formats, comma-separated: png (default), svg, pdf, ..."
-    ),
-    bootstrap: int | None = typer.Option(
-        None, "--bootstrap", min=0, help="Bootstrap resamples for the joint fit's intervals (0: profile likelihood)."
-    ),
-    seed: int | None = typer.Option(None, "--seed", help="Seed of the bootstrap (0 <= seed < 2**32; default 0)."),
-    young_modulus: float | None = typer.Option(
-        None, "--young-modulus", help="Young's modulus E of the rubber [Pa] (default 0.89e6)."
-    ),
-    bulk_loss: BulkLoss | None = typer.Option(
-        None,
-        "--bulk-loss",
-        help="Also fit a rate-dependent talc loss: 'viscoelastic' (dissipative constant A, Padé e(v)) "
-        "beside the constant α0 (default 'constant': α0 only).",
-    ),
-    model: Model | None = typer.Option(
-        None,
-        "--model",
-        help="'dynamics': also refit α0, n, ⟨k·w⟩ with the time-resolved dynamics (slow: seconds to minutes) "
-        "beside the closed form (default 'closed-form').",
-    ),
-    poisson: float | None = typer.Option(None, "--poisson", help="Poisson's ratio ν of the rubber (default 0.5)."),
-    k: float | None = typer.Option(
-        None, "--k", help="Crack-kinetics prefactor k [m^-n s^n] (SI; default 1440); w = ⟨k·w⟩/k."
-    ),
-    procedure_n: str | None = typer.Option(
-        None,
-        "--procedure-n",
-        help="n assumed by the paper's procedure in Eq 17 (default the paper's 0.55), or 'auto': its own n from ψ.",
-    ),
-    fix: list[str] = typer.Option(
-        [], "--fix", metavar="NAME=VALUE", help="Hold alpha0, n, kw, sigma_abs_mm or sigma_rel (repeatable)."
-    ),
-    bound: list[str] = typer.Option(
-        [], "--bound", metavar="NAME=LO:HI", help="Bound a fitted parameter; LO or HI may be empty (repeatable)."
-    ),
-    condition: list[str] = typer.Option(
-        [],
-        "--condition",
-        metavar="KEY=VALUE",
-        help="A test condition for the reports, e.g. temperature_c=23, operator=AB (repeatable; as [conditions]).",
-    ),
-    config: Path | None = typer.Option(
-        None, "--config", help="A fit file (TOML) with these options; flags override it (report.json 'config')."
-    ),
-    error_model: ErrorModel | None = typer.Option(
-        None,
-        "--error-model",
-        help="estimate: σ_abs and σ_rel of the rebound heights fitted with the physics; fixed: 1 mm and 3 %.",
-    ),
-    sigma_abs_mm: float | None = typer.Option(None, "--sigma-abs-mm", help="Hold σ_abs of a rebound height [mm]."),
-    sigma_rel: float | None = typer.Option(None, "--sigma-rel", help="Hold σ_rel of a rebound height (0.03 = 3 %)."),
-    alpha0_model: Alpha0Model | None = typer.Option(
-        None, "--alpha0", help="'power': fit α0(v) = α0·(v/v_ref)^m with the adhesion (default 'constant')."
-    ),
-    likelihood: Likelihood | None = typer.Option(
-        None, "--likelihood", help="Scatter of the rebound heights: 'gaussian' (default) or 'student-t' (robust)."
-    ),
-    nu: float | None = typer.Option(None, "--nu", help="Degrees of freedom of the Student-t likelihood (default 4)."),
-    no_outlier_screen: bool = typer.Option(
-        False, "--no-outlier-screen", help="Do not look for outlying rebounds (the screen runs by default)."
-    ),
-    adhesion_level: float | None = typer.Option(
-        None, "--adhesion-level", help="p below which the test against h' = α0·h declares adhesion (default 0.01)."
-    ),
-    ball_density: float | None = typer.Option(
-        None, "--ball-density", help="Mean density of balls the CSV does not describe [kg m^-3] (unit checks)."
-    ),
-    surface: str | None = typer.Option(
-        None,
-        "--surface",
-        help="talc or clean: the surface of every drop, for drops files without a surface column "
-        "(a file that has one is refused).",
-    ),
-    timing_error_s: float | None = typer.Option(
-        None, "--timing-error-s", help="Hold σ of an acoustic flight time [s] (default: estimated from the scatter)."
-    ),
-    air_drag: float | None = typer.Option(
-        None, "--air-drag", help="Drag coefficient C_d of the balls: correct acoustic apexes for air drag (0.47)."
-    ),
-    air_density: float | None = typer.Option(
-        None, "--air-density", help="Air density of the --air-drag correction [kg m^-3] (default 1.204)."
-    ),
-    temperature_series: bool = typer.Option(
-        False,
-        "--temperature-series",
-        help="Sample folders at several temperatures (fit.toml [conditions] temperature_c): one fit through the "
-        "WLF shift, shared n and ⟨k·w⟩_ref, α0 per temperature.",
-    ),
-    wlf_c1: float | None = typer.Option(None, "--wlf-c1", help="Temperature series: hold WLF C1 at T_ref [1]."),
-    wlf_c2: float | None = typer.Option(None, "--wlf-c2", help="Temperature series: hold WLF C2 at T_ref [K]."),
-    wlf_tg_c: float | None = typer.Option(
-        None, "--wlf-tg-c", help="Temperature series: the universal WLF constants (17.44, 51.6 K) at this T_g [°C]."
-    ),
-    t_ref_c: float | None = typer.Option(
-        None, "--t-ref-c", help="Temperature series: reference temperature [°C] (default: the middle of the series)."
-    ),
-    notebook: bool = typer.Option(
-        False, "--notebook", help="Also write report.ipynb (and its fit.toml): re-reads the CSVs, refits, shows all."
-    ),
-    jobs: int | None = typer.Option(
-        None, "--jobs", min=1, help="Worker processes of a batch over sample folders [default: the usable cores]."
-    ),
-    timings: bool = typer.Option(False, "--timings", hidden=True, help="Print stage timings to stderr."),
-    style: str = STYLE_OPTION,
-    quiet: bool = QUIET_OPTION,
-    verbose: bool = VERBOSE_OPTION,
-) -> None:
-    """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
-    from reboundfit.report.documents import format_summary
-    from reboundfit.report.figures.context import resolve_style, use_style
-    from reboundfit.run.fit import NothingFitted, run_fit
+def _fit_settings(given: dict[str, Any]) -> FitSettings:
+    """Return the settings of ``rebound fit``: its ``--config`` file, then its flags (:mod:`reboundfit.settings`).
+
+    ``given`` holds :func:`fit_cmd`'s options as given (``None``: not given).
+    """
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
-    level = verbosity(quiet, verbose)
-    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
     flags = {
-        "young_modulus": young_modulus,
-        "poisson": poisson,
-        "k": k,
-        "procedure_n": procedure_n,
-        "bootstrap": bootstrap,
-        "seed": seed,
-        "error_model": error_model,
-        "bulk_loss": bulk_loss,
-        "model": model,
-        "sigma_abs_mm": sigma_abs_mm,
-        "sigma_rel": sigma_rel,
-        "alpha0_model": alpha0_model,
-        "likelihood": likelihood,
-        "nu": nu,
-        "screen_outliers": False if no_outlier_screen else None,
-        "adhesion_level": adhesion_level,
-        "ball_density": ball_density,
-        "timing_error": timing_error_s,
-        "air_drag": air_drag,
-        "air_density": air_density,
-        "wlf_c1": wlf_c1,
-        "wlf_c2": wlf_c2,
-        "wlf_tg_c": wlf_tg_c,
-        "t_ref_c": t_ref_c,
+        "young_modulus": given["young_modulus"],
+        "poisson": given["poisson"],
+        "k": given["k"],
+        "procedure_n": given["procedure_n"],
+        "bootstrap": given["bootstrap"],
+        "seed": given["seed"],
+        "error_model": given["error_model"],
+        "bulk_loss": given["bulk_loss"],
+        "model": given["model"],
+        "sigma_abs_mm": given["sigma_abs_mm"],
+        "sigma_rel": given["sigma_rel"],
+        "alpha0_model": given["alpha0_model"],
+        "likelihood": given["likelihood"],
+        "nu": given["nu"],
+        "screen_outliers": False if given["no_outlier_screen"] else None,
+        "adhesion_level": given["adhesion_level"],
+        "ball_density": given["ball_density"],
+        "timing_error": given["timing_error_s"],
+        "air_drag": given["air_drag"],
+        "air_density": given["air_density"],
+        "wlf_c1": given["wlf_c1"],
+        "wlf_c2": given["wlf_c2"],
+        "wlf_tg_c": given["wlf_tg_c"],
+        "t_ref_c": given["t_ref_c"],
     }
+    config = given["config"]
     layers = [read_settings(config)] if config is not None else []
-    settings = FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
-    if surface is not None and (notebook or temperature_series or any(Path(f).is_dir() for f in files)):
-        why = "--notebook (the notebook re-reads the CSVs as they are)" if notebook else "sample folders"
-        raise fail(f"--surface applies to the CSV files of one fit, not with {why}", code=EXIT_BAD_INPUT)
+    fix, bound, condition = given["fix"] or [], given["bound"] or [], given["condition"] or []
+    return FitSettings.layered(*layers, flag_layer(flags, fix, bound, condition))
+
+
+def _fit_sample_folders(
+    files: list[str],
+    out: Path | None,
+    force: bool,
+    json_out: bool,
+    no_plots: bool,
+    figures: str,
+    settings: FitSettings,
+    notebook: bool,
+    temperature_series: bool,
+    jobs: int | None,
+    style: str,
+    level: int,
+) -> bool:
+    """Fit a temperature series or a batch of sample folders, if that is what was asked; return whether it was."""
+    from reboundfit.report.figures.context import use_style
+
     if temperature_series:
         series_folders(
             [Path(f) for f in files],
@@ -368,7 +430,7 @@ def fit_cmd(
             settings,
             figures,
         )
-        return
+        return True
     if any(Path(f).is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
@@ -385,7 +447,28 @@ def fit_cmd(
                 jobs,
                 style,
             )
-        return
+        return True
+    return False
+
+
+def _fit_csv_files(
+    files: list[str],
+    out: Path | None,
+    force: bool,
+    json_out: bool,
+    no_plots: bool,
+    figures: str,
+    settings: FitSettings,
+    surface: str | None,
+    notebook: bool,
+    jobs: int | None,
+    style: str,
+    level: int,
+) -> tuple[FitReport, Path | None]:
+    """Fit the CSV files of one campaign and write its report (and notebook); return the fit and its folder."""
+    from reboundfit.report.figures.context import use_style
+    from reboundfit.run.fit import NothingFitted, run_fit
+
     if jobs is not None:
         raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
     if out is None and not json_out:
@@ -423,6 +506,13 @@ def fit_cmd(
             raise fail(str(exc), code=EXIT_NOTHING_FITTED) from None
         finally:
             stages.clear()
+    return result, out
+
+
+def _print_fit(result: FitReport, out: Path | None, json_out: bool, notebook: bool, timings: bool, level: int) -> None:
+    """Print a fit's warnings, timings and summary (or its result object with ``--json``)."""
+    from reboundfit.report.documents import format_summary
+
     print_warnings(result.warnings, codes=("unit_suspect",))
     if timings or level > 0:
         typer.echo("timings [s]: " + " ".join(f"{k}={v:.4f}" for k, v in result.timings.items()), err=True)
@@ -436,3 +526,68 @@ def fit_cmd(
             f"\nreport written to {out}/ (report.md, report.html, report.json, parameters.csv, parameters.tex, "
             f"indenters.csv, heights.csv{more})"
         )
+
+
+@user_errors
+def fit_cmd(
+    files: FilesArg,
+    out: OutOpt = None,
+    force: ForceOpt = False,
+    json_out: JsonOutOpt = False,
+    no_plots: NoPlotsOpt = False,
+    figures: FiguresOpt = "png",
+    bootstrap: BootstrapOpt = None,
+    seed: SeedOpt = None,
+    young_modulus: YoungModulusOpt = None,
+    bulk_loss: BulkLossOpt = None,
+    model: ModelOpt = None,
+    poisson: PoissonOpt = None,
+    k: KOpt = None,
+    procedure_n: ProcedureNOpt = None,
+    fix: FixOpt = None,
+    bound: BoundOpt = None,
+    condition: ConditionOpt = None,
+    config: ConfigOpt = None,
+    error_model: ErrorModelOpt = None,
+    sigma_abs_mm: SigmaAbsMmOpt = None,
+    sigma_rel: SigmaRelOpt = None,
+    alpha0_model: Alpha0ModelOpt = None,
+    likelihood: LikelihoodOpt = None,
+    nu: NuOpt = None,
+    no_outlier_screen: NoOutlierScreenOpt = False,
+    adhesion_level: AdhesionLevelOpt = None,
+    ball_density: BallDensityOpt = None,
+    surface: SurfaceOpt = None,
+    timing_error_s: TimingErrorSOpt = None,
+    air_drag: AirDragOpt = None,
+    air_density: AirDensityOpt = None,
+    temperature_series: TemperatureSeriesOpt = False,
+    wlf_c1: WlfC1Opt = None,
+    wlf_c2: WlfC2Opt = None,
+    wlf_tg_c: WlfTgCOpt = None,
+    t_ref_c: TRefCOpt = None,
+    notebook: NotebookOpt = False,
+    jobs: JobsOpt = None,
+    timings: TimingsOpt = False,
+    style: str = STYLE_OPTION,
+    quiet: bool = QUIET_OPTION,
+    verbose: bool = VERBOSE_OPTION,
+) -> None:
+    """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
+    given = dict(locals())  # the first statement: exactly the options as given, for the settings
+    from reboundfit.report.figures.context import resolve_style
+
+    level = verbosity(quiet, verbose)
+    resolve_style(None if no_plots else style)  # a bad --style is refused before the fit
+    settings = _fit_settings(given)
+    if surface is not None and (notebook or temperature_series or any(Path(f).is_dir() for f in files)):
+        why = "--notebook (the notebook re-reads the CSVs as they are)" if notebook else "sample folders"
+        raise fail(f"--surface applies to the CSV files of one fit, not with {why}", code=EXIT_BAD_INPUT)
+    if _fit_sample_folders(
+        files, out, force, json_out, no_plots, figures, settings, notebook, temperature_series, jobs, style, level
+    ):
+        return
+    result, out = _fit_csv_files(
+        files, out, force, json_out, no_plots, figures, settings, surface, notebook, jobs, style, level
+    )
+    _print_fit(result, out, json_out, notebook, timings, level)

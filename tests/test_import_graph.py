@@ -136,9 +136,7 @@ def test_architecture_names_every_module_and_the_house_stays_small():
 
 #: Functions still longer than 100 lines (with their docstrings and decorators): a debt, listed so that
 #: no new one appears and so that a fixed one leaves the list (the test fails until it is removed).
-LONG_FUNCTIONS = {
-    "reboundfit.cli.fit.fit_cmd",
-}
+LONG_FUNCTIONS: set[str] = set()
 
 
 def long_functions(limit: int = 100) -> set[str]:
