@@ -2015,15 +2015,15 @@ def _minimum(
     max_nfev: int | None,
     log: DiagnosticLog,
     nu_fit: float | None,
-) -> tuple[Problem, Solution, ErrorSettings, tuple[np.ndarray, np.ndarray], float | None]:
+) -> tuple[Problem, Solution, ErrorSettings, tuple[np.ndarray, np.ndarray], float | None, ErrorModel, ModelSetup]:
     """Find :func:`fit_joint`'s minimum, σ held from replicate scatter when there is some.
 
     Returns
     -------
     tuple
         The (possibly reweighted, power-law) problem, the :class:`Solution` (``errors`` set), the error
-        settings (σ from replicates held in them), the bounds of θ and v_ref [m s^-1] (None unless
-        ``alpha0_model == "power"``).
+        settings (σ from replicates held in them), the bounds of θ, v_ref [m s^-1] (None unless
+        ``alpha0_model == "power"``), and the fitted error model with the :class:`ModelSetup` holding it.
     """
     # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
     pe = (
@@ -2059,7 +2059,9 @@ def _minimum(
             replicate_stderr=(pe.sigma_abs_stderr, pe.sigma_rel_stderr),
         )
     sol.errors.critical_dof = crit_dof(campaign, settings)
-    return prob, sol, settings, theta_bounds, v_ref
+    err = sol.errors.errors
+    ms = replace(ms, errors=err)
+    return prob, sol, settings, theta_bounds, v_ref, err, ms
 
 
 def _uncertainty_stage(
@@ -2271,38 +2273,41 @@ def fit_joint(
 ) -> JointFit:
     """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22).
 
-    What is fitted depends on the data (:func:`plan`, the module docstring); whether the data show adhesion
-    at all is a verdict (:func:`with_adhesion_verdict`).
+    What is fitted depends on the data (:func:`plan`); adhesion at all is a verdict (:func:`with_adhesion_verdict`).
 
     Parameters
     ----------
     campaign
         The data (drops and measured critical heights), in SI.
     young_modulus, poisson, k, error_model, alpha0_model, likelihood, nu, screen_outliers, adhesion_level
-        The fit settings of these names, in SI: see :class:`reboundfit.settings.FitSettings` (E [Pa], ν [1],
-        k [m^-n s^n]; ``error_model`` None: ``"fixed"`` when ``errors`` is given, else ``"estimate"``;
-        ``likelihood="student_t"``: :func:`fit_student_t`; ``alpha0_model="power"``: :func:`power_setup`, the
-        ``parameters`` then also hold ``m`` and ``v_ref``; ``adhesion_level`` None: :data:`ADHESION_P`).
-    sigma_abs, sigma_rel, fix, bounds
-        Hold σ_abs [m] or σ_rel [1]; hold or bound parameters (keys of :data:`FIT_PARAMETERS`, SI; a bound is
-        ``(low, high)``, None for an open side), as the settings' ``fix`` and ``bounds``.  A held parameter is
-        reported with ``fitted`` false and no stderr; a fitted value at a bound gets an ``at_bound`` warning.
-    intervals, bootstrap, seed, progress
-        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"`` (profile likelihood, the
-        default) or ``"bootstrap"`` (percentiles of ``bootstrap`` resamples, 1000 if 0, drawn from ``seed``);
-        ``progress`` is called with 1 per resample done.
+        The fit setting of the same name, in SI (:class:`reboundfit.settings.FitSettings`); ``error_model``
+        None: ``"fixed"`` when ``errors`` is given, else ``"estimate"``; ``adhesion_level`` None: 0.01.
+    sigma_abs, sigma_rel
+        Hold σ_abs [m] or σ_rel [1] at this value (the other may still be estimated).
+    fix, bounds
+        Hold or bound parameters, as the settings' ``fix`` and ``bounds`` (keys of :data:`FIT_PARAMETERS`, SI;
+        a bound is ``(low, high)``, None: open); held: ``fitted`` false, no stderr; at a bound: ``at_bound``.
+    intervals
+        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"`` (profile likelihood,
+        the default) or ``"bootstrap"`` (percentiles).
+    bootstrap, seed, progress
+        Resamples when ``intervals == "bootstrap"`` (1000 if 0), their seed, a callback called with 1 per resample.
     errors
         The :class:`ErrorModel` to start from (or to use, with ``error_model="fixed"``); None: its defaults.
-    compare_free_hc, start
-        Also fit the variant with one free h_c per indenter and compare (AIC/BIC); a warm start
-        θ = (α0, n, ln⟨k·w⟩), the only start of the varied components (None: the grid over n).
-    max_nfev, g, hertz_constant
-        Cap on iterations (None: generous; a fit stopped by it is not converged); g [m s^-2]; 3.29 of Eqs 11, 17.
+    compare_free_hc
+        Also fit the variant with one free h_c per indenter and compare (AIC/BIC).
+    start
+        A warm start θ = (α0, n, ln⟨k·w⟩): the only start of the varied components (None: the grid over n).
+    max_nfev
+        Cap on iterations (None: generous defaults); a fit stopped by it is reported as not converged.
+    g, hertz_constant
+        Gravity [m s^-2] and the 3.29 of Eqs 11, 17.
 
     Returns
     -------
     JointFit
-        Non-convergence or a singular covariance do not raise: they are in ``success``, ``message``, ``warnings``.
+        Non-convergence or a singular covariance do not raise: they are in ``success``, ``message``,
+        ``warnings``; with ``alpha0_model="power"``, ``parameters`` also hold ``m`` and ``v_ref``.
 
     Raises
     ------
@@ -2317,12 +2322,9 @@ def fit_joint(
         campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, nu, g, hertz_constant
     )
     log, inv, pl, prob = _plan_problem(campaign, ms, hold)
-    prob, sol, settings, theta_bounds, v_ref = _minimum(
+    prob, sol, settings, theta_bounds, v_ref, err, ms = _minimum(
         campaign, ms, pl, prob, err, settings, theta_bounds, start, alpha0_model, g, max_nfev, log, nu_fit
     )
-    assert sol.errors is not None  # set by _minimum
-    err = sol.errors.errors
-    ms = replace(ms, errors=err)
     t_fit = time.perf_counter() - t_start
     interval_options = IntervalOptions(intervals, bootstrap, seed, progress)
     unc, unidentified, t_int = _uncertainty_stage(
