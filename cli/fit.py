@@ -151,6 +151,7 @@ EXIT_NOTHING_FITTED = 1
 DEFAULT_OUT = Path("rebound-report")
 
 # The options of ``rebound fit``, one alias each, so that its signature is one short line per option.
+
 # str, not Path: Path("./-") is "-", which would read stdin
 FilesArg = Annotated[
     list[str],
