@@ -251,3 +251,22 @@ def test_correct_model_campaigns_raise_none_of_the_new_codes(seed):
         fit, notes = _fit(case)
         assert not new & set(_codes(fit, notes)), (case.case, seed, [str(d) for d in fit.warnings])
         assert np.isfinite(fit.value("alpha0"))
+
+
+def test_rate_dependent_verdict_gets_the_student_t_nu_not_poissons_ratio(monkeypatch):
+    """The refit with α0(v) used to receive ν = Poisson's ratio (one name for both in fit_joint)."""
+    import reboundfit.fitting.joint as joint
+
+    seen = {}
+
+    def spy(fit, campaign, options, level):
+        seen.update(options)
+        return fit
+
+    monkeypatch.setattr(joint, "rate_dependent_verdict", spy)
+    c, _ = _read(R.alpha0_rising(seed=0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = fit_joint(c, intervals="covariance", compare_free_hc=False, poisson=0.49, nu=4.0)
+    assert any(d.code == "alpha0_rate_dependent" for d in fit.warnings)
+    assert seen["nu"] == 4.0 and seen["poisson"] == 0.49

@@ -2316,10 +2316,10 @@ def fit_joint(
     """
     given = dict(locals())  # the first statement: exactly the keywords as given, for the refits below
     t_start = time.perf_counter()
-    nu_t, nu_fit, e_mod, nu, kk = _checked_options(young_modulus, poisson, k, intervals, likelihood, nu, alpha0_model)
+    nu_t, nu_fit, e_mod, pois, kk = _checked_options(young_modulus, poisson, k, intervals, likelihood, nu, alpha0_model)
     refit_options = _refit_options(given)
     kind, hold, theta_bounds, settings, err, ms = _error_setup(
-        campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, nu, g, hertz_constant
+        campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, pois, g, hertz_constant
     )
     log, inv, pl, prob = _plan_problem(campaign, ms, hold)
     prob, sol, settings, theta_bounds, v_ref, err, ms = _minimum(
@@ -2335,12 +2335,12 @@ def fit_joint(
     free, t_free = _free_hc_stage(at, stats, ms, compare_free_hc, alpha0_model)
     timing = {"fit": t_fit, "intervals": t_int, "free_hc": t_free, "total": time.perf_counter() - t_start}
     fit = _joint_fit_of(
-        at, stats, indenters, residuals, free, without, e_mod, nu, kk, intervals, likelihood, nu_fit, timing
+        at, stats, indenters, residuals, free, without, e_mod, pois, kk, intervals, likelihood, nu_fit, timing
     )
-    null_options = _null_options(given, e_mod, nu, kk, kind)
+    null_options = _null_options(given, e_mod, pois, kk, kind)
     fit = with_adhesion_verdict(fit, campaign, inv, pl, null_options, level=adhesion_level, unidentified=unidentified)
     if alpha0_model == "constant" and any(w.code == "alpha0_rate_dependent" for w in fit.warnings):
-        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu}
+        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu_t}
         fit = rate_dependent_verdict(fit, campaign, options, adhesion_level)
     fit.timing_s["total"] = time.perf_counter() - t_start
     return fit
