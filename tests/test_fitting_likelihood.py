@@ -224,3 +224,27 @@ def test_thinned_problem_keeps_every_indenter_and_every_measured_hc():
             assert np.sum(ind_thin == i) == -(-np.sum(ind_all == i) // 4)
     assert len(thin.crit_lnhc) == len(prob.crit_lnhc)
     assert thin.n_obs < prob.n_obs / 2
+
+
+def test_critical_rel_from_repeats_does_not_depend_on_the_hash_seed():
+    """Summed over a set of names, the pooled σ changed in its last digits with PYTHONHASHSEED."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np; from reboundfit.fitting.likelihood import critical_rel_from_repeats as f; "
+        "rng = np.random.default_rng(3); names = [f'ball{i}' for i in range(12) for _ in range(3)]; "
+        "print(repr(f(names, np.exp(rng.normal(-3.0, 0.03, len(names))))))"
+    )
+    outs = {
+        subprocess.run(
+            [sys.executable, "-c", code],
+            env={**os.environ, "PYTHONHASHSEED": str(s)},
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        for s in range(1, 7)
+    }
+    assert len(outs) == 1, outs

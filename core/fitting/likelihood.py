@@ -124,7 +124,7 @@ def critical_rel_from_repeats(indenter, critical_height) -> tuple[float, int]:
     ind = np.asarray(indenter, dtype=object)
     lh = np.log(np.asarray(critical_height, dtype=float))
     ss, dof = 0.0, 0
-    for nm in set(ind.tolist()):
+    for nm in sorted(set(ind.tolist())):
         x = lh[ind == nm]
         if x.size >= 2:
             ss += float(np.sum((x - x.mean()) ** 2))
