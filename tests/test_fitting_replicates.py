@@ -262,3 +262,22 @@ def test_lack_of_fit_must_hold_at_sigma_abs_upper_limit_with_pairs():
     assert len(notes) == 1 and "not flagged" in notes[0]
     lof = fit.error_model["lack_of_fit"]
     assert lof is not None and lof["p"] > 1e-3
+
+
+def test_rate_dependent_verdict_gets_the_student_t_nu_not_poissons_ratio(monkeypatch):
+    """The refit with α0(v) used to receive ν = Poisson's ratio (one name for both in fit_joint)."""
+    import reboundfit.fitting.joint as joint
+
+    seen = {}
+
+    def spy(fit, campaign, options, level):
+        seen.update(options)
+        return fit
+
+    monkeypatch.setattr(joint, "rate_dependent_verdict", spy)
+    c, _ = _read(R.alpha0_rising(seed=0))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        fit = fit_joint(c, intervals="covariance", compare_free_hc=False, poisson=0.49, nu=4.0)
+    assert any(d.code == "alpha0_rate_dependent" for d in fit.warnings)
+    assert seen["nu"] == 4.0 and seen["poisson"] == 0.49

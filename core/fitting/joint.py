@@ -1885,140 +1885,146 @@ INTERVAL_METHODS = ("covariance", "profile", "bootstrap")
 _compare_free_hc = compare_free_hc
 
 
-def fit_joint(
-    campaign: Campaign,
-    *,
-    young_modulus: float = PAPER.young_modulus,
-    poisson: float = PAPER.poisson,
-    k: float = PAPER.k,
-    intervals: str = "profile",
-    bootstrap: int = 0,
-    seed: int = 0,
-    progress: Callable[[int], None] | None = None,
-    errors: ErrorModel | None = None,
-    compare_free_hc: bool = True,
-    max_nfev: int | None = None,
-    g: float = STANDARD_GRAVITY,
-    hertz_constant: float = HERTZ_CONSTANT_PAPER,
-    error_model: str | None = None,
-    sigma_abs: float | None = None,
-    sigma_rel: float | None = None,
-    fix: dict[str, float] | None = None,
-    bounds: dict[str, tuple[float | None, float | None]] | None = None,
-    likelihood: str = "gaussian",
-    nu: float = DEFAULT_NU,
-    screen_outliers: bool = True,
-    alpha0_model: str = "constant",
-    adhesion_level: float | None = None,
-    start: np.ndarray | None = None,
-) -> JointFit:
-    """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22).
-
-    What is fitted depends on the data
-    (:func:`~reboundfit.fitting.joint.plan`, the module docstring), and whether the data show adhesion at all is a
-    verdict (:func:`with_adhesion_verdict`).
-
-    Parameters
-    ----------
-    campaign
-        The data (drops and measured critical heights), in SI.
-    young_modulus, poisson, k
-        E [Pa], ν [1] and the crack-kinetics prefactor [m^-n s^n], fixed; w = ⟨k·w⟩/k.
-    intervals
-        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"``
-        (profile likelihood, the default) or ``"bootstrap"`` (percentiles).
-    bootstrap, seed, progress
-        Resamples when ``intervals == "bootstrap"`` (1000 if 0), their seed, and a callback
-        called with 1 per resample done.
-    errors
-        Measurement-error model to start from (or to use, with ``error_model="fixed"``); ``None`` =
-        :class:`ErrorModel` defaults (σ_abs = 1 mm, σ_rel = 3 % on rebounds, 3 % on measured h_c and
-        as censoring scale).
-    error_model
-        ``"estimate"`` (σ_abs, σ_rel of the rebounds by maximum likelihood with the physics, the
-        relative σ of measured h_c from repeats: :mod:`~reboundfit.fitting.joint`) or
-        ``"fixed"``; ``None`` = ``"fixed"`` when ``errors`` is given, else ``"estimate"``.
-    sigma_abs, sigma_rel
-        Hold σ_abs [m] or σ_rel [1] at this value (the other may still be estimated).
-    fix, bounds
-        Hold parameters at a value, or bound them: keys of :data:`FIT_PARAMETERS` (``alpha0``, ``n``,
-        ``kw``, ``sigma_abs`` [m] and ``sigma_rel``, SI); a bound is ``(low, high)``, ``None`` for
-        no bound on that side.  A held parameter is reported with ``fitted`` false and no stderr; a
-        fitted value at a bound gets an ``at_bound`` warning.
-    compare_free_hc
-        Also fit the variant with one free h_c per indenter and compare (AIC/BIC).
-    start
-        A warm start θ = (α0, n, ln⟨k·w⟩) (a previous fit's): the only starting point of the varied
-        components, instead of the grid over n; None = the grid.
-    max_nfev
-        Cap on iterations / function evaluations (None = generous defaults); a
-        fit stopped by it is reported as not converged.
-    g, hertz_constant
-        Gravity [m s^-2] and the 3.29 of Eqs 11, 17.
-    likelihood, nu
-        ``"gaussian"`` (the default) or ``"student_t"``: the rebound heights' scatter as Student-t with
-        ``nu`` degrees of freedom (fixed, default 4), fitted by iterative reweighting
-        (:func:`fit_student_t`), so that a few gross readings cannot own σ nor bend α0, n, ⟨k·w⟩.
-    screen_outliers
-        Look for outlying rebounds (a Student-t fit with ν = 2, then a Šidák threshold at a 1 %
-        family-wise false-flag level, :func:`_screen_outliers`): flagged rows get an ``outlier`` warning
-        naming file and row, and the Gaussian fit without them is ``without_outliers``.
-    alpha0_model
-        ``"constant"`` (the paper's α0) or ``"power"``: α0(v) = α0·(v/v_ref)^m, v = sqrt(2 g h) the impact
-        speed, fitted jointly with the adhesion parameters (θ = (α0, n, ln⟨k·w⟩, m); see
-        :func:`power_setup`); ``parameters`` then also hold ``m`` and ``v_ref``.
-    adhesion_level
-        p below which the adhesion test declares adhesion (None: :data:`ADHESION_P`, 0.01).
+def _checked_options(
+    young_modulus: float, poisson: float, k: float, intervals: str, likelihood: str, nu: float, alpha0_model: str
+) -> tuple[float, float | None, float, float, float]:
+    """Check :func:`fit_joint`'s model options.
 
     Returns
     -------
-    JointFit
-        A fit that fails to converge or a singular covariance do not raise: they are in
-        ``success``, ``message`` and ``warnings``.
-
-    Raises
-    ------
-    ReboundError
-        When nothing at all can be fitted (no talc rebound, no clean bounce and no measured
-        critical height), or for an invalid option.
+    tuple
+        ν of the Student-t fits [1], the same ν or None when the likelihood is Gaussian, E [Pa], Poisson's
+        ratio ν [1] and k [m^-n s^n].
     """
-    t_start = time.perf_counter()
     if alpha0_model not in ALPHA0_MODELS:
         raise ReboundError(f"alpha0_model must be one of {', '.join(ALPHA0_MODELS)}, got '{alpha0_model}'")
     if likelihood not in LIKELIHOODS:
         raise ReboundError(f"likelihood must be one of {', '.join(LIKELIHOODS)}, got '{likelihood}'")
     nu_t = float(v.positive("nu", nu))
     nu_fit = nu_t if likelihood == "student_t" else None
-    refit_options: dict[str, Any] = {
-        "young_modulus": young_modulus,
-        "poisson": poisson,
-        "k": k,
-        "errors": errors,
-        "max_nfev": max_nfev,
-        "g": g,
-        "hertz_constant": hertz_constant,
-        "error_model": error_model,
-        "sigma_abs": sigma_abs,
-        "sigma_rel": sigma_rel,
-        "fix": fix,
-        "bounds": bounds,
-        "alpha0_model": alpha0_model,
-    }
     e_mod = float(v.positive("young_modulus", young_modulus))
     nu, kk = float(v.poisson_ratio(poisson)), float(v.positive("k", k))
     if intervals not in INTERVAL_METHODS:
         raise ReboundError(f"intervals must be one of {', '.join(INTERVAL_METHODS)}, got '{intervals}'")
+    return nu_t, nu_fit, e_mod, nu, kk
+
+
+def _refit_options(given: dict[str, Any]) -> dict[str, Any]:
+    """Return the keywords of :func:`fit_joint`, as given, that its refits repeat (outlier screen, rate verdict)."""
+    refit_options: dict[str, Any] = {
+        "young_modulus": given["young_modulus"],
+        "poisson": given["poisson"],
+        "k": given["k"],
+        "errors": given["errors"],
+        "max_nfev": given["max_nfev"],
+        "g": given["g"],
+        "hertz_constant": given["hertz_constant"],
+        "error_model": given["error_model"],
+        "sigma_abs": given["sigma_abs"],
+        "sigma_rel": given["sigma_rel"],
+        "fix": given["fix"],
+        "bounds": given["bounds"],
+        "alpha0_model": given["alpha0_model"],
+    }
+    return refit_options
+
+
+def _null_options(given: dict[str, Any], e_mod: float, nu: float, kk: float, kind: str) -> dict[str, Any]:
+    """Return the keywords of :func:`fit_joint`'s null model h' = α0·h (n and ⟨k·w⟩ neither held nor bounded).
+
+    ``given`` holds the keywords as given; ``e_mod`` [Pa], ``nu`` [1], ``kk`` [m^-n s^n] are E, Poisson's ratio
+    and k as checked, ``kind`` the error model's kind.
+    """
+    null_options = {
+        "young_modulus": e_mod,
+        "poisson": nu,
+        "k": kk,
+        "intervals": given["intervals"],
+        "bootstrap": given["bootstrap"],
+        "seed": given["seed"],
+        "errors": given["errors"],
+        "error_model": kind,
+        "sigma_abs": given["sigma_abs"],
+        "sigma_rel": given["sigma_rel"],
+        "fix": {nm: x for nm, x in (given["fix"] or {}).items() if nm != "n" and nm != "kw"},
+        "bounds": {nm: x for nm, x in (given["bounds"] or {}).items() if nm != "n" and nm != "kw"},
+        "max_nfev": given["max_nfev"],
+        "g": given["g"],
+        "hertz_constant": given["hertz_constant"],
+        "compare_free_hc": False,
+        # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
+        "alpha0_model": given["alpha0_model"],
+    }
+    return null_options
+
+
+def _error_setup(
+    campaign: Campaign,
+    errors: ErrorModel | None,
+    error_model: str | None,
+    sigma_abs: float | None,
+    sigma_rel: float | None,
+    fix: dict[str, float] | None,
+    bounds: dict[str, tuple[float | None, float | None]] | None,
+    max_nfev: int | None,
+    e_mod: float,
+    nu: float,
+    g: float,
+    hertz_constant: float,
+) -> tuple[str, dict[str, float], tuple[np.ndarray, np.ndarray], ErrorSettings, ErrorModel, ModelSetup]:
+    """Return :func:`fit_joint`'s error model and the model's constants (E [Pa] and Poisson's ν [1] checked).
+
+    Returns
+    -------
+    tuple
+        The error model's kind (``"estimate"`` or ``"fixed"``), the held parameters, the bounds of θ, the
+        error settings, the starting :class:`ErrorModel` and the :class:`ModelSetup`.
+    """
     kind = error_model or ("fixed" if errors is not None else "estimate")
     hold, theta_bounds, settings = user_options(kind, sigma_abs, sigma_rel, fix, bounds)
     err = _initial_errors(campaign, errors, settings)
     max_iter = 200 if max_nfev is None else max(1, int(max_nfev))
     ms = ModelSetup(float(elastic_constant(e_mod, nu)), err, g, hertz_constant, max_iter)
+    return kind, hold, theta_bounds, settings, err, ms
+
+
+def _plan_problem(
+    campaign: Campaign, ms: ModelSetup, hold: dict[str, float]
+) -> tuple[DiagnosticLog, Inventory, Plan, Problem]:
+    """Take the inventory of a campaign, warn about its data, plan what is fitted and build the problem."""
     log = DiagnosticLog()
     inv = inventory(campaign)
     data_warnings(campaign, inv, log)
     replicates.contradictory_drops(campaign, log)
     pl = plan(campaign, inv, log, hold)
     prob = shared_problem(campaign, ms, pl)
+    return log, inv, pl, prob
+
+
+def _minimum(
+    campaign: Campaign,
+    ms: ModelSetup,
+    pl: Plan,
+    prob: Problem,
+    err: ErrorModel,
+    settings: ErrorSettings,
+    theta_bounds: tuple[np.ndarray, np.ndarray],
+    start: np.ndarray | None,
+    alpha0_model: str,
+    g: float,
+    max_nfev: int | None,
+    log: DiagnosticLog,
+    nu_fit: float | None,
+) -> tuple[Problem, Solution, ErrorSettings, tuple[np.ndarray, np.ndarray], float | None, ErrorModel, ModelSetup]:
+    """Find :func:`fit_joint`'s minimum, σ held from replicate scatter when there is some.
+
+    Returns
+    -------
+    tuple
+        The (possibly reweighted, power-law) problem, the :class:`Solution` (``errors`` set), the error
+        settings (σ from replicates held in them), the bounds of θ, v_ref [m s^-1] (None unless
+        ``alpha0_model == "power"``), and the fitted error model with the :class:`ModelSetup` holding it.
+    """
     # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
     pe = (
         replicates.replicate_sigma(campaign, prob) if settings.kind == "estimate" and not hold_sigma(settings) else None
@@ -2055,14 +2061,35 @@ def fit_joint(
     sol.errors.critical_dof = crit_dof(campaign, settings)
     err = sol.errors.errors
     ms = replace(ms, errors=err)
-    t_fit = time.perf_counter() - t_start
+    return prob, sol, settings, theta_bounds, v_ref, err, ms
+
+
+def _uncertainty_stage(
+    prob: Problem,
+    campaign: Campaign,
+    sol: Solution,
+    pl: Plan,
+    interval_options: IntervalOptions,
+    log: DiagnosticLog,
+    theta_bounds: tuple[np.ndarray, np.ndarray],
+    nu_fit: float | None,
+    settings: ErrorSettings,
+) -> tuple[Uncertainty, np.ndarray, float]:
+    """Return the covariance and intervals of :func:`fit_joint`'s minimum, the unidentified components and the time.
+
+    Returns
+    -------
+    tuple
+        The :class:`Uncertainty` (stderr, interval and covariance NaN for an unidentified component), the mask
+        of unidentified components (each with an ``underdetermined`` warning) and the time of the intervals [s].
+    """
     t0 = time.perf_counter()
     unc = uncertainty(
         prob,
         campaign,
         sol,
         pl.vary,
-        IntervalOptions(intervals, bootstrap, seed, progress),
+        interval_options,
         log,
         theta_bounds,
         nu_fit,
@@ -2083,6 +2110,41 @@ def fit_joint(
             f"{NAMES[j]} cannot be identified by these data (its covariance is singular): reported as "
             "null, not as a number",
         )
+    return unc, unidentified, t_int
+
+
+@dataclass
+class _AtMinimum:
+    """What :func:`fit_joint`'s stages after the minimum share: the data, the plan, the solution, its intervals."""
+
+    campaign: Campaign
+    inv: Inventory
+    pl: Plan
+    prob: Problem
+    sol: Solution
+    unc: Uncertainty
+    unidentified: np.ndarray
+    theta_bounds: tuple[np.ndarray, np.ndarray]
+    settings: ErrorSettings
+    err: ErrorModel
+    v_ref: float | None
+    log: DiagnosticLog
+
+
+def _checks_at_minimum(
+    at: _AtMinimum, nu_t: float, refit_options: dict[str, Any], screen_outliers: bool
+) -> tuple[Statistics, list[IndenterFit], Residuals, dict[str, Any] | None]:
+    """Test the fit's adequacy, tabulate its residuals and screen the rebounds for outliers.
+
+    Returns
+    -------
+    tuple
+        The fit statistics, the per-indenter results, the residual table and ``without_outliers`` (the rows
+        left out and the Gaussian fit of the rest; None when the screen flags none or does not run).
+    """
+    campaign, inv, pl, prob, sol, unc, log = at.campaign, at.inv, at.pl, at.prob, at.sol, at.unc, at.log
+    theta_bounds = at.theta_bounds
+    assert sol.errors is not None  # set by _minimum
     stats = statistics(prob, unc.theta, pl.vary)
     _quality_notes(
         campaign,
@@ -2105,6 +2167,14 @@ def fit_joint(
     without = None
     if screen_outliers and sol.success:
         without = _screen_outliers(campaign, prob, sol, unc.theta, pl.vary, theta_bounds, nu_t, log, refit_options)
+    return stats, indenters, residuals, without
+
+
+def _free_hc_stage(
+    at: _AtMinimum, stats: Statistics, ms: ModelSetup, compare_free_hc: bool, alpha0_model: str
+) -> tuple[FreeHcComparison | None, float]:
+    """Fit the variant with one free h_c per indenter when asked and possible; return it and its time [s]."""
+    campaign, inv, pl, prob, unc, log = at.campaign, at.inv, at.pl, at.prob, at.unc, at.log
     t1 = time.perf_counter()
     shared = SharedFit(prob, unc.theta, pl.vary, stats)
     free = None
@@ -2119,7 +2189,32 @@ def fit_joint(
             f"(p = {free.lr_pvalue:.2g}, {free.lr_dof} dof): ⟨k·w⟩ or n is not common to every indenter",
         )
     t_free = time.perf_counter() - t1
-    fit = JointFit(
+    return free, t_free
+
+
+def _joint_fit_of(
+    at: _AtMinimum,
+    stats: Statistics,
+    indenters: list[IndenterFit],
+    residuals: Residuals,
+    free: FreeHcComparison | None,
+    without: dict[str, Any] | None,
+    e_mod: float,
+    nu: float,
+    kk: float,
+    intervals: str,
+    likelihood: str,
+    nu_fit: float | None,
+    timing: dict[str, float],
+) -> JointFit:
+    """Return the :class:`JointFit` of :func:`fit_joint`'s stages (before the adhesion verdict).
+
+    ``e_mod`` [Pa], ``nu`` [1] and ``kk`` [m^-n s^n] are E, Poisson's ratio and k; ``timing`` [s] the stages' times.
+    """
+    campaign, pl, prob, sol, unc, log = at.campaign, at.pl, at.prob, at.sol, at.unc, at.log
+    unidentified, theta_bounds, settings, err, v_ref = at.unidentified, at.theta_bounds, at.settings, at.err, at.v_ref
+    assert sol.errors is not None  # set by _minimum
+    return JointFit(
         success=sol.success,
         message=sol.message if pl.talc_only_message is None else f"{sol.message}; {pl.talc_only_message}",
         fitted=[NAMES[j] for j in range(len(pl.vary)) if pl.vary[j]],
@@ -2142,35 +2237,112 @@ def fit_joint(
         bootstrap=unc.bootstrap,
         likelihood={"kind": likelihood, "nu": nu_fit},
         without_outliers=without,
-        timing_s={"fit": t_fit, "intervals": t_int, "free_hc": t_free, "total": time.perf_counter() - t_start},
+        timing_s=timing,
         neg2_loglik=neg2_loglik(prob, unc.theta, err, settings, stats),
         problem=prob,
         theta=unc.theta.copy(),
         vary=pl.vary.copy(),
         theta_bounds=(np.asarray(theta_bounds[0], float), np.asarray(theta_bounds[1], float)),
     )
-    null_options = {
-        "young_modulus": e_mod,
-        "poisson": nu,
-        "k": kk,
-        "intervals": intervals,
-        "bootstrap": bootstrap,
-        "seed": seed,
-        "errors": errors,
-        "error_model": kind,
-        "sigma_abs": sigma_abs,
-        "sigma_rel": sigma_rel,
-        "fix": {nm: x for nm, x in (fix or {}).items() if nm != "n" and nm != "kw"},
-        "bounds": {nm: x for nm, x in (bounds or {}).items() if nm != "n" and nm != "kw"},
-        "max_nfev": max_nfev,
-        "g": g,
-        "hertz_constant": hertz_constant,
-        "compare_free_hc": False,
-        "alpha0_model": alpha0_model,  # the null is α0(v) = α0 (v/v_ref)^m when the fit's α0 is (issue 18 item 1)
-    }
+
+
+def fit_joint(
+    campaign: Campaign,
+    *,
+    young_modulus: float = PAPER.young_modulus,
+    poisson: float = PAPER.poisson,
+    k: float = PAPER.k,
+    intervals: str = "profile",
+    bootstrap: int = 0,
+    seed: int = 0,
+    progress: Callable[[int], None] | None = None,
+    errors: ErrorModel | None = None,
+    compare_free_hc: bool = True,
+    max_nfev: int | None = None,
+    g: float = STANDARD_GRAVITY,
+    hertz_constant: float = HERTZ_CONSTANT_PAPER,
+    error_model: str | None = None,
+    sigma_abs: float | None = None,
+    sigma_rel: float | None = None,
+    fix: dict[str, float] | None = None,
+    bounds: dict[str, tuple[float | None, float | None]] | None = None,
+    likelihood: str = "gaussian",
+    nu: float = DEFAULT_NU,
+    screen_outliers: bool = True,
+    alpha0_model: str = "constant",
+    adhesion_level: float | None = None,
+    start: np.ndarray | None = None,
+) -> JointFit:
+    """Fit α0, n and ⟨k·w⟩ to every observation of a campaign at once (Eqs 17, 22).
+
+    What is fitted depends on the data (:func:`plan`); adhesion at all is a verdict (:func:`with_adhesion_verdict`).
+
+    Parameters
+    ----------
+    campaign
+        The data (drops and measured critical heights), in SI.
+    young_modulus, poisson, k, error_model, alpha0_model, likelihood, nu, screen_outliers, adhesion_level
+        The fit setting of the same name, in SI (:class:`reboundfit.settings.FitSettings`); ``error_model``
+        None: ``"fixed"`` when ``errors`` is given, else ``"estimate"``; ``adhesion_level`` None: 0.01.
+    sigma_abs, sigma_rel
+        Hold σ_abs [m] or σ_rel [1] at this value (the other may still be estimated).
+    fix, bounds
+        Hold or bound parameters, as the settings' ``fix`` and ``bounds`` (keys of :data:`FIT_PARAMETERS`, SI;
+        a bound is ``(low, high)``, None: open); held: ``fitted`` false, no stderr; at a bound: ``at_bound``.
+    intervals
+        ``"covariance"`` (value ± 1.96 σ; ln⟨k·w⟩ ± 1.96 σ for ⟨k·w⟩), ``"profile"`` (profile likelihood,
+        the default) or ``"bootstrap"`` (percentiles).
+    bootstrap, seed, progress
+        Resamples when ``intervals == "bootstrap"`` (1000 if 0), their seed, a callback called with 1 per resample.
+    errors
+        The :class:`ErrorModel` to start from (or to use, with ``error_model="fixed"``); None: its defaults.
+    compare_free_hc
+        Also fit the variant with one free h_c per indenter and compare (AIC/BIC).
+    start
+        A warm start θ = (α0, n, ln⟨k·w⟩): the only start of the varied components (None: the grid over n).
+    max_nfev
+        Cap on iterations (None: generous defaults); a fit stopped by it is reported as not converged.
+    g, hertz_constant
+        Gravity [m s^-2] and the 3.29 of Eqs 11, 17.
+
+    Returns
+    -------
+    JointFit
+        Non-convergence or a singular covariance do not raise: they are in ``success``, ``message``,
+        ``warnings``; with ``alpha0_model="power"``, ``parameters`` also hold ``m`` and ``v_ref``.
+
+    Raises
+    ------
+    ReboundError
+        When nothing can be fitted (no talc rebound, no clean bounce, no measured h_c), or an option is invalid.
+    """
+    given = dict(locals())  # the first statement: exactly the keywords as given, for the refits below
+    t_start = time.perf_counter()
+    nu_t, nu_fit, e_mod, pois, kk = _checked_options(young_modulus, poisson, k, intervals, likelihood, nu, alpha0_model)
+    refit_options = _refit_options(given)
+    kind, hold, theta_bounds, settings, err, ms = _error_setup(
+        campaign, errors, error_model, sigma_abs, sigma_rel, fix, bounds, max_nfev, e_mod, pois, g, hertz_constant
+    )
+    log, inv, pl, prob = _plan_problem(campaign, ms, hold)
+    prob, sol, settings, theta_bounds, v_ref, err, ms = _minimum(
+        campaign, ms, pl, prob, err, settings, theta_bounds, start, alpha0_model, g, max_nfev, log, nu_fit
+    )
+    t_fit = time.perf_counter() - t_start
+    interval_options = IntervalOptions(intervals, bootstrap, seed, progress)
+    unc, unidentified, t_int = _uncertainty_stage(
+        prob, campaign, sol, pl, interval_options, log, theta_bounds, nu_fit, settings
+    )
+    at = _AtMinimum(campaign, inv, pl, prob, sol, unc, unidentified, theta_bounds, settings, err, v_ref, log)
+    stats, indenters, residuals, without = _checks_at_minimum(at, nu_t, refit_options, screen_outliers)
+    free, t_free = _free_hc_stage(at, stats, ms, compare_free_hc, alpha0_model)
+    timing = {"fit": t_fit, "intervals": t_int, "free_hc": t_free, "total": time.perf_counter() - t_start}
+    fit = _joint_fit_of(
+        at, stats, indenters, residuals, free, without, e_mod, pois, kk, intervals, likelihood, nu_fit, timing
+    )
+    null_options = _null_options(given, e_mod, pois, kk, kind)
     fit = with_adhesion_verdict(fit, campaign, inv, pl, null_options, level=adhesion_level, unidentified=unidentified)
     if alpha0_model == "constant" and any(w.code == "alpha0_rate_dependent" for w in fit.warnings):
-        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu}
+        options = {**refit_options, "intervals": intervals, "likelihood": likelihood, "nu": nu_t}
         fit = rate_dependent_verdict(fit, campaign, options, adhesion_level)
     fit.timing_s["total"] = time.perf_counter() - t_start
     return fit
