@@ -470,3 +470,17 @@ def test_student_t_weights_are_bounded_and_fall_with_the_residual(r, nu):
     assert np.all(w > 0) and np.all(w <= (nu + 1) / nu * (1 + 1e-12))
     order = np.argsort(np.abs(r))
     assert np.all(np.diff(w[order]) <= 1e-12)
+
+
+def test_replicate_group_ids_follow_the_joined_labels_and_match_a_per_row_clustering():
+    """Ids in the order of indenter + surface as text (b10clean < b1talc), clusters anchored at their lowest h."""
+    import numpy as np
+
+    from reboundfit.fitting.checks import replicate_groups
+
+    ind = np.array(["b1", "b10", "b1", "b10", "b1", "b1", "b1"], dtype=object)
+    surf = np.array(["talc", "clean", "talc", "clean", "clean", "clean", "talc"])
+    h = np.array([0.100, 0.300, 0.1004, 0.3001, 0.2, 0.2009, 0.1009])
+    # b10/clean (0.3, 0.3001) first, then b1/clean (0.2, 0.2009), then b1/talc (0.1, 0.1004); 0.1009 is past
+    # 0.5 mm of the cluster's lowest (0.1) though within it of 0.1004: a row of its own.
+    assert replicate_groups(ind, surf, h).tolist() == [2, 0, 2, 0, 1, 1, -1]

@@ -101,3 +101,23 @@ def test_the_columnar_writer_writes_what_csv_writer_writes_for_the_rows(tmp_path
         [cell(x) for x in (r.block, r.indenter, r.source, r.row, r.drop_height_m, r.value_m, r.normalized)] for r in res
     )
     assert path.read_text(encoding="utf-8") == want.getvalue()
+
+
+def test_the_float_cells_are_short_float_of_each_value_at_every_magnitude():
+    """The one-format-per-cell path keeps short_float's promise: integers, ±0, subnormals, 1e14-1e16, neighbours."""
+    import numpy as np
+
+    from reboundfit.report.json_report import _float_cells
+
+    rng = np.random.default_rng(4)
+    with np.errstate(over="ignore"):
+        x = rng.standard_normal(40_000) * 10.0 ** rng.uniform(-323, 308, 40_000)
+    edges = [0.0, -0.0, 5e-324, 2.2250738585072014e-308, 1e-300, 1.7976931348623157e308, 0.0001, 9.9999999999999999e-5]
+    edges += [99999999999999.99, 999999999999999.9, 1e14, 1e15, 1e16, 2.0000000000000004, 0.1 + 0.2, 33.6 * 1e-3]
+    decades = 10.0 ** np.arange(-20.0, 20.0)
+    x = np.concatenate([x, edges, np.arange(-300, 300) * 0.25, decades, decades * (1 - 1e-15), decades * (1 + 1e-15)])
+    x = x[np.isfinite(x)]
+    with np.errstate(over="ignore"):
+        x = np.concatenate([x, np.nextafter(x, np.inf), np.nextafter(x, -np.inf), [np.nan, np.inf, -np.inf]])
+    want = [short_float(v) if np.isfinite(v) else "" for v in x.tolist()]
+    assert _float_cells(x) == want

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -77,7 +77,17 @@ def _labels(name: str, values: ArrayLike, n: int | None = None) -> NDArray[np.ob
     arr = np.asarray(values, dtype=object).ravel()
     if n is not None and arr.size != n:
         raise DomainError(name, f"has {arr.size} values, expected {n} (one per drop)")
+    if set(map(type, arr.tolist())) <= {str}:  # already str: no conversion of every cell
+        return arr.copy()
     return arr.astype(str).astype(object)
+
+
+def _sorted_codes(labels: NDArray[np.object_]) -> tuple[list[str], IntArray]:
+    """Return the distinct labels, sorted, and each row's position among them (one dict look-up a row)."""
+    cells = labels.tolist()
+    distinct = sorted(set(cells))
+    code = {x: i for i, x in enumerate(distinct)}
+    return distinct, np.fromiter(map(code.__getitem__, cells), dtype=np.int64, count=len(cells))
 
 
 def _sized(name: str, arr: FloatArray, n: int) -> FloatArray:
@@ -96,26 +106,48 @@ def _resolution(resolution: tuple[float, float]) -> tuple[float, float]:
     return rel, ab
 
 
-def _clusters(key: NDArray[np.object_], h: FloatArray, resolution: tuple[float, float]) -> IntArray:
+def _pair_codes(first: tuple[list[str], IntArray], second: tuple[list[str], IntArray]) -> IntArray:
+    """Code of each row's (first, second) label pair, numbered in the order of the joined text ``first + second``.
+
+    That order is the one the group ids have always followed (the labels were once joined per row); a
+    pair is one key even when its joined text equals another pair's.
+    """
+    (a, ca), (b, cb) = first, second
+    pair = ca * len(b) + cb
+    present = np.unique(pair).tolist()
+    ranked = sorted(present, key=lambda p: (a[p // len(b)] + b[p % len(b)], p))
+    rank = np.zeros(len(a) * len(b), dtype=np.int64)
+    rank[ranked] = np.arange(len(ranked))
+    return rank[pair]
+
+
+def _clusters(key: NDArray[Any], h: FloatArray, resolution: tuple[float, float]) -> IntArray:
     """Cluster id of every row: rows of one key whose heights lie within the resolution of the cluster's lowest.
 
     Anchoring each cluster at its lowest height (not chaining neighbours) keeps a cluster's span within
-    one resolution however many drops it holds.  Ids follow (key, height) order.
+    one resolution however many drops it holds.  Ids follow (key, height) order.  ``key`` holds labels
+    (str) or integer codes in the labels' order; the end of every cluster that could start at a row is
+    found for all rows at once, so only the walk from one cluster's start to the next is a loop.
     """
     rel, ab = resolution
-    out = np.full(h.size, -1, dtype=np.int64)
-    order = np.lexsort((h, key))
-    ks, hs = key[order], h[order]
-    cuts = np.flatnonzero(ks[1:] != ks[:-1]) + 1
-    cid = 0
-    for lo, hi in zip(np.r_[0, cuts], np.r_[cuts, hs.size], strict=True):
+    codes = _sorted_codes(key)[1] if key.dtype == object else np.asarray(key, dtype=np.int64)
+    order = np.lexsort((h, codes))
+    ks, hs = codes[order], h[order]
+    bounds = np.r_[0, np.flatnonzero(ks[1:] != ks[:-1]) + 1, hs.size]
+    end = np.empty(hs.size, dtype=np.int64)
+    for lo, hi in zip(bounds[:-1].tolist(), bounds[1:].tolist(), strict=True):
         seg = hs[lo:hi]  # one key's heights, sorted
-        i = 0
-        while i < seg.size:
-            end = max(int(np.searchsorted(seg, seg[i] + max(rel * seg[i], ab), side="right")), i + 1)
-            out[order[lo + i : lo + end]] = cid
-            cid += 1
-            i = end
+        end[lo:hi] = lo + np.maximum(
+            np.searchsorted(seg, seg + np.maximum(rel * seg, ab), side="right"), np.arange(1, seg.size + 1)
+        )
+    nxt = end.tolist()
+    start = np.zeros(hs.size, dtype=bool)
+    i = 0
+    while i < hs.size:
+        start[i] = True
+        i = nxt[i]
+    out = np.empty(h.size, dtype=np.int64)
+    out[order] = np.cumsum(start) - 1
     return out
 
 
@@ -160,7 +192,7 @@ def replicate_groups(
     """
     h = v.positive("drop_height", drop_height).ravel()
     n = h.size
-    key = _labels("indenter", indenter, n) + "\x00" + _labels("surface", surface, n)
+    key = _pair_codes(_sorted_codes(_labels("indenter", indenter, n)), _sorted_codes(_labels("surface", surface, n)))
     keep = np.ones(n, dtype=bool)
     if rebound is not None:
         keep = _sized("rebound", v.non_negative("rebound", rebound), n) > 0
@@ -883,8 +915,10 @@ def stuck_and_bounced(
     idx = np.flatnonzero(clean)
     cl = _clusters(ind[idx], h[idx], _resolution(resolution))
     out = []
-    for c in np.unique(cl):
-        members = idx[cl == c]
+    by_cluster = np.argsort(
+        cl, kind="stable"
+    )  # each cluster's rows, ascending, without a pass over all rows per cluster
+    for members in np.split(idx[by_cluster], np.flatnonzero(np.diff(cl[by_cluster])) + 1) if idx.size else ():
         stuck = members[y[members] == 0]
         bounced = members[y[members] > 0]
         if stuck.size and bounced.size:

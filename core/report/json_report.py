@@ -105,14 +105,30 @@ def _csv_cell(x: str) -> str:
 def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
     """:func:`~reboundfit.report.format.short_float` of each float, ``""`` where not finite.
 
-    ``repeats``: format each distinct value once (drop heights repeat down a campaign).
+    ``repeats``: format each distinct value once (drop heights repeat down a campaign).  The cells are
+    ``"%.15g"`` of each value, one C call per cell in place of short_float's three: a decimal of at most
+    15 significant digits round-trips through a double, so the shortest ``repr`` of the rounded value has
+    exactly these digits and differs only in layout, which is fixed here: an integer gains ``.0``
+    (``-0`` → ``-0.0``); values of magnitude ≥ 10^14, near where ``%g`` and ``repr`` switch to an
+    exponent at different places (10^15, 10^16), and below 10^-300, where subnormals hold fewer than
+    15 digits, go through short_float itself.
     """
     if repeats and x.size:
         distinct, at = np.unique(x.view(np.int64), return_inverse=True)  # bit patterns: 0.0 and -0.0 differ
         if 4 * distinct.size < x.size:
             return np.array(_float_cells(distinct.view(np.float64)), dtype=object)[at].tolist()
-    cells = list(map(short_float, x.tolist()))
-    for j in np.flatnonzero(~np.isfinite(x)).tolist():
+    cells = list(map("%.15g".__mod__, x.tolist()))
+    finite = np.isfinite(x)
+    with np.errstate(invalid="ignore"):
+        big = finite & ((np.abs(x) >= 1e14) | ((np.abs(x) < 1e-300) & (x != 0)))
+        whole = finite & ~big & (np.abs(x - np.rint(x)) <= 1e-14 * np.abs(x))  # all that %.15g may print as an integer
+    for j in np.flatnonzero(whole).tolist():
+        c = cells[j]
+        if "." not in c and "e" not in c:
+            cells[j] = c + ".0"
+    for j in np.flatnonzero(big).tolist():
+        cells[j] = short_float(float(x[j]))
+    for j in np.flatnonzero(~finite).tolist():
         cells[j] = ""
     return cells
 

@@ -210,8 +210,8 @@ def height_records(result: FitResult) -> list[dict[str, Any]]:
     groups[single] = groups.max(initial=-1) + 1 + np.arange(int(single.sum()))
     order = {name: i for i, name in enumerate(r["indenter"] for r in indenter_rows(result))}
     rows = []
-    for g in np.unique(groups):
-        idx = np.flatnonzero(groups == g)
+    order_g = np.argsort(groups, kind="stable")  # each group's rows, ascending, without a pass over all rows per group
+    for idx in np.split(order_g, np.flatnonzero(np.diff(groups[order_g])) + 1):
         h, hr = d.drop_height[idx], d.rebound_height[idx]
         up = hr[hr > 0]
         ratio = up / h[hr > 0]
