@@ -121,3 +121,5 @@ def test_the_float_cells_are_short_float_of_each_value_at_every_magnitude():
         x = np.concatenate([x, np.nextafter(x, np.inf), np.nextafter(x, -np.inf), [np.nan, np.inf, -np.inf]])
     want = [short_float(v) if np.isfinite(v) else "" for v in x.tolist()]
     assert _float_cells(x) == want
+    mostly_zero = np.where(rng.random(x.size) < 0.6, rng.choice([0.0, -0.0], x.size), x)  # its own path
+    assert _float_cells(mostly_zero) == [short_float(v) if np.isfinite(v) else "" for v in mostly_zero.tolist()]

@@ -77,17 +77,19 @@ def _labels(name: str, values: ArrayLike, n: int | None = None) -> NDArray[np.ob
     arr = np.asarray(values, dtype=object).ravel()
     if n is not None and arr.size != n:
         raise DomainError(name, f"has {arr.size} values, expected {n} (one per drop)")
-    if set(map(type, arr.tolist())) <= {str}:  # already str: no conversion of every cell
+    from pandas.api.types import infer_dtype
+
+    if infer_dtype(arr, skipna=False) in ("string", "empty"):  # already str (one C pass): no conversion
         return arr.copy()
     return arr.astype(str).astype(object)
 
 
 def _sorted_codes(labels: NDArray[np.object_]) -> tuple[list[str], IntArray]:
-    """Return the distinct labels, sorted, and each row's position among them (one dict look-up a row)."""
-    cells = labels.tolist()
-    distinct = sorted(set(cells))
-    code = {x: i for i, x in enumerate(distinct)}
-    return distinct, np.fromiter(map(code.__getitem__, cells), dtype=np.int64, count=len(cells))
+    """Return the distinct labels (str), sorted, and each row's position among them (a hash pass, in C)."""
+    import pandas as pd
+
+    codes, distinct = pd.factorize(labels, sort=True)
+    return [str(x) for x in distinct], np.asarray(codes, dtype=np.int64)
 
 
 def _sized(name: str, arr: FloatArray, n: int) -> FloatArray:
@@ -114,7 +116,7 @@ def _pair_codes(first: tuple[list[str], IntArray], second: tuple[list[str], IntA
     """
     (a, ca), (b, cb) = first, second
     pair = ca * len(b) + cb
-    present = np.unique(pair).tolist()
+    present = np.flatnonzero(np.bincount(pair, minlength=len(a) * len(b))).tolist()
     ranked = sorted(present, key=lambda p: (a[p // len(b)] + b[p % len(b)], p))
     rank = np.zeros(len(a) * len(b), dtype=np.int64)
     rank[ranked] = np.arange(len(ranked))

@@ -546,12 +546,21 @@ class ErrorEstimate:
         }
 
 
-def _rebound_parts(prob: Problem, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals e = h' − model [m] (as in the likelihood) and model h' ≥ 0 [m] of every rebound height."""
-    r = prob.evaluate(theta[None, :], jacobian=False)[0][0]
+def _rebound_parts(
+    prob: Problem,
+    theta: np.ndarray,
+    z: np.ndarray | None = None,
+    model: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals e = h' − model [m] (as in the likelihood) and model h' ≥ 0 [m] of every rebound height.
+
+    ``z`` (:func:`rebound_z` of ``prob`` at ``theta``) and ``model`` (``prob.model_rebounds(theta)``), when
+    the caller has them, are used instead of evaluating them again.
+    """
+    r = prob.evaluate(theta[None, :], jacobian=False)[0][0] if z is None else z
     nt, nb = len(prob.talc_h), len(prob.bounce_h)
     e = np.concatenate([r[:nt] * prob.talc_sig, r[nt : nt + nb] * prob.bounce_sig])
-    talc, clean = prob.model_rebounds(theta)
+    talc, clean = prob.model_rebounds(theta) if model is None else model
     return e, np.concatenate([talc, np.maximum(clean, 0.0)])
 
 
@@ -646,7 +655,8 @@ def fit_errors(
     x = np.log([err.rebound_abs, err.rebound_rel])
     th = theta.copy()
     for _ in range(max_rounds):
-        e, m = _rebound_parts(prob, th)
+        model = prob.model_rebounds(th)
+        e, m = _rebound_parts(prob, th, model=model)
         bnds = (settings.abs_bounds, settings.rel_bounds)
         x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, bnds, known=prob.rebound_known()))
         err = replace(
@@ -654,7 +664,7 @@ def fit_errors(
             rebound_abs=err.rebound_abs if hold[0] else math.exp(x_new[0]),
             rebound_rel=err.rebound_rel if hold[1] else math.exp(x_new[1]),
         )
-        prob = prob.reweighted(th, err)
+        prob = prob.reweighted(th, err, model=model)
         sol = solve(prob, th[None, :], vary, lower, upper, max_iter=max_iter)
         th_new = sol.theta[0]
         done = np.all(np.abs(x_new - x) < 1e-5) and np.all(np.abs(th_new - th) <= 1e-8 * (1 + np.abs(th)))
@@ -747,23 +757,28 @@ def fit_student_t(
     th = theta.copy()
     converged = False
     rounds = 0
-    plain = prob.reweighted(th, err)
-    w = student_t_weights(rebound_z(plain, th), nu)
+    # The model heights and z at the current (plain, θ) are computed once and reused by the next round.
+    model = prob.model_rebounds(th)
+    plain = prob.reweighted(th, err, model=model)
+    z = rebound_z(plain, th)
+    w = student_t_weights(z, nu)
     for rounds in range(1, IRLS_ROUNDS + 1):  # noqa: B007 - the count is returned
         if not all(hold):
-            e, m = _rebound_parts(plain, th)
+            e, m = _rebound_parts(plain, th, z, model)
             # sqrt(w)·e has variance σ² at weight w; the known sd² is part of σ², fixed
             known = prob.rebound_known()
             x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds, known=known))
             err = replace(err, rebound_abs=math.exp(x_new[0]), rebound_rel=math.exp(x_new[1]))
-            plain = prob.reweighted(th, err)  # the E step's weights, the M step's σ
+            plain = prob.reweighted(th, err, model=model)  # the E step's weights, the M step's σ
         else:
             x_new = x
         weighted = plain.downweighted(w)
         sol = solve(weighted, th[None, :], vary, lower, upper, max_iter=max_iter)
         th_new = sol.theta[0]
-        plain = prob.reweighted(th_new, err)
-        w_new = student_t_weights(rebound_z(plain, th_new), nu)
+        model = prob.model_rebounds(th_new)
+        plain = prob.reweighted(th_new, err, model=model)
+        z = rebound_z(plain, th_new)
+        w_new = student_t_weights(z, nu)
         done = (
             np.all(np.abs(x_new - x) < tol)
             and np.all(np.abs(th_new - th) <= 0.01 * tol * (1 + np.abs(th)))
@@ -1339,10 +1354,11 @@ def _sigma_profiled(
         p_cur, x = state[side]
         res = solve(p_cur, th[None, :], mask, lo, hi, max_iter=200, stop_on_prediction=True)
         th2 = res.theta[0]
-        e, m = _rebound_parts(p_cur, th2)
+        model = p_cur.model_rebounds(th2)  # θ's, not σ's: prob's too
+        e, m = _rebound_parts(p_cur, th2, model=model)
         x = ml_sigma(e, m, x, hold, c, bnds, known=p_cur.rebound_known())
         err2 = replace(ee.errors, rebound_abs=math.exp(x[0]), rebound_rel=math.exp(x[1]))
-        p2 = prob.reweighted(th2, err2)
+        p2 = prob.reweighted(th2, err2, model=model)
         state[side] = (p2, x)
         grad = 2.0 * res.gradient[0] if res.gradient is not None else np.full(len(th2), np.nan)
         return _full_objective(p2, th2, err2, c), grad, th2

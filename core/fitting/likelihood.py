@@ -159,17 +159,34 @@ def ml_sigma(
     free = ~np.asarray(hold, dtype=bool)
     x = np.where(free, np.clip(np.asarray(log_start, dtype=float), lo, hi), np.asarray(log_start, dtype=float))
 
+    neg_e2, two_e2 = -e2, 2 * e2
+    buf = np.empty((7, e2.size))  # every pass writes into these: no 8 MB array made per pass at 10^6 rows
+    r, s, ss, g1, g2, t, u = buf
+
     def parts(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+        # The operations of σ² = a + r + k², f, g1 = −e²/s² + c/s, g2 = 2e²/s³ − c/s², grad = Σ g1·2·(a, r),
+        # h_uu = Σ g2·4·a·a + g1·4·a, h_vv likewise, h_uv = Σ g2·4·a·r, each as written, in that order.
         a = math.exp(2 * x[0])
-        r = math.exp(2 * x[1]) * m2
-        s = a + r + k2
-        f = float(np.sum(e2 / s + c * np.log(s)))
-        g1 = -e2 / (s * s) + c / s
-        g2 = 2 * e2 / s**3 - c / (s * s)
-        grad = np.array([np.sum(g1 * 2 * a), np.sum(g1 * 2 * r)])
-        h_uu = np.sum(g2 * 4 * a * a + g1 * 4 * a)
-        h_vv = np.sum(g2 * 4 * r * r + g1 * 4 * r)
-        h_uv = np.sum(g2 * 4 * a * r)
+        np.multiply(math.exp(2 * x[1]), m2, out=r)
+        np.add(a, r, out=s)
+        np.add(s, k2, out=s)
+        np.divide(e2, s, out=t)
+        np.log(s, out=u)
+        np.multiply(c, u, out=u)
+        f = float(np.sum(np.add(t, u, out=t)))
+        np.multiply(s, s, out=ss)
+        np.divide(neg_e2, ss, out=g1)
+        np.add(g1, np.divide(c, s, out=t), out=g1)
+        np.divide(two_e2, np.power(s, 3, out=g2), out=g2)
+        np.subtract(g2, np.divide(c, ss, out=t), out=g2)
+        grad_u = np.sum(np.multiply(np.multiply(g1, 2, out=t), a, out=t))
+        grad = np.array([grad_u, np.sum(np.multiply(np.multiply(g1, 2, out=t), r, out=t))])
+        np.multiply(g2, 4, out=u)  # g2·4, kept in u
+        np.multiply(np.multiply(u, a, out=t), a, out=t)
+        h_uu = np.sum(np.add(t, np.multiply(np.multiply(g1, 4, out=ss), a, out=ss), out=t))
+        np.multiply(np.multiply(u, r, out=t), r, out=t)
+        h_vv = np.sum(np.add(t, np.multiply(np.multiply(g1, 4, out=ss), r, out=ss), out=t))
+        h_uv = np.sum(np.multiply(np.multiply(u, a, out=t), r, out=t))
         return f, grad, np.array([[h_uu, h_uv], [h_uv, h_vv]])
 
     # A damped Newton step in (ln σ_abs, ln σ_rel), projected on the bounds: two parameters, analytic
@@ -925,11 +942,16 @@ class Problem:
             clean = np.zeros(0)
         return talc, clean
 
-    def reweighted(self, theta: np.ndarray, errors: ErrorModel) -> Problem:
-        """Return a copy with σ(h') evaluated at the model's h' at ``theta`` (see ``ErrorModel.sigma_from``)."""
+    def reweighted(
+        self, theta: np.ndarray, errors: ErrorModel, *, model: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> Problem:
+        """Return a copy with σ(h') evaluated at the model's h' at ``theta`` (see ``ErrorModel.sigma_from``).
+
+        ``model``: :meth:`model_rebounds` at ``theta`` when the caller has it already (not computed again).
+        """
         from dataclasses import replace
 
-        talc, clean = self.model_rebounds(theta)
+        talc, clean = self.model_rebounds(theta) if model is None else model
         kt, kb = self.talc_known, self.bounce_known
         return replace(
             self,

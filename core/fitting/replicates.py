@@ -23,6 +23,8 @@ pairs over-weights them) and 0 of 1200 with three or more replicates.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from reboundfit.campaign.data import Campaign
@@ -40,13 +42,27 @@ def rebound_rows(prob: Problem) -> np.ndarray:
     return np.asarray(prob.obs_src[: len(prob.talc_h) + len(prob.bounce_h)], dtype=int)
 
 
+#: The last :func:`rebound_groups` call: (a weak reference to its drops, its rows, its groups).  A joint fit
+#: asks for the same groups three times (pure error, σ_abs's upper limit, lack of fit); at 10^6 drops each
+#: costs about a second.
+_last_groups: list[tuple[weakref.ref, np.ndarray, np.ndarray]] = []
+
+
 def rebound_groups(campaign: Campaign, prob: Problem) -> np.ndarray:
-    """Replicate group of each rebound row of ``prob`` (−1: no replicate), by indenter, surface and height."""
+    """Replicate group of each rebound row of ``prob`` (−1: no replicate), by indenter, surface and height.
+
+    The last call's groups are returned again (a copy) when the drops are the same object and the rows equal.
+    """
     rows = rebound_rows(prob)
     d = campaign.drops
     if rows.size == 0:
         return np.zeros(0, dtype=np.int64)
-    return checks.replicate_groups(d.indenter[rows], d.surface[rows], d.drop_height[rows])
+    last = _last_groups[0] if _last_groups else None
+    if last is not None and last[0]() is d and np.array_equal(last[1], rows):
+        return last[2].copy()
+    groups = checks.replicate_groups(d.indenter[rows], d.surface[rows], d.drop_height[rows])
+    _last_groups[:] = [(weakref.ref(d), rows.copy(), groups.copy())]
+    return groups
 
 
 def replicate_sigma(campaign: Campaign, prob: Problem) -> checks.PureError | checks.Untested:

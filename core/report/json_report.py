@@ -111,12 +111,17 @@ def _float_cells(x: np.ndarray, *, repeats: bool = False) -> list[str]:
     exactly these digits and differs only in layout, which is fixed here: an integer gains ``.0``
     (``-0`` → ``-0.0``); values of magnitude ≥ 10^14, near where ``%g`` and ``repr`` switch to an
     exponent at different places (10^15, 10^16), and below 10^-300, where subnormals hold fewer than
-    15 digits, go through short_float itself.
+    15 digits, go through short_float itself.  A column of mostly zeros formats only its other values.
     """
     if repeats and x.size:
         distinct, at = np.unique(x.view(np.int64), return_inverse=True)  # bit patterns: 0.0 and -0.0 differ
         if 4 * distinct.size < x.size:
             return np.array(_float_cells(distinct.view(np.float64)), dtype=object)[at].tolist()
+    zero = x == 0.0
+    if 4 * np.count_nonzero(zero) > x.size:  # mostly zeros (the censoring residuals of bounces far above h_c)
+        out = np.where(np.signbit(x), "-0.0", "0.0").astype(object)
+        out[~zero] = _float_cells(x[~zero])
+        return out.tolist()
     cells = list(map("%.15g".__mod__, x.tolist()))
     finite = np.isfinite(x)
     with np.errstate(invalid="ignore"):

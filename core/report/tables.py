@@ -14,7 +14,7 @@ import numpy as np
 
 from reboundfit.fitting.result import TESTER_NAMES, FitResult
 from reboundfit.outputs import finite_or_none
-from reboundfit.report.format import short_float
+from reboundfit.report.format import indenter_order, short_float
 from reboundfit.report.json_report import JOINT_NAMES, indenter_rows
 from reboundfit.units import PARAMETERS
 
@@ -208,7 +208,7 @@ def height_records(result: FitResult) -> list[dict[str, Any]]:
     groups = replicate_groups(d.indenter, d.surface, d.drop_height).copy()
     single = groups < 0
     groups[single] = groups.max(initial=-1) + 1 + np.arange(int(single.sum()))
-    order = {name: i for i, name in enumerate(r["indenter"] for r in indenter_rows(result))}
+    order = {name: i for i, name in enumerate(indenter_order(result.campaign.indenters))}  # indenter_rows' order
     rows = []
     order_g = np.argsort(groups, kind="stable")  # each group's rows, ascending, without a pass over all rows per group
     for idx in np.split(order_g, np.flatnonzero(np.diff(groups[order_g])) + 1):
