@@ -13,8 +13,11 @@ Each command runs as a whole process (``os.wait4`` gives its own peak RSS): the 
 ``--repeats`` times each.  The table gives the median wall time and peak memory of both, the median of
 the per-repeat time ratios (tool / the script run just after it) and the memory ratio, the growth
 exponent of the tool's time and memory between successive sizes (d ln t / d ln N), and the size of
-report.json and residuals.csv.  Targets (issue 10): at 250,000 drops the tool within 3x the script's time and 2x its
-memory, report.json <= 20 MB; 1,000,000 drops well under a minute.  The load average is printed:
+report.json and residuals.csv; then the median CPU time (user + system, from ``os.wait4``) of each and
+the median of the per-repeat CPU ratios, which a shared machine's load inflates less than the wall
+times, and the 1-minute load average after the size.  Targets (issue 10): at 250,000 drops the tool
+within 3x the script's time and 2x its memory, report.json <= 20 MB; 1,000,000 drops well under a
+minute; (issue 24) at 1,000,000 drops within 4x the script's time and 2x its memory.  The load average is printed:
 other processes inflate every time.
 """
 
@@ -60,8 +63,8 @@ def make_campaign(n_drops: int, folder: Path, seed: int = 0) -> tuple[Path, Path
     return drops, crit
 
 
-def run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
-    """Wall time [s] and peak RSS [MiB] of one whole process."""
+def run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float, float]:
+    """Wall time [s], peak RSS [MiB] and CPU time (user + system) [s] of one whole process."""
     t = time.perf_counter()
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
     _, status, usage = os.wait4(p.pid, 0)
@@ -70,7 +73,7 @@ def run(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float
     err = p.stderr.read().decode() if p.stderr else ""
     if p.returncode != 0:
         raise SystemExit(f"failed ({p.returncode}): {' '.join(cmd)}\n{err}")
-    return dt, usage.ru_maxrss / 1024.0  # Linux: KiB
+    return dt, usage.ru_maxrss / 1024.0, usage.ru_utime + usage.ru_stime  # Linux: KiB
 
 
 def main() -> None:
@@ -84,7 +87,7 @@ def main() -> None:
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}  ({os.cpu_count()} cores)")
     head = (
         f"{'drops':>9} | {'tool s':>7} {'MiB':>6} | {'script s':>8} {'MiB':>6} | {'t ratio':>7} {'m ratio':>7} |"
-        f" {'exp t':>5} {'exp m':>5} | {'json MB':>7} {'resid MB':>8}"
+        f" {'exp t':>5} {'exp m':>5} | {'json MB':>7} {'resid MB':>8} | {'cpu s':>6} {'cpu s':>6} {'c ratio':>7}"
     )
     print(head)
     print("-" * len(head))
@@ -101,12 +104,15 @@ def main() -> None:
                 tool.append(run([*REBOUND, "fit", str(drops), str(crit), "--out", str(out), "--no-plots"], env))
                 if not args.no_script:
                     script.append(run([sys.executable, str(SCRIPT), str(drops), str(crit)]))
-            t_tool, m_tool = statistics.median(t for t, _ in tool), statistics.median(m for _, m in tool)
+            t_tool, m_tool = statistics.median(t for t, _, _ in tool), statistics.median(m for _, m, _ in tool)
+            c_tool = statistics.median(c for _, _, c in tool)
             if args.no_script:
-                t_s = m_s = ratio = math.nan
+                t_s = m_s = ratio = c_s = c_ratio = math.nan
             else:
-                t_s, m_s = statistics.median(t for t, _ in script), statistics.median(m for _, m in script)
+                t_s, m_s = statistics.median(t for t, _, _ in script), statistics.median(m for _, m, _ in script)
                 ratio = statistics.median(a[0] / b[0] for a, b in zip(tool, script, strict=True))
+                c_s = statistics.median(c for _, _, c in script)
+                c_ratio = statistics.median(a[2] / b[2] for a, b in zip(tool, script, strict=True))
             size = {
                 f: (out / f).stat().st_size / 1e6 if (out / f).exists() else math.nan
                 for f in ("report.json", "residuals.csv")
@@ -119,7 +125,8 @@ def main() -> None:
             print(
                 f"{n:>9} | {t_tool:>7.2f} {m_tool:>6.0f} | {t_s:>8.2f} {m_s:>6.0f} |"
                 f" {ratio:>7.2f} {m_tool / m_s:>7.2f} |"
-                f" {et:>5.2f} {em:>5.2f} | {size['report.json']:>7.2f} {size['residuals.csv']:>8.2f}",
+                f" {et:>5.2f} {em:>5.2f} | {size['report.json']:>7.2f} {size['residuals.csv']:>8.2f} |"
+                f" {c_tool:>6.2f} {c_s:>6.2f} {c_ratio:>7.2f}  (load {os.getloadavg()[0]:.2f})",
                 flush=True,
             )
             drops.unlink()

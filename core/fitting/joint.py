@@ -410,18 +410,23 @@ def lnkw_start(prob: Problem, a0: float, n: float) -> float:
 
 
 def _group_median(values: np.ndarray, groups: np.ndarray, m: int) -> np.ndarray:
-    """Return the median of ``values`` in each group 0..m-1 (NaN for an empty group), from one sort."""
+    """Return the median of ``values`` in each group 0..m-1 (NaN for an empty group).
+
+    The groups' rows are gathered by one sort of the (integer) groups, and each group's two middle order
+    statistics found by ``np.partition``: the values themselves are never sorted.
+    """
     out = np.full(m, np.nan)
     if not len(values):
         return out
-    order = np.lexsort((values, groups))
-    v_s, g_s = values[order], groups[order]
-    cnt = np.bincount(g_s, minlength=m)
+    order = np.argsort(groups, kind="stable")
+    v_s = values[order]
+    cnt = np.bincount(groups, minlength=m)
     first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    has = cnt > 0
-    lo = first[has] + (cnt[has] - 1) // 2
-    hi = first[has] + cnt[has] // 2
-    out[has] = 0.5 * (v_s[lo] + v_s[hi])
+    for k in np.flatnonzero(cnt).tolist():
+        seg = v_s[first[k] : first[k] + cnt[k]]
+        lo, hi = (cnt[k] - 1) // 2, cnt[k] // 2
+        part = np.partition(seg, (lo, hi))
+        out[k] = 0.5 * (part[lo] + part[hi])
     return out
 
 
