@@ -562,7 +562,7 @@ def _rebound_parts(
     ``z`` (:func:`rebound_z` of ``prob`` at ``theta``) and ``model`` (``prob.model_rebounds(theta)``), when
     the caller has them, are used instead of evaluating them again.
     """
-    r = prob.evaluate(theta[None, :], jacobian=False)[0][0] if z is None else z
+    r = rebound_z(prob, theta) if z is None else z
     nt, nb = len(prob.talc_h), len(prob.bounce_h)
     e = np.concatenate([r[:nt] * prob.talc_sig, r[nt : nt + nb] * prob.bounce_sig])
     talc, clean = prob.model_rebounds(theta) if model is None else model
@@ -707,8 +707,7 @@ IRLS_ROUNDS = 200
 
 def rebound_z(prob: Problem, theta: np.ndarray) -> np.ndarray:
     """Normalised residuals (h' − model)/σ of the talc and clean rebounds at θ, σ as held by ``prob`` [1]."""
-    r = prob.evaluate(theta[None, :], jacobian=False)[0][0]
-    return r[: n_rebounds(prob)]
+    return prob.evaluate_compact(theta[None, :], derivatives=False, rebounds_only=True)[0][0]
 
 
 @dataclass

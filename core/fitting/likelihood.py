@@ -163,9 +163,8 @@ def ml_sigma(
     buf = np.empty((7, e2.size))  # every pass writes into these: no 8 MB array made per pass at 10^6 rows
     r, s, ss, g1, g2, t, u = buf
 
-    def parts(x: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        # The operations of σ² = a + r + k², f, g1 = −e²/s² + c/s, g2 = 2e²/s³ − c/s², grad = Σ g1·2·(a, r),
-        # h_uu = Σ g2·4·a·a + g1·4·a, h_vv likewise, h_uv = Σ g2·4·a·r, each as written, in that order.
+    def objective(x: np.ndarray) -> float:
+        # σ² = a + r + k² and f = Σ e²/σ² + c ln σ², left in ``r`` and ``s`` for derivatives() at this x.
         a = math.exp(2 * x[0])
         np.multiply(math.exp(2 * x[1]), m2, out=r)
         np.add(a, r, out=s)
@@ -173,7 +172,12 @@ def ml_sigma(
         np.divide(e2, s, out=t)
         np.log(s, out=u)
         np.multiply(c, u, out=u)
-        f = float(np.sum(np.add(t, u, out=t)))
+        return float(np.sum(np.add(t, u, out=t)))
+
+    def derivatives(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # At the x of the last objective(): g1 = −e²/s² + c/s, g2 = 2e²/s³ − c/s², grad = Σ g1·2·(a, r),
+        # h_uu = Σ g2·4·a·a + g1·4·a, h_vv likewise, h_uv = Σ g2·4·a·r, each as written, in that order.
+        a = math.exp(2 * x[0])
         np.multiply(s, s, out=ss)
         np.divide(neg_e2, ss, out=g1)
         np.add(g1, np.divide(c, s, out=t), out=g1)
@@ -187,11 +191,13 @@ def ml_sigma(
         np.multiply(np.multiply(u, r, out=t), r, out=t)
         h_vv = np.sum(np.add(t, np.multiply(np.multiply(g1, 4, out=ss), r, out=ss), out=t))
         h_uv = np.sum(np.multiply(np.multiply(u, a, out=t), r, out=t))
-        return f, grad, np.array([[h_uu, h_uv], [h_uv, h_vv]])
+        return grad, np.array([[h_uu, h_uv], [h_uv, h_vv]])
 
     # A damped Newton step in (ln σ_abs, ln σ_rel), projected on the bounds: two parameters, analytic
-    # derivatives, a few iterations (this runs once per round of every fit).
-    f, grad, hess = parts(x)
+    # derivatives, a few iterations (this runs once per round of every fit).  The derivatives are
+    # computed only at an accepted point that the loop goes on from.
+    f = objective(x)
+    grad, hess = derivatives(x)
     lam = 1e-3
     for _ in range(100):
         act = free & ~((x <= lo) & (grad > 0)) & ~((x >= hi) & (grad < 0))
@@ -200,13 +206,14 @@ def ml_sigma(
         h = hess * np.outer(act, act) + np.diag(np.where(act, lam * (1.0 + np.abs(np.diag(hess))), 1.0))
         step = -np.linalg.solve(h, np.where(act, grad, 0.0))
         xn = np.where(free, np.clip(x + step, lo, hi), x)
-        fn, gn, hn = parts(xn)
+        fn = objective(xn)
         if np.isfinite(fn) and fn <= f:
             small = np.max(np.abs(xn - x)) < 1e-9
-            x, f, grad, hess = xn, fn, gn, hn
+            x, f = xn, fn
             lam = max(lam / 10.0, 1e-12)
             if small:
                 break
+            grad, hess = derivatives(x)
         else:
             lam *= 10.0
             if lam > 1e12:
@@ -733,7 +740,7 @@ class Problem:
         return r, None if cj is None else cj.dense()
 
     def evaluate_compact(
-        self, theta: np.ndarray, derivatives: bool = True, *, unscaled: bool = False
+        self, theta: np.ndarray, derivatives: bool = True, *, unscaled: bool = False, rebounds_only: bool = False
     ) -> tuple[np.ndarray, CompactJacobian | None]:
         """Residuals ``(B, N)`` and their Jacobian as per-row factors (:class:`CompactJacobian`).
 
@@ -743,9 +750,12 @@ class Problem:
         Evaluated under ``np.errstate(all="ignore")``: a non-finite value marks
         a trial step as rejected by :func:`~reboundfit.fitting.solver.solve`, it never reaches a report.
         Each block is written into one preallocated array (no concatenation: at
-        10^5-10^6 observations every copy costs milliseconds).
+        10^5-10^6 observations every copy costs milliseconds).  ``rebounds_only`` (without derivatives):
+        only the talc and clean rebound residuals, ``(B, n_talc + n_bounce)``, the censoring and
+        critical-height terms not computed (the same numbers as the full vector's first columns).
         """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        derivatives = derivatives and not rebounds_only
         nt, nb, ns, nc = len(self.talc_h), len(self.bounce_h), len(self.stuck_h), len(self.crit_lnhc)
         r = np.empty((theta.shape[0], nt + 2 * nb + ns + nc))
         sig_t, sig_b = (1.0, 1.0) if unscaled else (self.talc_sig, self.bounce_sig)
@@ -789,11 +799,15 @@ class Problem:
                     ab = (t * c, -0.3 * x * t, -h * one_m / sig_b if sv is None else -sv * h * one_m / sig_b)
                     em = None if sv is None else -a0h * one_m / sig_b * self._log_speed_bounce
                     blocks.append(JacobianBlock(slice(nt, nt + nb), self.bounce_ind, *ab, self._bounce_segments, em))
+                if rebounds_only:
+                    return r[:, : nt + nb], None
                 # bounce censoring: h > h_c; ln(h/h_c) = −x exactly
                 _, f = self.censoring(-x, -1.0, derivatives, out=r[:, nt + nb : nt + 2 * nb])
                 if derivatives:
                     rows = slice(nt + nb, nt + 2 * nb)
                     blocks.append(JacobianBlock(rows, self.bounce_ind, f, segments=self._bounce_segments))
+            if rebounds_only:
+                return r[:, :nt], None
             if ns:
                 o = nt + 2 * nb
                 x = lhc[:, self.stuck_ind] - self._log_stuck_h[None, :]
