@@ -109,7 +109,7 @@ def _resolution(resolution: tuple[float, float]) -> tuple[float, float]:
 
 
 def _pair_codes(first: tuple[list[str], IntArray], second: tuple[list[str], IntArray]) -> IntArray:
-    """Code of each row's (first, second) label pair, numbered in the order of the joined text ``first + second``.
+    """Return the code of each row's (first, second) label pair, numbered in the order of their joined text.
 
     That order is the one the group ids have always followed (the labels were once joined per row); a
     pair is one key even when its joined text equals another pair's.
