@@ -190,6 +190,26 @@ def register(app: typer.Typer) -> None:
     app.command("fit", epilog=columns_help())(fit_cmd)
 
 
+def _reuse_freed_arrays() -> None:
+    """Let glibc's malloc keep freed arrays of up to 32 MB for reuse in this process (Linux; no-op elsewhere).
+
+    A big campaign's fit makes and frees arrays of 5-13 MB hundreds of times; by default each is a fresh
+    ``mmap`` whose pages the kernel zeroes on first touch.  Kept in the heap, they are reused: at 10^6 drops
+    the system time fell from 1.8-2.3 s to 0.7 s (CPU -12 %) and the peak RSS rose by 8 % (benchmarks in
+    docs/speed.md).  Only the ``rebound fit`` process does this, never a notebook's.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):
+        return
+    mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD: blocks below it come from the heap
+    mallopt(-1, 1 << 30)  # M_TRIM_THRESHOLD: the heap's free top is not returned below 1 GiB
+
+
 @user_errors
 def fit_cmd(
     files: list[str] = typer.Argument(  # str, not Path: Path("./-") is "-", which would read stdin
@@ -320,6 +340,7 @@ def fit_cmd(
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
+    _reuse_freed_arrays()
     from reboundfit.report.documents import format_summary
     from reboundfit.report.figures.context import resolve_style, use_style
     from reboundfit.run.fit import NothingFitted, run_fit
