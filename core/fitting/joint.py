@@ -410,18 +410,23 @@ def lnkw_start(prob: Problem, a0: float, n: float) -> float:
 
 
 def _group_median(values: np.ndarray, groups: np.ndarray, m: int) -> np.ndarray:
-    """Return the median of ``values`` in each group 0..m-1 (NaN for an empty group), from one sort."""
+    """Return the median of ``values`` in each group 0..m-1 (NaN for an empty group).
+
+    The groups' rows are gathered by one sort of the (integer) groups, and each group's two middle order
+    statistics found by ``np.partition``: the values themselves are never sorted.
+    """
     out = np.full(m, np.nan)
     if not len(values):
         return out
-    order = np.lexsort((values, groups))
-    v_s, g_s = values[order], groups[order]
-    cnt = np.bincount(g_s, minlength=m)
+    order = np.argsort(groups, kind="stable")
+    v_s = values[order]
+    cnt = np.bincount(groups, minlength=m)
     first = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-    has = cnt > 0
-    lo = first[has] + (cnt[has] - 1) // 2
-    hi = first[has] + cnt[has] // 2
-    out[has] = 0.5 * (v_s[lo] + v_s[hi])
+    for k in np.flatnonzero(cnt).tolist():
+        seg = v_s[first[k] : first[k] + cnt[k]]
+        lo, hi = (cnt[k] - 1) // 2, cnt[k] // 2
+        part = np.partition(seg, (lo, hi))
+        out[k] = 0.5 * (part[lo] + part[hi])
     return out
 
 
@@ -546,12 +551,21 @@ class ErrorEstimate:
         }
 
 
-def _rebound_parts(prob: Problem, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals e = h' − model [m] (as in the likelihood) and model h' ≥ 0 [m] of every rebound height."""
-    r = prob.evaluate(theta[None, :], jacobian=False)[0][0]
+def _rebound_parts(
+    prob: Problem,
+    theta: np.ndarray,
+    z: np.ndarray | None = None,
+    model: tuple[np.ndarray, np.ndarray] | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals e = h' − model [m] (as in the likelihood) and model h' ≥ 0 [m] of every rebound height.
+
+    ``z`` (:func:`rebound_z` of ``prob`` at ``theta``) and ``model`` (``prob.model_rebounds(theta)``), when
+    the caller has them, are used instead of evaluating them again.
+    """
+    r = rebound_z(prob, theta) if z is None else z
     nt, nb = len(prob.talc_h), len(prob.bounce_h)
     e = np.concatenate([r[:nt] * prob.talc_sig, r[nt : nt + nb] * prob.bounce_sig])
-    talc, clean = prob.model_rebounds(theta)
+    talc, clean = prob.model_rebounds(theta) if model is None else model
     return e, np.concatenate([talc, np.maximum(clean, 0.0)])
 
 
@@ -646,7 +660,8 @@ def fit_errors(
     x = np.log([err.rebound_abs, err.rebound_rel])
     th = theta.copy()
     for _ in range(max_rounds):
-        e, m = _rebound_parts(prob, th)
+        model = prob.model_rebounds(th)
+        e, m = _rebound_parts(prob, th, model=model)
         bnds = (settings.abs_bounds, settings.rel_bounds)
         x_new = np.array(ml_sigma(e, m, (x[0], x[1]), hold, dof_factor, bnds, known=prob.rebound_known()))
         err = replace(
@@ -654,7 +669,7 @@ def fit_errors(
             rebound_abs=err.rebound_abs if hold[0] else math.exp(x_new[0]),
             rebound_rel=err.rebound_rel if hold[1] else math.exp(x_new[1]),
         )
-        prob = prob.reweighted(th, err)
+        prob = prob.reweighted(th, err, model=model)
         sol = solve(prob, th[None, :], vary, lower, upper, max_iter=max_iter)
         th_new = sol.theta[0]
         done = np.all(np.abs(x_new - x) < 1e-5) and np.all(np.abs(th_new - th) <= 1e-8 * (1 + np.abs(th)))
@@ -692,8 +707,7 @@ IRLS_ROUNDS = 200
 
 def rebound_z(prob: Problem, theta: np.ndarray) -> np.ndarray:
     """Normalised residuals (h' − model)/σ of the talc and clean rebounds at θ, σ as held by ``prob`` [1]."""
-    r = prob.evaluate(theta[None, :], jacobian=False)[0][0]
-    return r[: n_rebounds(prob)]
+    return prob.evaluate_compact(theta[None, :], derivatives=False, rebounds_only=True)[0][0]
 
 
 @dataclass
@@ -747,23 +761,28 @@ def fit_student_t(
     th = theta.copy()
     converged = False
     rounds = 0
-    plain = prob.reweighted(th, err)
-    w = student_t_weights(rebound_z(plain, th), nu)
+    # The model heights and z at the current (plain, θ) are computed once and reused by the next round.
+    model = prob.model_rebounds(th)
+    plain = prob.reweighted(th, err, model=model)
+    z = rebound_z(plain, th)
+    w = student_t_weights(z, nu)
     for rounds in range(1, IRLS_ROUNDS + 1):  # noqa: B007 - the count is returned
         if not all(hold):
-            e, m = _rebound_parts(plain, th)
+            e, m = _rebound_parts(plain, th, z, model)
             # sqrt(w)·e has variance σ² at weight w; the known sd² is part of σ², fixed
             known = prob.rebound_known()
             x_new = np.array(ml_sigma(np.sqrt(w) * e, m, (x[0], x[1]), hold, dof_factor, sigma_bounds, known=known))
             err = replace(err, rebound_abs=math.exp(x_new[0]), rebound_rel=math.exp(x_new[1]))
-            plain = prob.reweighted(th, err)  # the E step's weights, the M step's σ
+            plain = prob.reweighted(th, err, model=model)  # the E step's weights, the M step's σ
         else:
             x_new = x
         weighted = plain.downweighted(w)
         sol = solve(weighted, th[None, :], vary, lower, upper, max_iter=max_iter)
         th_new = sol.theta[0]
-        plain = prob.reweighted(th_new, err)
-        w_new = student_t_weights(rebound_z(plain, th_new), nu)
+        model = prob.model_rebounds(th_new)
+        plain = prob.reweighted(th_new, err, model=model)
+        z = rebound_z(plain, th_new)
+        w_new = student_t_weights(z, nu)
         done = (
             np.all(np.abs(x_new - x) < tol)
             and np.all(np.abs(th_new - th) <= 0.01 * tol * (1 + np.abs(th)))
@@ -1339,10 +1358,11 @@ def _sigma_profiled(
         p_cur, x = state[side]
         res = solve(p_cur, th[None, :], mask, lo, hi, max_iter=200, stop_on_prediction=True)
         th2 = res.theta[0]
-        e, m = _rebound_parts(p_cur, th2)
+        model = p_cur.model_rebounds(th2)  # θ's, not σ's: prob's too
+        e, m = _rebound_parts(p_cur, th2, model=model)
         x = ml_sigma(e, m, x, hold, c, bnds, known=p_cur.rebound_known())
         err2 = replace(ee.errors, rebound_abs=math.exp(x[0]), rebound_rel=math.exp(x[1]))
-        p2 = prob.reweighted(th2, err2)
+        p2 = prob.reweighted(th2, err2, model=model)
         state[side] = (p2, x)
         grad = 2.0 * res.gradient[0] if res.gradient is not None else np.full(len(th2), np.nan)
         return _full_objective(p2, th2, err2, c), grad, th2
