@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from reboundfit.catalog import CATALOG
-from reboundfit.diagnostics import InputError
+from reboundfit.diagnostics import DomainError, InputError
 from reboundfit.equations import viscoelastic as ve
 from reboundfit.run.simulate import write_simulation
 from reboundfit.simulation import closed_form as eb
@@ -339,3 +339,21 @@ def test_a_scene_without_the_effect_never_calls_the_viscoelastic_equations(monke
         d = runner.simulate_scene(s).drops
         assert "viscous_loss_J" not in d.energy
         assert d.rebound_height[0] / d.drop_height[0] == pytest.approx(0.625, rel=1e-7)
+
+
+@pytest.mark.parametrize("k, a0", [(1.2e6, 0.625), (3.3e5, 1.0), (7.0, 1e-3)])
+def test_bulk_loss_moduli_plain_floats_match_the_array_path(k, a0):
+    # The per-drop fast path on plain floats gives the very same floats as the validated path.
+    fast = effects.bulk_loss_moduli(k, a0)
+    slow = effects.bulk_loss_moduli(np.float64(k).reshape(()), np.array(a0))
+    assert fast == slow and all(type(x) is float for x in fast)
+
+
+@pytest.mark.parametrize(
+    "k, a0, name",
+    [(-1.0, 0.5, "elastic_constant"), (math.inf, 0.5, "elastic_constant"), (math.nan, 0.5, "elastic_constant"),
+     (1e6, 0.0, "alpha0"), (1e6, 1.5, "alpha0"), (1e6, math.nan, "alpha0")],
+)  # fmt: skip
+def test_bulk_loss_moduli_plain_floats_still_refuse_bad_values(k, a0, name):
+    with pytest.raises(DomainError, match=name):
+        effects.bulk_loss_moduli(k, a0)

@@ -132,6 +132,11 @@ def bulk_loss_moduli(elastic_constant: float, alpha0: float) -> tuple[float, flo
 
     Their ratio ``K_u/K_l = α0`` is the talc resilience h'/h, at every impact speed.
     """
+    if isinstance(elastic_constant, float) and isinstance(alpha0, float):
+        # Plain floats (once per simulated drop): checked with math, the same arithmetic as below.
+        if 0.0 < elastic_constant < math.inf and 0.0 < alpha0 <= 1.0:
+            s = math.sqrt(alpha0)
+            return float(elastic_constant) / s, float(elastic_constant) * s
     k = float(v.positive("elastic_constant", elastic_constant))
     a0 = float(v.resilience(alpha0))
     s = math.sqrt(a0)

@@ -251,35 +251,32 @@ def _run_dynamics(
     else:
         jobs = [(models[k], h, scene.bounces) for _, h, k in releases]
         chains = _map(_chain_job, jobs, workers, progress, "drops", min_jobs=PARALLEL_MIN_JOBS)
-    parts: list[dict[str, Any]] = []
     extra = any("gravity_in_contact" in r.effects for r in scene.runs)
     air = any("air_drag" in r.effects for r in scene.runs)
     viscous = any("viscoelastic_loss" in r.effects for r in scene.runs)
-    for rel, chain in enumerate(chains):
-        for bounce, d in enumerate(chain, start=1):
-            c = d.contact
-            energy = {k: np.array([c.energy[k]]) for k in ENERGY_KEYS}
-            if extra:
-                energy["gravity_work_J"] = np.array([c.energy["gravity_work_J"]])
-            if air:
-                energy["air_drag_J"] = np.array([d.air_drag])
-            if viscous:
-                energy["viscous_loss_J"] = np.array([c.energy.get("viscous_loss_J", 0.0)])
-            parts.append(
-                {
-                    "release": np.array([rel]),
-                    "bounce": np.array([bounce]),
-                    "h": np.array([d.drop_height]),
-                    "reb": np.array([d.rebound_height]),
-                    "stuck": np.array([d.stuck]),
-                    "energy": energy,
-                    "contact_time": np.array([np.nan if c.contact_time is None else c.contact_time]),
-                    "max_penetration": np.array([c.max_penetration]),
-                    "max_contact_radius": np.array([c.max_contact_radius]),
-                    "impact_speed": np.array([d.impact_speed]),
-                }
-            )
-    return assemble_table(releases, parts, dynamic=True)
+    # One part of whole columns, rows already ordered by release then bounce (not one part per drop).
+    rows = [(rel, bounce, d) for rel, chain in enumerate(chains) for bounce, d in enumerate(chain, start=1)]
+    contacts = [d.contact for _, _, d in rows]
+    energy = {k: np.array([c.energy[k] for c in contacts]) for k in ENERGY_KEYS}
+    if extra:
+        energy["gravity_work_J"] = np.array([c.energy["gravity_work_J"] for c in contacts])
+    if air:
+        energy["air_drag_J"] = np.array([d.air_drag for _, _, d in rows])
+    if viscous:
+        energy["viscous_loss_J"] = np.array([c.energy.get("viscous_loss_J", 0.0) for c in contacts])
+    part = {
+        "release": np.array([rel for rel, _, _ in rows]),
+        "bounce": np.array([bounce for _, bounce, _ in rows]),
+        "h": np.array([d.drop_height for _, _, d in rows]),
+        "reb": np.array([d.rebound_height for _, _, d in rows]),
+        "stuck": np.array([d.stuck for _, _, d in rows]),
+        "energy": energy,
+        "contact_time": np.array([np.nan if c.contact_time is None else c.contact_time for c in contacts]),
+        "max_penetration": np.array([c.max_penetration for c in contacts]),
+        "max_contact_radius": np.array([c.max_contact_radius for c in contacts]),
+        "impact_speed": np.array([d.impact_speed for _, _, d in rows]),
+    }
+    return assemble_table(releases, [part], dynamic=True)
 
 
 def _chains_together(models: list[dynamics.DropModel], heights: list[float], bounces: int):
