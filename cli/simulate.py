@@ -61,7 +61,6 @@ def simulate_cmd(
     import time
 
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.outputs import check_output_dir
     from reboundfit.simulation.runner import simulate_scene
     from reboundfit.simulation.scene import load_scene
 
@@ -74,6 +73,8 @@ def simulate_cmd(
 
         resolve_style(style)
     if out is not None:
+        from reboundfit.outputs import check_output_dir  # only with --out (hashlib, tempfile, ctypes.util)
+
         check_output_dir(out, force, inputs=[scene_file])  # refuse before spending time on the simulation
 
     def bar(items, length, label):

@@ -13,6 +13,7 @@ from reboundfit.equations import impact as energy
 from reboundfit.equations.heights import rebound_height
 from reboundfit.equations.model import indenter_critical_height
 from reboundfit.params import PAPER
+from reboundfit.simulation import closed_form
 from reboundfit.simulation import runner as simulate
 from reboundfit.simulation.scene import load_scene, parse_scene
 
@@ -82,7 +83,7 @@ def test_energy_balance_talc_scene_never_touches_adhesion(monkeypatch):
 
     monkeypatch.setattr(contact, "crack_speed", boom)
     monkeypatch.setattr(energy, "drag_work", boom)
-    monkeypatch.setattr(simulate, "eq17_critical_height", boom)
+    monkeypatch.setattr(closed_form, "eq17_critical_height", boom)  # imported where used
     s = scene([{"name": "ball3", "surface": "talc", "drop_heights_mm": [10, 100]}])
     d = simulate.simulate_scene(s).drops
     assert d.rebound_height == pytest.approx([0.00625, 0.0625])

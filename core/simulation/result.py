@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from reboundfit.campaign.data import Campaign, CriticalHeights, Drops
 from reboundfit.catalog import Indenter
 from reboundfit.simulation.contact import TimeSeries
 from reboundfit.simulation.scene import Scene
+
+if TYPE_CHECKING:
+    from reboundfit.campaign.data import Campaign
 
 
 @dataclass
@@ -167,6 +169,8 @@ class SimulationResult:
 
     def to_campaign(self) -> Campaign:
         """Return the measured campaign as :class:`reboundfit.campaign.data.Campaign` (what ``fit`` reads)."""
+        from reboundfit.campaign.data import Campaign, CriticalHeights, Drops  # only here: not on the simulate path
+
         d = self.drops
         n = len(d)
         drops = Drops(

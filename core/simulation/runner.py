@@ -24,7 +24,6 @@ import numpy as np
 
 from reboundfit.diagnostics import DomainError, InputError
 from reboundfit.simulation import dynamics
-from reboundfit.simulation.closed_form import eq17_critical_height, run_energy_balance
 from reboundfit.simulation.effects import rayleigh_speed, terminal_speed_squared
 from reboundfit.simulation.result import CriticalTable, DropTable, SimulationResult, assemble_table
 from reboundfit.simulation.scene import Run, Scene
@@ -32,8 +31,11 @@ from reboundfit.simulation.scene import Run, Scene
 __all__ = ["CriticalTable", "DropTable", "SimulationResult", "drop_model", "simulate_scene"]
 
 
-def add_noise(scene: Scene, t: DropTable, rng: np.random.Generator) -> None:
-    """Measured heights: truncated normal on h' within (0, recorded drop height), rounded to the resolution."""
+def add_noise(scene: Scene, t: DropTable, rng: np.random.Generator | None) -> None:
+    """Measured heights: truncated normal on h' within (0, recorded drop height), rounded to the resolution.
+
+    ``rng`` may be ``None`` only for a scene without ``rebound_abs`` and ``rebound_rel`` (see :func:`draws_noise`).
+    """
     noise = scene.noise
     if not (noise.rebound_abs or noise.rebound_rel or noise.resolution):
         return
@@ -47,6 +49,7 @@ def add_noise(scene: Scene, t: DropTable, rng: np.random.Generator) -> None:
         live = ~t.stuck[rows]
         y = mean.copy()
         if noise.rebound_abs or noise.rebound_rel:
+            assert rng is not None
             sigma = np.hypot(noise.rebound_abs, noise.rebound_rel * mean)
             y = _truncated_normal(rng, mean, sigma, upper)
         if noise.resolution:
@@ -72,15 +75,30 @@ def _truncated_normal(rng: np.random.Generator, mean: np.ndarray, sigma: np.ndar
     return y
 
 
-def critical_table(scene: Scene, hc_true: dict[str, float], rng: np.random.Generator) -> CriticalTable | None:
-    """Return the ``[critical_heights]`` table: true h_c, with its lognormal noise and resolution, and Eq 17's."""
+def draws_noise(scene: Scene) -> bool:
+    """Tell whether simulating ``scene`` draws random numbers (the others need no generator, nor numpy.random)."""
+    noise, crit = scene.noise, scene.critical
+    return scene.fidelity == "energy-balance" or bool(noise.rebound_abs or noise.rebound_rel or (crit and crit.rel))
+
+
+def critical_table(scene: Scene, hc_true: dict[str, float], rng: np.random.Generator | None) -> CriticalTable | None:
+    """Return the ``[critical_heights]`` table: true h_c, with its lognormal noise and resolution, and Eq 17's.
+
+    ``rng`` may be ``None`` only without the lognormal noise (``rel = 0``).
+    """
     spec = scene.critical
     if spec is None:
         return None
+    from reboundfit.simulation.closed_form import eq17_critical_height  # not loaded by scenes that need none
+
     by_name = {run.indenter.name: run for run in scene.runs if run.adhesive}
     names = list(spec.indenters)
     true = np.array([hc_true[n] for n in names])
-    measured = true * np.exp(spec.rel * rng.standard_normal(true.size)) if spec.rel else true.copy()
+    if spec.rel:
+        assert rng is not None
+        measured = true * np.exp(spec.rel * rng.standard_normal(true.size))
+    else:
+        measured = true.copy()
     if spec.resolution:
         measured = np.maximum(np.round(measured / spec.resolution) * spec.resolution, spec.resolution)
     eq17 = [eq17_critical_height(scene, by_name[n]) for n in names]
@@ -178,12 +196,16 @@ def simulate_scene(scene: Scene, workers: int = 1, progress: ProgressWrapper | N
 
 
 def _simulate(scene: Scene, workers: int, progress: ProgressWrapper | None) -> SimulationResult:
-    rng = np.random.default_rng(scene.noise.seed)
+    # The generator (and numpy.random's import, ~20 ms) only for a scene that draws: the same stream either way.
+    rng = np.random.default_rng(scene.noise.seed) if draws_noise(scene) else None
     hc_true = _critical_heights(scene, workers, progress)
     releases = _releases(scene, hc_true)
     if not releases:
         raise InputError("no drop heights left after hc_window: widen the window or add heights", file=scene.source)
     if scene.fidelity == "energy-balance":
+        from reboundfit.simulation.closed_form import run_energy_balance
+
+        assert rng is not None
         table = run_energy_balance(scene, releases, rng)
     else:
         table = _run_dynamics(scene, releases, workers, progress)
@@ -209,6 +231,8 @@ def _critical_heights(scene: Scene, workers: int, progress: ProgressWrapper | No
     if not need:
         return {}
     if scene.fidelity == "energy-balance":
+        from reboundfit.simulation.closed_form import eq17_critical_height
+
         return {name: eq17_critical_height(scene, run) for name, run in need.items()}
     tol = scene.critical.tolerance if scene.critical is not None else 1e-6
     models = [drop_model(scene, run) for run in need.values()]
