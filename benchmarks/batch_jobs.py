@@ -5,7 +5,10 @@ The bundled sample campaign (``rebound sample-data``) copied into six sample fol
 alternating which goes first, so that load changes hit both alike.  Checks that every summary.csv is
 identical (``--jobs`` must not change a number), and prints the load (``uptime``) before and after, each
 run's wall time, the per-round ratios and their median (target: ``--jobs 2`` ≤ 0.7 × ``--jobs 1`` on two
-cores).
+cores); and each run's CPU time (user + sys of the process and the workers it waited for, ``os.wait4``),
+which other processes on a busy machine do not inflate: their medians, and the lower bound on the
+``--jobs J`` wall time on J idle cores that they imply (its CPU time / J, in units of the ``--jobs 1``
+CPU time).
 
 ``--plan K`` times ``rebound plan … --check K --json`` (the worked example of docs/plan.md) the same way
 instead, and checks that the check's numbers (all but its time) are identical.
@@ -34,11 +37,25 @@ def uptime() -> str:
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
-def wall(cmd: list[str]) -> tuple[float, str]:
-    """Wall time [s] of one whole process and its stdout; a failure raised."""
+#: CPU time [s] (user + sys) of each timed process tree, by ``--jobs``: what a busy machine does not inflate.
+CPU: dict[int, list[float]] = {}
+
+
+def wall(cmd: list[str], jobs: int) -> tuple[float, str]:
+    """Wall time [s] of one whole process and its stdout; its tree's CPU time into :data:`CPU`; a failure raised.
+
+    The CPU time is ``os.wait4``'s: the process's own and that of the children it waited for (the workers).
+    """
     t = time.perf_counter()
-    r = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    return time.perf_counter() - t, r.stdout
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    stdout = proc.stdout.read() if proc.stdout is not None else ""
+    _, status, usage = os.wait4(proc.pid, 0)
+    elapsed = time.perf_counter() - t
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, cmd)
+    CPU.setdefault(jobs, []).append(usage.ru_utime + usage.ru_stime)
+    return elapsed, stdout
 
 
 #: The worked example of docs/plan.md (its --check K appended).
@@ -50,12 +67,12 @@ PLAN = ["plan", "--indenters", "ball1,ball3,ball6", "--young-modulus", "3e6", "-
 def run_once(a: argparse.Namespace, folders: list[Path], out: Path, jobs: int) -> tuple[float, bytes]:
     """One timed run with ``--jobs jobs``: its wall time and what must not depend on ``--jobs``."""
     if a.plan:
-        t, stdout = wall([PY, "-m", "reboundfit", *PLAN, str(a.plan), "--jobs", str(jobs)])
+        t, stdout = wall([PY, "-m", "reboundfit", *PLAN, str(a.plan), "--jobs", str(jobs)], jobs)
         check = json.loads(stdout)["check"]
         del check["time_s"]
         return t, json.dumps(check, sort_keys=True).encode()
     cmd = [PY, "-m", "reboundfit", "fit", *map(str, folders), "--out", str(out), "--jobs", str(jobs)]
-    t, _ = wall(cmd)
+    t, _ = wall(cmd, jobs)
     summary = (out / "summary.csv").read_bytes()
     shutil.rmtree(out)
     return t, summary
@@ -86,7 +103,8 @@ def main() -> None:
                 times[jobs].append(t)
                 summaries.add(same)
             print(f"round {r + 1}: --jobs 1 {times[1][-1]:.1f} s, --jobs {a.jobs} {times[a.jobs][-1]:.1f} s, "
-                  f"ratio {times[a.jobs][-1] / times[1][-1]:.2f}  (load {uptime()})", flush=True)  # fmt: skip
+                  f"ratio {times[a.jobs][-1] / times[1][-1]:.2f}; CPU (user+sys) --jobs 1 {CPU[1][-1]:.1f} s, "
+                  f"--jobs {a.jobs} {CPU[a.jobs][-1]:.1f} s  (load {uptime()})", flush=True)  # fmt: skip
         ratios = [t2 / t1 for t1, t2 in zip(times[1], times[a.jobs], strict=True)]
         print(f"load after: {uptime()}")
         what = f"plan --check {a.plan} numbers" if a.plan else "summary.csv"
@@ -96,6 +114,13 @@ def main() -> None:
             f"{label}: --jobs 1 median {statistics.median(times[1]):.1f} s, --jobs {a.jobs} median "
             f"{statistics.median(times[a.jobs]):.1f} s; ratio --jobs {a.jobs} / --jobs 1, median of {a.rounds} "
             f"rounds: {statistics.median(ratios):.2f}" + ("" if a.plan else " (target <= 0.70)")
+        )
+        cpu1, cpu2 = statistics.median(CPU[1]), statistics.median(CPU[a.jobs])
+        print(
+            f"CPU time (user+sys of the process tree, os.wait4), medians: --jobs 1 {cpu1:.1f} s, --jobs {a.jobs} "
+            f"{cpu2:.1f} s (ratio {cpu2 / cpu1:.2f}); the wall time --jobs {a.jobs} would take on {a.jobs} idle "
+            f"cores, if the --jobs 1 run's CPU time were its wall time and the workers' extra CPU spread evenly: "
+            f"at least {cpu2 / a.jobs:.1f} s = {cpu2 / a.jobs / cpu1:.2f} x --jobs 1"
         )
         if len(summaries) != 1:
             sys.exit(1)

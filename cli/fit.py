@@ -20,6 +20,7 @@ from reboundfit.cli.common import (
     fail,
     print_json,
     print_warnings,
+    stop_children,
     user_errors,
     verbosity,
 )
@@ -47,7 +48,8 @@ def fit_folders(
     Exit code 2 if any sample failed (the others are fitted and written, the summary says why).
     """
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.run.batch import process_pool, run_batch, usable_cores
+    from reboundfit.report.figures.context import resolve_style, use_style
+    from reboundfit.run.batch import FIGURE_MODULES, FIT_MODULES, process_pool, run_batch, usable_cores
 
     files = [str(f) for f in folders if not f.is_dir()]
     if files:
@@ -60,20 +62,22 @@ def fit_folders(
     def progress(done: int, total: int, res) -> None:
         if tty:
             typer.echo(f"[{done}/{total}] {res.sample.name}: {'fitted' if res.ok else 'failed'}", err=True)
+        if done == total and pool is not None:  # the workers exit (about 0.5 s each) while the summary is drawn
+            pool.shutdown(wait=False)
 
     workers = min(usable_cores() if jobs is None else jobs, len(folders))
-    style_file = None
-    if plots and workers > 1:
-        from reboundfit.report.figures.context import resolve_style
-
-        style_file = resolve_style(style)
-    pool = process_pool(workers, style_file) if workers > 1 else None
+    style_file = resolve_style(style) if plots else None
+    # The workers start first: their imports overlap this process's (matplotlib's style, the summary's).
+    pool = process_pool(workers, style_file, FIT_MODULES + (FIGURE_MODULES if plots else ())) if workers > 1 else None
     try:
-        batch = run_batch(
-            folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings, executor=pool
-        )
+        with use_style(style_file):
+            batch = run_batch(
+                folders, out, force=force, progress=progress, plots=plots, formats=formats, settings=settings,
+                executor=pool,
+            )  # fmt: skip
     except BaseException:
-        if pool is not None:  # Ctrl-C: the signal handler stopped the workers; drop what was queued
+        if pool is not None:  # a refusal, Ctrl-C (the signal handler stopped them already): stop the workers
+            stop_children(grace=0.5)
             pool.shutdown(wait=False, cancel_futures=True)
         raise
     if pool is not None:
@@ -320,9 +324,7 @@ def fit_cmd(
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Fit a rebound campaign two ways (the paper's procedure and a joint fit) and write a report."""
-    from reboundfit.report.documents import format_summary
     from reboundfit.report.figures.context import resolve_style, use_style
-    from reboundfit.run.fit import NothingFitted, run_fit
     from reboundfit.settings import FitSettings, flag_layer, read_settings
 
     level = verbosity(quiet, verbose)
@@ -372,22 +374,16 @@ def fit_cmd(
     if any(Path(f).is_dir() for f in files):
         if notebook:
             raise fail("--notebook writes one fit's notebook: give CSV files, not sample folders", code=EXIT_BAD_INPUT)
-        with use_style(None if no_plots else style):
-            fit_folders(
-                [Path(f) for f in files],
-                out or DEFAULT_OUT,
-                force,
-                json_out,
-                not no_plots,
-                settings,
-                level >= 0,
-                figures,
-                jobs,
-                style,
-            )
+        fit_folders(
+            [Path(f) for f in files], out or DEFAULT_OUT, force, json_out, not no_plots, settings, level >= 0, figures,
+            jobs, style,
+        )  # fmt: skip
         return
     if jobs is not None:
         raise fail("--jobs fits the samples of a batch in parallel: give sample folders", code=EXIT_BAD_INPUT)
+    from reboundfit.report.documents import format_summary
+    from reboundfit.run.fit import NothingFitted, run_fit  # the fit stack: a batch's parent does not import it
+
     if out is None and not json_out:
         out = DEFAULT_OUT
     if notebook and (out is None or any(str(f) == "-" for f in files)):

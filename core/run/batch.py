@@ -39,19 +39,23 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from reboundfit.campaign.read import CsvText, FrameSource, read_campaign
 from reboundfit.diagnostics import Diagnostic, InputError, ReboundError
 from reboundfit.outputs import atomic_output_dir, check_output_dir, sigint_held
-from reboundfit.report.batch_summary import render_summary_md, summary_row, write_summary_csv
-from reboundfit.report.figures import figure_formats
-from reboundfit.report.html import SUMMARY_HTML, render_summary_html
-from reboundfit.run.fit import FIGURE_FORMATS, FitReport, run_fit
 from reboundfit.settings import SAMPLE_CONFIG_NAME, FitSettings, read_settings
+
+if TYPE_CHECKING:  # the fit stack is imported where it is used: --jobs's parent starts its workers first
+    from reboundfit.campaign.read import CsvText, FrameSource
+    from reboundfit.run.fit import FitReport
 
 #: Names in the batch folder that a sample may not take.
 RESERVED = frozenset({"summary.csv", "summary.md", "summary.html", *(f"comparison.{f}" for f in ("png", "svg", "pdf"))})
+
+#: What a worker of a batch imports as it starts (:func:`process_pool`'s ``preload``), before its first sample;
+#: and, if it draws, :data:`FIGURE_MODULES`.
+FIT_MODULES = ("reboundfit.run.fit", "scipy.optimize", "pandas")
+FIGURE_MODULES = ("matplotlib.figure", "matplotlib.backends.backend_agg")
 
 
 @dataclass
@@ -134,7 +138,7 @@ def run_batch(
     force: bool = False,
     progress: Callable[[int, int, SampleResult], None] | None = None,
     plots: bool = True,
-    formats: str | Sequence[str] = FIGURE_FORMATS,
+    formats: str | Sequence[str] | None = None,
     settings: FitSettings | None = None,
     executor: Executor | None = None,
 ) -> BatchResult:
@@ -151,13 +155,16 @@ def run_batch(
     progress
         Called as ``progress(done, total, sample_result)`` after each sample.
     plots, formats
-        Draw each sample's figures and the comparison figure, in these formats.
+        Draw each sample's figures and the comparison figure, in these formats (``None``:
+        :data:`reboundfit.run.fit.FIGURE_FORMATS`, the figures' defaults).
     settings
         The settings of every sample (:class:`~reboundfit.settings.FitSettings`; default: the defaults);
         a sample's ``fit.toml`` is layered over them.
     executor
-        Where the samples are fitted (any :class:`concurrent.futures.Executor`, e.g. :func:`process_pool`);
-        ``None``: one after another in this process.  The results do not depend on it.
+        Where the samples are fitted (any :class:`concurrent.futures.Executor`, e.g. :func:`process_pool`),
+        the largest sample first; ``None``: one after another in this process.  The results do not depend
+        on it.  The summary and the comparison figure are drawn here, after the last sample (``progress``
+        is called before: the caller may shut its pool down then, so that the workers exit meanwhile).
 
     Returns
     -------
@@ -171,7 +178,11 @@ def run_batch(
     OutputRefused
         ``out`` cannot be written (checked before any fit).
     """
-    formats = figure_formats(formats) if plots else ()  # "png,svg" or a list, refused before any work
+    from reboundfit.report.batch_summary import render_summary_md, write_summary_csv
+    from reboundfit.report.figures import DEFAULT_FORMATS, figure_formats
+    from reboundfit.report.html import SUMMARY_HTML, render_summary_html
+
+    formats = figure_formats(DEFAULT_FORMATS if formats is None else formats) if plots else ()  # refused before work
     samples = find_samples(folders)
     # The files read (a DataFrame's CSV text is no file an output could overwrite).
     inputs = [p for s in samples for p in (*s.files, *([s.config] if s.config else [])) if isinstance(p, Path)]
@@ -246,6 +257,10 @@ def fit_sample(
     SampleOutcome
         The result; a :class:`~reboundfit.diagnostics.ReboundError` becomes the sample's error.
     """
+    from reboundfit.campaign.read import CsvText, FrameSource, read_campaign
+    from reboundfit.report.batch_summary import summary_row
+    from reboundfit.run.fit import run_fit
+
     try:
         if not sample.files:
             raise InputError("no CSV files in the sample folder", file=str(sample.folder))
@@ -295,7 +310,8 @@ def map_samples(
 ) -> None:
     """Run :func:`fit_sample` on each sample, calling ``done(index, outcome)`` as each finishes.
 
-    ``executor=None`` runs them here, in order; otherwise one task per sample is submitted at once.  An
+    ``executor=None`` runs them here, in order; otherwise one task per sample is submitted at once, the
+    largest sample (the bytes of its CSV files) first, so that the last to finish is a short one.  An
     exception (Ctrl-C included) cancels the tasks not started and is raised; nothing waits for the others.
     The wait wakes every 0.2 s: a signal can land on one of the executor's threads, and the main thread
     runs the Python handler (Ctrl-C) only once it is awake.
@@ -309,8 +325,8 @@ def map_samples(
     futures: dict[Future[SampleOutcome], int] = {}
     try:
         with sigint_held():  # what the executor starts now (threads, workers) inherits SIGINT blocked
-            for i, sample in enumerate(samples):
-                futures[executor.submit(fit_sample, sample, settings, **task)] = i
+            for i in sorted(range(len(samples)), key=lambda i: -_size(samples[i])):
+                futures[executor.submit(fit_sample, samples[i], settings, **task)] = i
         pending = set(futures)
         while pending:
             finished, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
@@ -322,6 +338,11 @@ def map_samples(
         raise
 
 
+def _size(sample: Sample) -> int:
+    """Return the bytes of a sample's CSV files (0 for the CSV text of a DataFrame: its order is kept)."""
+    return sum(f.stat().st_size for f in sample.files if isinstance(f, Path))
+
+
 def usable_cores() -> int:
     """Return the cores this process may run on (``sched_getaffinity`` where there is one, else ``cpu_count``)."""
     try:
@@ -330,41 +351,52 @@ def usable_cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def process_pool(jobs: int, style: str | Path | None = None) -> Executor:
-    """Return a pool of ``jobs`` worker processes, started by ``spawn`` (the pool of ``--jobs``).
+def process_pool(jobs: int, style: str | Path | None = None, preload: Sequence[str] = ()) -> Executor:
+    """Return a pool of ``jobs`` worker processes, started by ``spawn`` (the pool of ``--jobs``), starting now.
 
     ``style``: a matplotlib style file each worker applies before it draws (the CLI's ``--style``; a
-    spawned worker does not inherit the parent's rcParams).
+    spawned worker does not inherit the parent's rcParams).  ``preload``: modules each worker imports
+    as it starts (e.g. :data:`FIT_MODULES`), while the parent is still reading and checking its inputs.
 
     ``spawn``, not ``fork``: a forked child inherits the parent's threads' locks (the executor's own
     thread, BLAS, matplotlib) in whatever state they were, which can deadlock; a spawned worker is a
-    fresh interpreter (its imports cost about a second, once per worker).  Workers ignore SIGINT (a
-    terminal's Ctrl-C reaches the whole process group: the parent alone decides, and stops them) and, on
-    SIGTERM or SIGHUP, remove the report they were writing and exit.
+    fresh interpreter (its imports cost about a second, once per worker).  The workers are started
+    here (one no-op task each: the executor starts a worker for each task submitted while none is
+    idle), not on the first real task, so their imports overlap the caller's own work.  Workers ignore
+    SIGINT (a terminal's Ctrl-C reaches the whole process group: the parent alone decides, and stops
+    them) and, on SIGTERM or SIGHUP, remove the report they were writing and exit.
     """
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(
+    pool = ProcessPoolExecutor(
         jobs,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_worker_init,
-        initargs=(None if style is None else str(style),),
+        initargs=(None if style is None else str(style), tuple(preload)),
     )
+    with sigint_held():  # the workers and the executor's thread inherit SIGINT blocked
+        for _ in range(jobs):
+            pool.submit(os.getpid)
+    return pool
 
 
-def _worker_init(style: str | None = None) -> None:
-    """Set up a worker of :func:`process_pool`: SIGINT ignored, SIGTERM/SIGHUP clean up and exit, ``style`` used."""
-    if style is not None:
-        import matplotlib.style
+def _worker_init(style: str | None = None, preload: Sequence[str] = ()) -> None:
+    """Set up a worker of :func:`process_pool`: SIGINT ignored, SIGTERM/SIGHUP clean up and exit, imports done."""
+    import importlib
 
-        matplotlib.style.use(style)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if hasattr(signal, "pthread_sigmask"):
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # blocked at the start (sigint_held)
     for name in ("SIGTERM", "SIGHUP"):
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), _worker_stop)
+    if style is not None:
+        import matplotlib.style
+
+        matplotlib.style.use(style)
+    for module in preload:
+        importlib.import_module(module)
 
 
 def _worker_stop(signum: int, _frame: Any) -> None:
@@ -425,7 +457,7 @@ def run_temperature_series(
     *,
     force: bool = False,
     plots: bool = True,
-    formats: str | Sequence[str] = FIGURE_FORMATS,
+    formats: str | Sequence[str] | None = None,
     settings: FitSettings | None = None,
 ) -> SeriesRun:
     """Fit sample folders at several temperatures through the WLF shift; write report.json, report.md, figures.
@@ -438,7 +470,8 @@ def run_temperature_series(
         The output folder (written whole or not at all; None: nothing written) and whether to replace
         an earlier one.
     plots, formats
-        Draw the figures (⟨k·w⟩ and h_c against T, the master curve), in these formats.
+        Draw the figures (⟨k·w⟩ and h_c against T, the master curve), in these formats (``None``: the
+        figures' defaults).
     settings
         E, ν, k and the series' keys (``wlf_c1``, ``wlf_c2`` [K], ``wlf_tg_c`` [°C], ``t_ref_c`` [°C]).
     """
@@ -446,10 +479,11 @@ def run_temperature_series(
     from reboundfit.fitting.temperature import fit_temperature_series
     from reboundfit.outputs import json_safe
     from reboundfit.provenance import provenance
+    from reboundfit.report.figures import DEFAULT_FORMATS, figure_formats
     from reboundfit.report.markdown import render_series_md
 
     s = settings or FitSettings()
-    formats = figure_formats(formats) if plots else ()
+    formats = figure_formats(DEFAULT_FORMATS if formats is None else formats) if plots else ()
     samples = find_samples(folders)
     inputs = [p for smp in samples for p in (*smp.files, *([smp.config] if smp.config else [])) if isinstance(p, Path)]
     if out is not None:
