@@ -17,6 +17,7 @@ from reboundfit.cli.common import (
     check_plot_format,
     print_json,
     refuse_overwrite,
+    stop_children,
     user_errors,
     verbosity,
     write_atomic,
@@ -173,6 +174,33 @@ def format_result(result) -> str:
     return "\n".join(lines)
 
 
+def _bench_rows(
+    quick: bool, repeats: int | None, json_out: bool, no_uncertainties: bool, chatty: bool, pool, jobs: int
+):
+    """Measure the bench's drops, target and uncertainties (on ``pool`` of ``jobs`` workers if any), drops printed."""
+    from reboundfit.run import bench
+
+    def note(label: str) -> None:
+        if chatty:
+            typer.echo(f"  timing {label} ...", err=True)
+
+    setup = bench.setup()
+    if not json_out:  # the rows as they come: a long bench shows its progress on any stdout
+        typer.echo(bench.format_drop_header(setup, jobs))
+
+    def row(r: dict) -> None:
+        if not json_out:
+            typer.echo(bench.format_drop_row(r))
+            sys.stdout.flush()
+
+    setup, rows = bench.drop_rows(quick=quick, repeats=repeats, bench=setup, progress=note, on_row=row, executor=pool)
+    note("target")
+    target = bench.target_rows(setup, repeats=repeats or (5 if quick else 15), executor=pool)
+    note("uncertainties (joint fit)")
+    uncertainties = None if no_uncertainties else bench.uncertainty_section(quick, pool)
+    return setup, rows, target, uncertainties
+
+
 @user_errors
 def bench_cmd(
     quick: bool = typer.Option(False, "--quick", help="Fewer methods and repeats (under 30 s)."),
@@ -181,13 +209,20 @@ def bench_cmd(
     json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON (SI units)."),
     force: bool = typer.Option(False, "--force", help="Replace an existing --plot file."),
     no_uncertainties: bool = typer.Option(False, "--no-uncertainties", help="Skip the joint-fit uncertainties."),
+    jobs: int = typer.Option(
+        1,
+        "--jobs",
+        min=1,
+        help="Worker processes timing the rows side by side. With --jobs > 1 each time is the CPU time of its "
+        "worker (time.process_time: what the row costs, which rows running at once do not inflate), not wall "
+        "time; rows print in the table's order as soon as they and those above them are done.",
+    ),
     style: str = STYLE_OPTION,
     quiet: bool = QUIET_OPTION,
     verbose: bool = VERBOSE_OPTION,
 ) -> None:
     """Time the closed form and the solve_ivp dynamics of ball 3 near and far from h_c, against the error in h'."""
     from reboundfit.diagnostics import ReboundError
-    from reboundfit.run import bench
 
     if repeats is not None and repeats < 1:
         raise ReboundError(f"--repeats must be >= 1, got {repeats}")
@@ -199,24 +234,22 @@ def bench_cmd(
         resolve_style(style)
     level = verbosity(quiet, verbose)
     chatty = (sys.stderr.isatty() or level > 0) and not json_out and level >= 0
+    pool = None
+    if jobs > 1:  # started first: the workers import the bench while this process finds h_c
+        from reboundfit.run.batch import process_pool
 
-    def note(label: str) -> None:
-        if chatty:
-            typer.echo(f"  timing {label} ...", err=True)
+        pool = process_pool(jobs, None, ("reboundfit.run.bench",))
+    try:
+        setup, rows, target, uncertainties = _bench_rows(quick, repeats, json_out, no_uncertainties, chatty, pool, jobs)
+    except BaseException:
+        if pool is not None:  # Ctrl-C (the signal handler stopped them already) or an error: stop the workers
+            stop_children(grace=0.5)
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown()
+    from reboundfit.run import bench
 
-    setup = bench.setup()
-    if not json_out:  # the rows as they come: a long bench shows its progress on any stdout
-        typer.echo(bench.format_drop_header(setup))
-
-    def row(r: dict) -> None:
-        if not json_out:
-            typer.echo(bench.format_drop_row(r))
-            sys.stdout.flush()
-
-    setup, rows = bench.drop_rows(quick=quick, repeats=repeats, bench=setup, progress=note, on_row=row)
-    target = bench.target_rows(setup, repeats=repeats or (5 if quick else 15))
-    note("uncertainties (joint fit)")
-    uncertainties = None if no_uncertainties else bench.uncertainty_section(quick)
     if plot is not None:
         from reboundfit.report.figures.context import save_figure, use_style
 

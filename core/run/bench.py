@@ -26,6 +26,7 @@ from __future__ import annotations
 import statistics
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future
 from dataclasses import dataclass
 from functools import partial
 from typing import Any
@@ -53,7 +54,7 @@ _METHODS = (
 _SHOWN = ("alpha0", "n", "kw", "w")
 
 
-def uncertainty_rows(quick: bool = False) -> list[dict[str, Any]]:
+def uncertainty_rows(quick: bool = False, executor: Executor | None = None) -> list[dict[str, Any]]:
     """One row per interval method: its time and the 95 % intervals it gives.
 
     Parameters
@@ -61,40 +62,104 @@ def uncertainty_rows(quick: bool = False) -> list[dict[str, Any]]:
     quick
         One timed run per method (a few tenths of a second in all) instead of
         the median of five.
+    executor
+        Time the methods side by side on this executor (``rebound bench --jobs``): each row's times are
+        then the CPU time of its worker (:func:`time.process_time`) and ``interval_time_s`` is ``None``
+        (:func:`fit_joint` times its intervals in wall time only); ``None``: one after another here, in
+        wall time.
 
     Returns
     -------
     list of dict
-        ``{"method", "time_s", "interval_time_s", "intervals": {param: [lo, hi]}, "values": {param: value}}``
-        where ``time_s`` is the whole :func:`fit_joint` call (fit, intervals and
-        the free-h_c comparison) [s], ``interval_time_s`` the intervals alone [s],
+        ``{"method", "time_s", "interval_time_s", "clock", "intervals": {param: [lo, hi]}, "values": {param:
+        value}}`` where ``time_s`` is the whole :func:`fit_joint` call (fit, intervals and the free-h_c
+        comparison) [s], ``interval_time_s`` the intervals alone [s], ``clock`` ``"wall"`` or ``"cpu"``,
         and ``intervals`` are in SI (``kw`` in J m^-(2+n) s^n, ``w`` in J m^-2).
+    """
+    repeats = 1 if quick else 5
+    tasks = [(label, (label, method, nboot, repeats)) for label, method, nboot in _METHODS]
+    return gather(uncertainty_row, tasks, executor)
+
+
+def uncertainty_row(label: str, method: str, nboot: int, repeats: int, cpu: bool = False) -> dict[str, Any]:
+    """Time :func:`fit_joint` with one interval method on the bench campaign (in any process: a task of ``--jobs``).
+
+    ``cpu``: time in CPU time of this process (a worker's), not wall time; see :func:`uncertainty_rows`.
     """
     campaign = sample_like_campaign(seed=BENCH_SEED)
     kwargs: dict[str, Any] = {"young_modulus": PAPER.young_modulus, "poisson": PAPER.poisson, "k": PAPER.k}
-    fit_joint(campaign, intervals="covariance", **kwargs)  # warm-up: lmfit and scipy imports
-    repeats = 1 if quick else 5
+    if not _WARM:
+        fit_joint(campaign, intervals="covariance", **kwargs)  # warm-up: lmfit and scipy imports, once a process
+        _WARM.append(True)
+    clock = time.process_time if cpu else time.perf_counter
+    times: list[float] = []
+    itimes: list[float] = []
+    result = None
+    for _ in range(repeats):
+        t0 = clock()
+        result = fit_joint(campaign, intervals=method, bootstrap=nboot, seed=0, **kwargs)
+        times.append(clock() - t0)
+        itimes.append(result.timing_s["intervals"])
+    assert result is not None
+    ps = result.parameters
+    return {
+        "method": label,
+        "time_s": statistics.median(times),
+        "interval_time_s": None if cpu else statistics.median(itimes),
+        "clock": "cpu" if cpu else "wall",
+        "intervals": {p: [ps[p].ci_low, ps[p].ci_high] for p in _SHOWN},
+        "values": {p: ps[p].value for p in _SHOWN},
+    }
+
+
+#: Whether this process has run :func:`uncertainty_row`'s warm-up fit.
+_WARM: list[bool] = []
+
+
+def gather(
+    task: Callable[..., dict[str, Any]],
+    tasks: Sequence[tuple[str, tuple[Any, ...]]],
+    executor: Executor | None,
+    progress: Callable[[str], None] | None = None,
+    on_row: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run ``task(*args)`` for each ``(label, args)`` of ``tasks``; the rows in the order of ``tasks``.
+
+    ``executor=None``: one after another here, ``progress(label)`` before each, ``on_row(row)`` after.
+    Otherwise every task is submitted at once with ``cpu=True`` (each timed in its worker's CPU time),
+    and ``on_row`` is called in the order of ``tasks``, each row as soon as it and every row before it
+    are done.  An exception (Ctrl-C included) cancels the tasks not started and is raised.  The wait
+    wakes every 0.2 s: a signal can land on one of the executor's threads (as in
+    :func:`reboundfit.run.batch.map_samples`).
+    """
     rows: list[dict[str, Any]] = []
-    for label, method, nboot in _METHODS:
-        times: list[float] = []
-        itimes: list[float] = []
-        result = None
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            result = fit_joint(campaign, intervals=method, bootstrap=nboot, seed=0, **kwargs)
-            times.append(time.perf_counter() - t0)
-            itimes.append(result.timing_s["intervals"])
-        assert result is not None
-        ps = result.parameters
-        rows.append(
-            {
-                "method": label,
-                "time_s": statistics.median(times),
-                "interval_time_s": statistics.median(itimes),
-                "intervals": {p: [ps[p].ci_low, ps[p].ci_high] for p in _SHOWN},
-                "values": {p: ps[p].value for p in _SHOWN},
-            }
-        )
+    if executor is None:
+        for label, args in tasks:
+            if progress is not None:
+                progress(label)
+            rows.append(task(*args))
+            if on_row is not None:
+                on_row(rows[-1])
+        return rows
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from reboundfit.outputs import sigint_held
+
+    futures: list[Future[dict[str, Any]]] = []
+    try:
+        with sigint_held():  # what the executor starts now inherits SIGINT blocked
+            futures = [executor.submit(task, *args, cpu=True) for _, args in tasks]
+        pending = set(futures)
+        while len(rows) < len(futures):
+            _, pending = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+            while len(rows) < len(futures) and futures[len(rows)].done():
+                rows.append(futures[len(rows)].result())
+                if on_row is not None:
+                    on_row(rows[-1])
+    except BaseException:
+        for fut in futures:
+            fut.cancel()
+        raise
     return rows
 
 
@@ -174,13 +239,15 @@ def setup(params: ParameterSet = PAPER, indenter: str = "ball3") -> BenchSetup:
     return BenchSetup(params, indenter, hc, indenter_critical_height(CATALOG[indenter], params))
 
 
-def _median_time(func: Callable[[], Any], repeats: int) -> tuple[float, Any]:
+def _median_time(
+    func: Callable[[], Any], repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> tuple[float, Any]:
     times = []
     out = None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = func()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return statistics.median(times), out
 
 
@@ -205,6 +272,7 @@ def drop_rows(
     bench: BenchSetup | None = None,
     progress: Callable[[str], None] | None = None,
     on_row: Callable[[dict[str, Any]], None] | None = None,
+    executor: Executor | None = None,
 ) -> tuple[BenchSetup, list[dict[str, Any]]]:
     """Time the closed form and the dynamics near and far from h_c.
 
@@ -217,90 +285,95 @@ def drop_rows(
     bench
         A precomputed :func:`setup`.
     progress
-        Called with a label before each configuration.
+        Called with a label before each configuration (serial runs only).
     on_row
-        Called with each row as soon as it is measured (``rebound bench`` prints it then).
+        Called with each row as soon as it is measured (``rebound bench`` prints it then); on an
+        ``executor``, in the order of the table, as soon as a row and every row above it are measured.
+    executor
+        Time the rows side by side on this executor (``rebound bench --jobs``), each in the CPU time of
+        its worker (:func:`time.process_time`: other rows running at once do not inflate it as they
+        would wall time); ``None``: one after another here, in wall time.  The references (DOP853 at
+        rtol 1e-13, not timed) are computed here either way.
 
     Returns
     -------
     setup, rows
         Each row: ``height`` ("near"/"far"), ``drop_height_m``, ``model``
-        ("closed form" or "dynamics"), ``method``, ``rtol``, ``time_per_drop_s``,
-        ``rebound_height_m``, ``reference_rebound_height_m``, ``abs_error_m``,
+        ("closed form" or "dynamics"), ``method``, ``rtol``, ``time_per_drop_s``, ``clock``
+        ("wall" or "cpu"), ``rebound_height_m``, ``reference_rebound_height_m``, ``abs_error_m``,
         ``rel_error``, ``residual_rel`` (energy residual / kinetic_in), ``nfev``, ``stuck``.
     """
     b = setup() if bench is None else bench
     reps = repeats if repeats is not None else (5 if quick else 15)
     methods = METHODS_QUICK if quick else METHODS_FULL
-    rows: list[dict[str, Any]] = []
-
-    def add(row: dict[str, Any]) -> None:
-        rows.append(row)
-        if on_row is not None:
-            on_row(row)
-
+    tasks: list[tuple[str, tuple[Any, ...]]] = []
     for label, factor in HEIGHT_FACTORS:
         h = factor * b.critical_height
-        ref = dynamics.simulate_drop(_model(b.params, b.indenter, REFERENCE_RTOL, REFERENCE_METHOD), h)
-        ref_h = ref.rebound_height
-        # Closed form: one vectorised batch of 1e5 drops, time per drop = batch time / 1e5.
-        if progress:
-            progress(f"{label}: closed form")
-        batch = np.full(CLOSED_FORM_BATCH, h)
-        t_batch, out = _median_time(partial(closed_form_rebound, b.params, b.indenter, batch), max(3, reps // 3))
-        cf = float(out[0])
-        add(
-            _row(
-                label,
-                h,
-                "closed form",
-                "Eq 18",
-                None,
-                t_batch / CLOSED_FORM_BATCH,
-                cf,
-                ref_h,
-                None,
-                0,
-                cf == 0.0,
-                batch_time=t_batch,
-            )
-        )
+        ref_h = dynamics.simulate_drop(_model(b.params, b.indenter, REFERENCE_RTOL, REFERENCE_METHOD), h).rebound_height
+        tasks.append((f"{label}: closed form", (b, label, h, ref_h, CLOSED_FORM, None, reps)))
         for method, rtols in methods.items():
-            for rtol in rtols:
-                if progress:
-                    progress(f"{label}: {method} rtol {rtol:g}")
-                t, d = _time_drop(_model(b.params, b.indenter, rtol, method), h, reps)
-                e = d.contact.energy
-                add(
-                    _row(
-                        label,
-                        h,
-                        "dynamics",
-                        method,
-                        rtol,
-                        t,
-                        d.rebound_height,
-                        ref_h,
-                        e["residual_J"] / e["kinetic_in_J"],
-                        d.contact.nfev,
-                        d.stuck,
-                    )
-                )
-    return b, rows
+            tasks += [(f"{label}: {method} rtol {rtol:g}", (b, label, h, ref_h, method, rtol, reps)) for rtol in rtols]
+    return b, gather(drop_row, tasks, executor, progress, on_row)
 
 
-def _time_drop(model: dynamics.DropModel, h: float, repeats: int) -> tuple[float, dynamics.DropResult]:
+#: The ``method`` of the closed form's rows.
+CLOSED_FORM = "Eq 18"
+
+
+def drop_row(
+    b: BenchSetup, label: str, h: float, ref_h: float, method: str, rtol: float | None, reps: int, cpu: bool = False
+) -> dict[str, Any]:
+    """Time one row of the drops table (in any process: a task of ``--jobs``).
+
+    Parameters
+    ----------
+    b
+        The bench's :func:`setup`.
+    label, h
+        The height's label ("near"/"far") and the drop height [m].
+    ref_h
+        The reference rebound height [m] (DOP853 at rtol 1e-13).
+    method, rtol
+        :data:`CLOSED_FORM` (Eq 18, ``rtol`` None: a vectorised batch of :data:`CLOSED_FORM_BATCH`
+        drops), or a dynamics method at this rtol.
+    reps
+        Timings (the median reported; the closed form's batch: ``max(3, reps // 3)``).
+    cpu
+        Time in CPU time of this process (:func:`time.process_time`), not wall time.
+    """
+    clock = time.process_time if cpu else time.perf_counter
+    if method == CLOSED_FORM:
+        batch = np.full(CLOSED_FORM_BATCH, h)
+        run = partial(closed_form_rebound, b.params, b.indenter, batch)
+        t_batch, out = _median_time(run, max(3, reps // 3), clock)
+        cf = float(out[0])
+        t, reb, residual, nfev, stuck = t_batch / CLOSED_FORM_BATCH, cf, None, 0, cf == 0.0
+        return _row(label, h, "closed form", method, None, t, reb, ref_h, residual, nfev, stuck, t_batch, cpu)
+    assert rtol is not None  # the dynamics' rows have one
+    t, d = _time_drop(_model(b.params, b.indenter, rtol, method), h, reps, clock)
+    e = d.contact.energy
+    residual = e["residual_J"] / e["kinetic_in_J"]
+    return _row(
+        label, h, "dynamics", method, rtol, t, d.rebound_height, ref_h, residual, d.contact.nfev, d.stuck, cpu=cpu
+    )
+
+
+def _time_drop(
+    model: dynamics.DropModel, h: float, repeats: int, clock: Callable[[], float] = time.perf_counter
+) -> tuple[float, dynamics.DropResult]:
     """Median time per drop and the drop: a batch of :data:`DYNAMICS_BATCH` under ``auto``, else one drop."""
     if model.method == dynamics.AUTO_METHOD:
         n = DYNAMICS_BATCH
         dynamics.simulate_drops([model] * 10, [h] * 10)  # warm-up
-        t, out = _median_time(lambda: dynamics.simulate_drops([model] * n, [h] * n), repeats)
+        t, out = _median_time(lambda: dynamics.simulate_drops([model] * n, [h] * n), repeats, clock)
         return t / n, out[0]
     dynamics.simulate_drop(model, h)  # warm-up
-    return _median_time(lambda: dynamics.simulate_drop(model, h), repeats)
+    return _median_time(lambda: dynamics.simulate_drop(model, h), repeats, clock)
 
 
-def _row(label, h, model, method, rtol, t, reb, ref, residual, nfev, stuck, batch_time=None) -> dict[str, Any]:
+def _row(
+    label, h, model, method, rtol, t, reb, ref, residual, nfev, stuck, batch_time=None, cpu=False
+) -> dict[str, Any]:
     err = abs(reb - ref)
     row = {
         "height": label,
@@ -309,6 +382,7 @@ def _row(label, h, model, method, rtol, t, reb, ref, residual, nfev, stuck, batc
         "method": method,
         "rtol": rtol,
         "time_per_drop_s": t,
+        "clock": "cpu" if cpu else "wall",
         "rebound_height_m": reb,
         "reference_rebound_height_m": ref,
         "abs_error_m": err,
@@ -323,12 +397,13 @@ def _row(label, h, model, method, rtol, t, reb, ref, residual, nfev, stuck, batc
     return row
 
 
-def uncertainty_section(quick: bool) -> list[dict[str, Any]]:
+def uncertainty_section(quick: bool, executor: Executor | None = None) -> list[dict[str, Any]]:
     """Rows of the uncertainties section: covariance, profile likelihood, bootstrap 100 and 1000.
 
-    Delegates to ``reboundfit.run.bench.uncertainty_rows`` (the joint fit's own benchmark).
+    Delegates to ``reboundfit.run.bench.uncertainty_rows`` (the joint fit's own benchmark; ``executor``:
+    the rows side by side, in CPU time).
     """
-    return uncertainty_rows(quick)
+    return uncertainty_rows(quick, executor)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -336,18 +411,19 @@ def uncertainty_section(quick: bool) -> list[dict[str, Any]]:
 # ----------------------------------------------------------------------------------------------
 
 
-def format_drop_header(b: BenchSetup) -> str:
-    """Return the lines of the drops table above its rows."""
+def format_drop_header(b: BenchSetup, jobs: int = 1) -> str:
+    """Return the lines of the drops table above its rows (``jobs`` > 1: timed in CPU time, side by side)."""
+    what = "time = median wall time" if jobs == 1 else f"CPU = median CPU time of its worker ({jobs} rows at once)"
     return "\n".join(
         [
             f"Drops: {b.indenter} on the paper's rubber, effects bulk_loss + adhesion; dynamics h_c = "
             f"{b.critical_height * 1e3:.3f} mm (Eq 17: {b.eq17_critical_height * 1e3:.3f} mm)",
-            f"reference: {REFERENCE_METHOD} at rtol {REFERENCE_RTOL:g}; time = median per drop "
+            f"reference: {REFERENCE_METHOD} at rtol {REFERENCE_RTOL:g}; {what} per drop "
             f"(closed form: a vectorised batch of {CLOSED_FORM_BATCH:.0e} drops / {CLOSED_FORM_BATCH:.0e}; "
             f"auto: exact phases + drops integrated together, a batch of {DYNAMICS_BATCH} / {DYNAMICS_BATCH})",
             "",
-            f"{'height':<16} {'model':<12} {'method':<7} {'rtol':>6} {'time/drop':>10} {'h_prime [mm]':>13} "
-            f"{'|err| [mm]':>10} {'rel err':>8} {'E resid':>8} {'nfev':>5}",
+            f"{'height':<16} {'model':<12} {'method':<7} {'rtol':>6} {'time/drop' if jobs == 1 else 'CPU/drop':>10} "
+            f"{'h_prime [mm]':>13} {'|err| [mm]':>10} {'rel err':>8} {'E resid':>8} {'nfev':>5}",
         ]
     )
 
@@ -368,13 +444,15 @@ def format_drop_row(r: dict[str, Any]) -> str:
 def format_drop_footer(rows: Sequence[dict[str, Any]]) -> str:
     """Return the line under the drops table (the closed form's batch), or ``""``."""
     cf = [r for r in rows if r["model"] == "closed form"]
-    return f"\nclosed form: {CLOSED_FORM_BATCH:.0e} drops in {cf[0]['batch_time_s'] * 1e3:.1f} ms" if cf else ""
+    cpu = " of CPU time" if cf and cf[0].get("clock") == "cpu" else ""
+    return f"\nclosed form: {CLOSED_FORM_BATCH:.0e} drops in {cf[0]['batch_time_s'] * 1e3:.1f} ms{cpu}" if cf else ""
 
 
-def format_drop_table(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> str:
-    """Return the drops table as plain text."""
+def format_drop_table(b: BenchSetup, rows: Sequence[dict[str, Any]], jobs: int = 1) -> str:
+    """Return the drops table as plain text (``jobs``: as :func:`format_drop_header`)."""
     footer = format_drop_footer(rows)
-    return "\n".join([format_drop_header(b), *map(format_drop_row, rows)]) + ("\n" + footer if footer else "")
+    lines = [format_drop_header(b, jobs), *map(format_drop_row, rows)]
+    return "\n".join(lines) + ("\n" + footer if footer else "")
 
 
 def format_uncertainty_table(rows: Sequence[dict[str, Any]]) -> str:
@@ -382,19 +460,22 @@ def format_uncertainty_table(rows: Sequence[dict[str, Any]]) -> str:
     if not rows:
         return "Uncertainties: (no rows)"
     params = list(rows[0].get("intervals", {}))
+    cpu = rows[0].get("clock") == "cpu"
     lines = [
-        "Uncertainties of the joint fit (sample-like synthetic campaign): time and 95 % intervals",
-        f"{'method':<16} {'fit+CI [s]':>10} {'CI [s]':>8}  " + "  ".join(f"{p:<22}" for p in params),
+        "Uncertainties of the joint fit (sample-like synthetic campaign): time and 95 % intervals"
+        + (
+            "; CPU time of each row's worker, the rows side by side (CI alone: not measured in CPU time)" if cpu else ""
+        ),
+        f"{'method':<16} {'CPU [s]' if cpu else 'fit+CI [s]':>10} {'CI [s]':>8}  "
+        + "  ".join(f"{p:<22}" for p in params),
     ]
     for r in rows:
         cells = []
         for p in params:
             lo, hi = r["intervals"][p]
             cells.append(f"{_cell(lo)} .. {_cell(hi)}" if lo is not None and hi is not None else "-")
-        lines.append(
-            f"{r['method']:<16} {r['time_s']:10.3f} {r['interval_time_s']:8.3f}  "
-            + "  ".join(f"{c:<22}" for c in cells)
-        )
+        ci = "-" if r["interval_time_s"] is None else f"{r['interval_time_s']:.3f}"
+        lines.append(f"{r['method']:<16} {r['time_s']:10.3f} {ci:>8}  " + "  ".join(f"{c:<22}" for c in cells))
     return "\n".join(lines)
 
 
@@ -475,33 +556,45 @@ def error_time_figure(b: BenchSetup, rows: Sequence[dict[str, Any]]) -> Any:
 TARGET_RTOLS: tuple[float, ...] = (1e-6, 3e-7, 1e-7, 3e-8, 1e-8, 3e-9, 1e-9)
 
 
-def target_rows(b: BenchSetup, method: str = "auto", repeats: int = 15, goal: float = 1e-6) -> list[dict[str, Any]]:
+def target_rows(
+    b: BenchSetup, method: str = "auto", repeats: int = 15, goal: float = 1e-6, executor: Executor | None = None
+) -> list[dict[str, Any]]:
     """For each height, the loosest rtol (of :data:`TARGET_RTOLS`) whose h' is within ``goal`` relative error.
 
     The target is met when that drop costs less than :data:`TARGET_TIME` (per drop of a batch of
-    :data:`DYNAMICS_BATCH` under ``auto``).
+    :data:`DYNAMICS_BATCH` under ``auto``).  ``executor``: the heights side by side, each in its worker's
+    CPU time (as :func:`drop_rows`).
     """
-    out = []
-    for label, factor in HEIGHT_FACTORS:
-        h = factor * b.critical_height
-        ref = dynamics.simulate_drop(_model(b.params, b.indenter, REFERENCE_RTOL, REFERENCE_METHOD), h).rebound_height
-        row: dict[str, Any] = {"height": label, "drop_height_m": h, "method": method, "goal": goal}
-        row.update(rtol=None, time_per_drop_s=None, rel_error=None, met=False, target_time_s=TARGET_TIME)
-        for rtol in TARGET_RTOLS:
-            t, d = _time_drop(_model(b.params, b.indenter, rtol, method), h, repeats)
-            rel = abs(d.rebound_height - ref) / ref
-            if rel <= goal:
-                row.update(rtol=rtol, time_per_drop_s=t, rel_error=rel, met=t < TARGET_TIME)
-                break
-        out.append(row)
-    return out
+    tasks = [(label, (b, label, factor, method, repeats, goal)) for label, factor in HEIGHT_FACTORS]
+    return gather(target_row, tasks, executor)
+
+
+def target_row(
+    b: BenchSetup, label: str, factor: float, method: str, repeats: int, goal: float, cpu: bool = False
+) -> dict[str, Any]:
+    """Find the target row of one height, ``factor`` × h_c (in any process: a task of ``--jobs``; ``cpu``: CPU time)."""
+    clock = time.process_time if cpu else time.perf_counter
+    h = factor * b.critical_height
+    ref = dynamics.simulate_drop(_model(b.params, b.indenter, REFERENCE_RTOL, REFERENCE_METHOD), h).rebound_height
+    row: dict[str, Any] = {"height": label, "drop_height_m": h, "method": method, "goal": goal}
+    row.update(rtol=None, time_per_drop_s=None, rel_error=None, met=False, target_time_s=TARGET_TIME)
+    row["clock"] = "cpu" if cpu else "wall"
+    for rtol in TARGET_RTOLS:
+        t, d = _time_drop(_model(b.params, b.indenter, rtol, method), h, repeats, clock)
+        rel = abs(d.rebound_height - ref) / ref
+        if rel <= goal:
+            row.update(rtol=rtol, time_per_drop_s=t, rel_error=rel, met=t < TARGET_TIME)
+            break
+    return row
 
 
 def format_target_table(rows: Sequence[dict[str, Any]]) -> str:
     """Return the target rows as plain text."""
+    cpu = bool(rows) and rows[0].get("clock") == "cpu"
     lines = [
         f"Target: an adhesive drop to 1e-6 relative accuracy in < {_fmt_time(TARGET_TIME)} per drop "
-        f"(auto: in a batch of {DYNAMICS_BATCH}; the loosest rtol that reaches it)"
+        f"(auto: in a batch of {DYNAMICS_BATCH}; the loosest rtol that reaches it"
+        + ("; CPU time of its worker)" if cpu else ")")
     ]
     for r in rows:
         if r["rtol"] is None:
