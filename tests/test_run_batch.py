@@ -263,6 +263,54 @@ def test_jobs_2_writes_the_same_batch_in_the_order_given(batch, samples, tmp_pat
     assert (tmp_path / "cmp" / "comparison.png").is_file() and (tmp_path / "cmp" / "A" / "figures").is_dir()
 
 
+class Recording:
+    """An executor that runs each task at once, here, and records the samples in the order submitted."""
+
+    def __init__(self) -> None:
+        self.order: list[str] = []
+
+    def submit(self, fn, /, *args, **kw):
+        from concurrent.futures import Future
+
+        self.order.append(args[0].name)
+        fut: Future = Future()
+        fut.set_result(fn(*args, **kw))
+        return fut
+
+
+def test_the_largest_sample_is_submitted_first_and_results_stay_in_order(tmp_path):
+    # Unreadable CSVs of 10, 300 and 50 lines fail fast: submitted largest first, reported in the order given.
+    from reboundfit.run.batch import find_samples, map_samples
+    from reboundfit.settings import FitSettings
+
+    for name, lines in (("small", 10), ("big", 300), ("mid", 50)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "drops.csv").write_text("not,a,campaign\n" * lines, encoding="utf-8")
+    samples = find_samples([tmp_path / n for n in ("small", "big", "mid")])
+    pool, done = Recording(), []
+    map_samples(samples, FitSettings(), pool, lambda i, out: done.append((i, out.result.sample.name)))  # type: ignore[arg-type]
+    assert pool.order == ["big", "mid", "small"]
+    assert sorted(done) == [(0, "small"), (1, "big"), (2, "mid")]
+
+
+def imported(module: str) -> bool:
+    """Whether ``module`` is imported in this process (a task for the workers of process_pool)."""
+    return module in sys.modules
+
+
+def test_process_pool_starts_its_workers_at_once_and_preloads():
+    # The workers exist when process_pool returns (no task submitted yet), and have imported `preload`
+    # before their first task (colorsys: a module nothing of reboundfit imports).
+    import multiprocessing
+
+    from reboundfit.run.batch import process_pool
+
+    with process_pool(2, None, ("colorsys",)) as pool:
+        assert len(multiprocessing.active_children()) >= 2
+        assert pool.submit(imported, "colorsys").result(timeout=120)
+        assert not pool.submit(imported, "wave").result(timeout=120)  # what it was not told to import
+
+
 def test_jobs_flag_only_with_sample_folders(samples, tmp_path):
     r = rebound("fit", str(samples / "A" / "drops.csv"), "--jobs", "2", "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and r.stderr.startswith("error: --jobs fits the samples of a batch in parallel")
