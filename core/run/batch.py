@@ -46,8 +46,8 @@ from reboundfit.outputs import atomic_output_dir, check_output_dir, sigint_held
 from reboundfit.settings import SAMPLE_CONFIG_NAME, FitSettings, read_settings
 
 if TYPE_CHECKING:  # the fit stack is imported where it is used: --jobs's parent starts its workers first
+    import reboundfit.run.fit  # named in full: the documentation resolves it as written
     from reboundfit.campaign.read import CsvText, FrameSource
-    from reboundfit.run.fit import FitReport
 
 #: Names in the batch folder that a sample may not take.
 RESERVED = frozenset({"summary.csv", "summary.md", "summary.html", *(f"comparison.{f}" for f in ("png", "svg", "pdf"))})
@@ -73,7 +73,7 @@ class SampleResult:
     """The outcome of one sample: its fit, or the error that stopped it."""
 
     sample: Sample
-    result: FitReport | None
+    result: reboundfit.run.fit.FitReport | None
     error: str | None
     summary: dict[str, Any]
 
@@ -280,7 +280,7 @@ def fit_sample(
     return SampleOutcome(SampleResult(sample, result, None, summary_row(sample.name, result)), files)
 
 
-def _written(result: FitReport, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
+def _written(result: reboundfit.run.fit.FitReport, name: str, plots: bool, formats: Sequence[str]) -> dict[str, bytes]:
     """Write ``result``'s report into a private temporary folder; its files as bytes (the folder removed)."""
     private = Path(tempfile.mkdtemp(prefix="rebound-sample-"))
     _WRITING.append(private)
