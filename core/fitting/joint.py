@@ -2352,6 +2352,8 @@ OUTLIER_MIN_REBOUNDS = 10
 #: agreeing bad readings (real-like case 3: 3 of 15) cannot widen σ enough to hide itself (at ν = 4 it
 #: held σ_abs at 18 mm and only one of the three rows crossed the threshold; at ν = 2, 10 mm and all three).
 SCREEN_NU = 2.0
+#: Bounds of σ_abs [m] and σ_rel [1] in the screen's t fit (:func:`fit_student_t`'s default).
+SIGMA_BOUNDS = (SIGMA_ABS_BOUNDS, SIGMA_REL_BOUNDS)
 #: Convergence tolerance of the screen's t fit (residuals to ~1e-3 σ are all a threshold test needs).
 SCREEN_TOL = 1e-3
 
@@ -2365,12 +2367,61 @@ def st_free(sol: Solution) -> tuple[bool, bool]:
     return (free, free)
 
 
-def _screen_threshold(n: int, p: int) -> float:
-    """|r| above which one of ``n`` residuals is flagged: Šidák at :data:`OUTLIER_LEVEL`, Student's t, n − p dof."""
-    from scipy.special import stdtrit
+def _screen_threshold(n: int, dof: np.ndarray) -> np.ndarray:
+    """|r| above which a residual is flagged: Šidák over ``n`` tests at :data:`OUTLIER_LEVEL`, Student's t(dof).
+
+    ``dof`` [1]: each residual's degrees of freedom (:func:`_screen_dof`; inf where σ is not estimated).
+    """
+    from scipy.special import ndtri, stdtrit
 
     alpha = -math.expm1(math.log1p(-OUTLIER_LEVEL) / max(n, 1))
-    return float(-stdtrit(max(n - p, 1), alpha / 2.0))
+    dof = np.asarray(dof, dtype=float)
+    t = -stdtrit(np.where(np.isfinite(dof), np.maximum(dof, 1.0), 1.0), alpha / 2.0)
+    return np.where(np.isfinite(dof), t, -ndtri(alpha / 2.0))
+
+
+def t_scale_efficiency(nu: float) -> float:
+    """Return the degrees of freedom per reading [1] of the Student-t(ν) scale fitted to N(0, 1) data (0.70 at ν = 2).
+
+    The sandwich variance of ln σ̂² of the t(ν) maximum likelihood on Gaussian data is (B/A²)/N, B = E[g²]
+    and A = E[∂g/∂ln σ²] with g = 1 − (ν+1) u/(ν+u), u = z²/s², s = :func:`gaussian_scale_ratio`; a σ̂²
+    with k dof has variance 2/k, so the t scale of N readings is worth 2A²/B · N dof (1 for ν → ∞).
+    """
+    z, wq = np.polynomial.hermite_e.hermegauss(120)
+    wq = wq / wq.sum()
+    u = z * z / gaussian_scale_ratio(nu) ** 2
+    g = 1.0 - (nu + 1.0) * u / (nu + u)
+    a = float(np.sum(wq * (nu + 1.0) * nu * u / (nu + u) ** 2))
+    return 2.0 * a * a / float(np.sum(wq * g * g))
+
+
+def _screen_estimated(st: StudentT, free: tuple[bool, bool]) -> list[bool]:
+    """Which of σ_abs, σ_rel the screen's t fit estimated: free in it and not at a bound (held there)."""
+    sig = (st.errors.rebound_abs, st.errors.rebound_rel)
+    return [f and lo * (1 + 1e-6) < s < hi * (1 - 1e-6) for f, s, (lo, hi) in zip(free, sig, SIGMA_BOUNDS, strict=True)]
+
+
+def _screen_dof(prob: Problem, st: StudentT, free: tuple[bool, bool], p: int) -> np.ndarray:
+    """Return each rebound's degrees of freedom [1] for the screen: its σ̂'s, from the t fit's scale leverage.
+
+    σ_i² = σ_abs² + (σ_rel·h'_i)² + sd_i² (the error model); d_i = ∂ln σ_i²/∂(ln σ_abs, ln σ_rel)
+    over the estimated σ, and the leverage ``h_i = d_iᵀ (Σ d dᵀ)⁻¹ d_i`` (Σ h_i = number of σ estimated)
+    says how many readings inform σ_i: var(ln σ̂_i²) ≈ 2 h_i / (k_ν (N − p)/N), so the residual's dof is
+    k_ν (N − p)/(N h_i) with k_ν = :func:`t_scale_efficiency`.  A low reading, whose σ is the σ_abs that
+    the few low readings estimate, gets fewer dof than a high one (simulated paper scene: ~30 against
+    ~140 of 205).  inf everywhere when the t fit held σ.
+    """
+    n = n_rebounds(prob)
+    sig = (st.errors.rebound_abs, st.errors.rebound_rel)
+    inside = _screen_estimated(st, free)
+    if not any(inside):
+        return np.full(n, np.inf)
+    _, m = _rebound_parts(st.plain, st.theta)
+    a2, r2m2 = sig[0] ** 2, (sig[1] * m) ** 2
+    s2 = a2 + r2m2 + prob.rebound_known()
+    d = np.stack([2.0 * a2 / s2 * np.ones(n), 2.0 * r2m2 / s2], axis=1)[:, list(np.flatnonzero(inside))]
+    lev = np.einsum("ij,jk,ik->i", d, np.linalg.pinv(d.T @ d), d)
+    return t_scale_efficiency(SCREEN_NU) * max(n - p, 1) / (n * np.maximum(lev, 1e-12))
 
 
 def _refit_without(
@@ -2450,20 +2501,28 @@ def _screen_outliers(
             tol=SCREEN_TOL,
         )
         theta = st.theta
-    z = rebound_z(st.plain, theta) * gaussian_scale_ratio(nu)
-    # σ is estimated from the same N residuals with p parameters: the threshold is the Šidák quantile of
-    # Student's t with N − p dof, not of N(0, 1) (on case 3's 15 readings 4.4σ, not 3.4σ; 12 % false
-    # flags on its null variant with the normal quantile).  outliers() applies its own N(0, 1) threshold,
-    # so the residuals it sees are scaled by the ratio of the two.
-    thr = _screen_threshold(z.size, int(np.sum(vary)) + int(sum(st_free(sol))))
-    thr_normal = outliers(np.zeros(z.size), nu, OUTLIER_LEVEL).threshold
-    res = outliers(z * (thr_normal / thr), nu, OUTLIER_LEVEL)
+    free = st_free(sol)
+    # r = e/σ_t times the t scale of N(0, 1) data where the t fit estimated σ (e/σ as it is where σ is held).
+    z = rebound_z(st.plain, theta) * (gaussian_scale_ratio(nu) if any(_screen_estimated(st, free)) else 1.0)
+    # A clean bounce from below the fitted h_c (the model h' < 0 there) is stuck_and_bounced's finding: its
+    # residual measures the drop-to-drop scatter of h_c (Eq 17), not a reading, and is not tested here.
+    _, clean = st.plain.model_rebounds(theta)
+    tested = np.concatenate([np.ones(len(st.plain.talc_h), dtype=bool), clean > 0])
+    # Each residual's σ is estimated from the residuals: Student's t with that σ̂'s dof (_screen_dof), not
+    # N(0, 1).  outliers() applies its own N(0, 1) threshold, so the residuals it sees are scaled by the ratio.
+    idx = np.flatnonzero(tested)
+    thr = _screen_threshold(idx.size, _screen_dof(st.plain, st, free, int(np.sum(vary)))[idx])
+    thr_normal = outliers(np.zeros(idx.size), nu, OUTLIER_LEVEL).threshold
+    res = outliers(z[idx] * (thr_normal / thr), nu, OUTLIER_LEVEL)
     if not res.flags.any():
         return None
+    flagged = idx[res.rows]
     d = campaign.drops
-    drop_rows = st.plain.obs_src[res.rows]  # talc and clean rebounds: residual i is observation i
+    drop_rows = st.plain.obs_src[flagged]  # talc and clean rebounds: residual i is observation i
     order = np.lexsort((d.row[drop_rows], d.source[drop_rows].astype(str)))
-    drop_rows, zs = drop_rows[order], z[res.rows][order]
+    drop_rows, zs = drop_rows[order], z[flagged][order]
+    lo, hi = float(np.min(thr[res.rows])), float(np.max(thr[res.rows]))
+    thr_shown = f"{lo:.2f}" if hi - lo < 0.005 else f"{lo:.2f}-{hi:.2f}"
     mask = np.zeros(len(d), dtype=bool)
     mask[drop_rows] = True
     rows = [
@@ -2475,13 +2534,14 @@ def _screen_outliers(
     main = "the Student-t fit down-weights them" if sol.student_t is not None else "the main (Gaussian) fit keeps them"
     log.add(
         "outlier",
-        f"{len(rows)} rebound(s) beyond {thr:.2f} sigma of the Student-t (nu = {nu:g}) fit: {shown}"
-        f"{' ...' if len(rows) > 10 else ''} (a correct-model campaign of {z.size} rebounds has one this far with "
+        f"{len(rows)} rebound(s) beyond {thr_shown} sigma of the Student-t (nu = {nu:g}) fit: {shown}"
+        f"{' ...' if len(rows) > 10 else ''} (a correct-model campaign of {idx.size} tested rebounds has one "
+        f"this far with "
         f"probability {OUTLIER_LEVEL:.0%}); {main}; {note}",
     )
     return {
         "rows": rows,
-        "threshold": thr,
+        "threshold": float(np.min(thr[res.rows])),
         "nu": nu,
         "likelihood": "gaussian",
         "success": None if refit is None else bool(refit.success),
