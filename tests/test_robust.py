@@ -11,7 +11,14 @@ from reboundfit.campaign.read import as_sources, read_campaign
 from reboundfit.catalog import Indenter
 from reboundfit.diagnostics import InputError, ReboundError
 from reboundfit.equations.contact import elastic_constant
-from reboundfit.fitting.joint import LOWER, UPPER, fit_joint, fit_student_t, gaussian_scale_ratio
+from reboundfit.fitting.joint import (
+    LOWER,
+    UPPER,
+    fit_joint,
+    fit_student_t,
+    gaussian_scale_ratio,
+    t_scale_efficiency,
+)
 from reboundfit.fitting.likelihood import ErrorModel, build_problem
 from reboundfit.fitting.prediction import predict
 
@@ -137,6 +144,28 @@ def test_outlier_screen_names_the_bad_group_and_refits_without_it():
     assert fit.to_dict()["without_outliers"] == w
     out = [d for d in fit.warnings if d.code == "outlier"]
     assert len(out) == 1 and "without them" in out[0].message
+
+
+def test_t_scale_efficiency_is_the_dof_of_the_t_scale_of_normal_data():
+    # Monte Carlo: the t(2) ML scale of N(0, 1) samples of 300; var(ln s²) = 2/(k N)
+    rng = np.random.default_rng(7)
+    z2 = rng.standard_normal((2000, 300)) ** 2
+    s2 = np.ones((2000, 1))
+    for _ in range(40):  # the fixed point moves by < 1e-10 at round 40 (checked)
+        s2 = np.mean(3.0 * z2 / (2.0 + z2 / s2), axis=1, keepdims=True)
+    k_mc = 2.0 / (300 * np.var(np.log(s2)))
+    assert t_scale_efficiency(2.0) == pytest.approx(k_mc, rel=0.06)
+    assert t_scale_efficiency(2.0) == pytest.approx(0.7036, abs=1e-3)
+    assert t_scale_efficiency(1e7) == pytest.approx(1.0, abs=1e-5)
+
+
+@pytest.mark.parametrize("seed", [136, 173])
+def test_no_outlier_flag_where_a_threshold_of_n_minus_p_dof_gave_one(seed):
+    # Both controls were flagged (r = -4.2 and -4.4 at 4.05) when every row got Student's t with N - p dof.
+    rl = paper_rubber_control(seed=seed)
+    fit = fit_joint(campaign(rl.drops, rl.critical), intervals="covariance", compare_free_hc=False, **RUBBER)
+    assert fit.without_outliers is None
+    assert "outlier" not in [w.code for w in fit.warnings]
 
 
 def test_no_outlier_flag_on_the_correct_model_control(control, clean_fit):

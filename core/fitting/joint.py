@@ -114,7 +114,7 @@ from reboundfit.diagnostics import Diagnostic, DiagnosticLog, ReboundError
 from reboundfit.equations.contact import elastic_constant
 from reboundfit.equations.heights import beta_from_n, critical_exponent, psi_from_n
 from reboundfit.fitting import replicates
-from reboundfit.fitting.checks import DEFAULT_NU, OUTLIER_LEVEL
+from reboundfit.fitting.checks import DEFAULT_NU, OUTLIER_LEVEL, Outliers
 from reboundfit.fitting.intervals import CHI2_95, bootstrap, percentile_interval, profile_interval, strata_of
 from reboundfit.fitting.likelihood import (
     SIGMA_ABS_BOUNDS,
@@ -2424,6 +2424,25 @@ def _screen_dof(prob: Problem, st: StudentT, free: tuple[bool, bool], p: int) ->
     return t_scale_efficiency(SCREEN_NU) * max(n - p, 1) / (n * np.maximum(lev, 1e-12))
 
 
+def _screen_test(
+    st: StudentT, theta: np.ndarray, free: tuple[bool, bool], p: int, nu: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, Outliers]:
+    """Return the screen's r [1], the tested rows, their thresholds [1] and the test of them (:func:`outliers`)."""
+    from reboundfit.fitting.checks import outliers
+
+    # r = e/σ_t times the t scale of N(0, 1) data where the t fit estimated σ (e/σ as it is where σ is held).
+    z = rebound_z(st.plain, theta) * (gaussian_scale_ratio(nu) if any(_screen_estimated(st, free)) else 1.0)
+    # A clean bounce from below the fitted h_c (the model h' < 0 there) is stuck_and_bounced's finding: its
+    # residual measures the drop-to-drop scatter of h_c (Eq 17), not a reading, and is not tested here.
+    _, clean = st.plain.model_rebounds(theta)
+    idx = np.flatnonzero(np.concatenate([np.ones(len(st.plain.talc_h), dtype=bool), clean > 0]))
+    # Each residual's σ is estimated from the residuals: Student's t with that σ̂'s dof (_screen_dof), not
+    # N(0, 1).  outliers() applies its own N(0, 1) threshold, so the residuals it sees are scaled by the ratio.
+    thr = _screen_threshold(idx.size, _screen_dof(st.plain, st, free, p)[idx])
+    thr_normal = outliers(np.zeros(idx.size), nu, OUTLIER_LEVEL).threshold
+    return z, idx, thr, outliers(z[idx] * (thr_normal / thr), nu, OUTLIER_LEVEL)
+
+
 def _refit_without(
     campaign: Campaign, mask: np.ndarray, refit_options: dict[str, Any]
 ) -> tuple[JointFit | None, dict[str, dict[str, float | None]], str]:
@@ -2469,16 +2488,19 @@ def _screen_outliers(
 
     The test residuals are those of a Student-t fit with ν = :data:`SCREEN_NU` (the main fit when it is
     one with that ν, else one run from the main minimum; ``nu`` is the main fit's), r = e/σ_t times
-    :func:`gaussian_scale_ratio` (the t scale of N(0, 1) data); a Gaussian fit's own residuals would not
-    do, as the outliers inflate its σ and hide themselves.  A row is flagged beyond the Šidák threshold
-    of a 1 % family-wise level taken from Student's t with N − p dof (:func:`_screen_threshold`; σ is
-    estimated from the same residuals).  Measured (``benchmarks/robust.py``): 1 of 40 correct-model
-    paper-rubber controls flagged (about 90 rebounds), 1 of 100 unrounded null variants of real-like
-    case 3 (15 readings).  Returns ``without_outliers``: the rows left out and the Gaussian fit of the
-    rest (α0, n, ⟨k·w⟩ with stderr), or None when nothing is flagged.
+    :func:`gaussian_scale_ratio` (the t scale of N(0, 1) data) where that fit estimated σ; a Gaussian
+    fit's own residuals would not do, as the outliers inflate its σ and hide themselves.  A row is
+    flagged beyond the Šidák threshold of a 1 % family-wise level over the tested rows, taken from
+    Student's t with the dof of that row's σ̂ (:func:`_screen_dof`: a low rebound's σ is the σ_abs of the
+    few low readings).  Clean bounces from below the fitted h_c are not tested (stuck_and_bounced's).
+    Measured (``benchmarks/outlier_probe.py``, 400 seeds each, load 3-4.5): 6 of 400 correct-model
+    paper-rubber controls flagged (1.5 %; 5 of 200 with N − p dof for every row), 5 of 400 null
+    variants of real-like case 4 (1.25 %; 9 of 200), 7 of 400 simulated paper scenes (1.75 %; 13 of
+    200), 2 of 200 coverage ``3x5`` campaigns (5 of 200); ``benchmarks/robust.py --part 3`` (case 3's
+    15 readings, 100 seeds): null flagged 1 (1), bad group named exactly in 81 (88) unrounded.
+    Returns ``without_outliers``: the rows left out and the Gaussian fit of the rest (α0, n, ⟨k·w⟩ with
+    stderr), or None when nothing is flagged.
     """
-    from reboundfit.fitting.checks import outliers
-
     if n_rebounds(prob) < OUTLIER_MIN_REBOUNDS or sol.errors is None:
         return None
     st = sol.student_t
@@ -2501,19 +2523,7 @@ def _screen_outliers(
             tol=SCREEN_TOL,
         )
         theta = st.theta
-    free = st_free(sol)
-    # r = e/σ_t times the t scale of N(0, 1) data where the t fit estimated σ (e/σ as it is where σ is held).
-    z = rebound_z(st.plain, theta) * (gaussian_scale_ratio(nu) if any(_screen_estimated(st, free)) else 1.0)
-    # A clean bounce from below the fitted h_c (the model h' < 0 there) is stuck_and_bounced's finding: its
-    # residual measures the drop-to-drop scatter of h_c (Eq 17), not a reading, and is not tested here.
-    _, clean = st.plain.model_rebounds(theta)
-    tested = np.concatenate([np.ones(len(st.plain.talc_h), dtype=bool), clean > 0])
-    # Each residual's σ is estimated from the residuals: Student's t with that σ̂'s dof (_screen_dof), not
-    # N(0, 1).  outliers() applies its own N(0, 1) threshold, so the residuals it sees are scaled by the ratio.
-    idx = np.flatnonzero(tested)
-    thr = _screen_threshold(idx.size, _screen_dof(st.plain, st, free, int(np.sum(vary)))[idx])
-    thr_normal = outliers(np.zeros(idx.size), nu, OUTLIER_LEVEL).threshold
-    res = outliers(z[idx] * (thr_normal / thr), nu, OUTLIER_LEVEL)
+    z, idx, thr, res = _screen_test(st, theta, st_free(sol), int(np.sum(vary)), nu)
     if not res.flags.any():
         return None
     flagged = idx[res.rows]
