@@ -21,7 +21,9 @@ lack of fit 2/200 on the paper-rubber control, 1/200 on case 4's null and 1/200 
 (all three made of pairs), 0/200 on every other kind; alpha0_rate_dependent 1/200 on the talc-only
 control and on case 3's null, 0 elsewhere; alpha0_inconsistent and unit_suspect 0 everywhere;
 stuck_and_bounced 0 on every real_like kind and 156/200 on the simulated scene (its sticking threshold
-scatters by 3 %, so pairs near h_c split: a fact of the data, not a false alarm).  The README's table
+scatters by 3 %, so pairs near h_c split: a fact of the data, not a false alarm); outlier (after its
+per-row dof, 21:20 UTC): 3, 2, 1, 2, 15, 3, 2, 0, 3, 0, 4 of 200 in the order of ``kinds()`` (before:
+5, 4, 2, 5, 18, 9, 3, 0, 6, 0, 13; case 3's null is read to 10 mm).  The README's table
 "Replicates and adequacy" holds the same numbers; the small seeded subset is ``tests/test_fitting_replicates.py``.
 """
 
