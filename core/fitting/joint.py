@@ -2046,8 +2046,13 @@ def _minimum(
         ``alpha0_model == "power"``), and the fitted error model with the :class:`ModelSetup` holding it.
     """
     # Replicate drops: σ from their scatter (pure error), held, so that a misfit cannot hide in σ.
+    # Not with Student-t rebounds: the pure error is a Gaussian estimate that gross readings inflate (3 % of them
+    # took σ_rel from 0.015 to 0.042 on the paper-rubber control), and the t fit estimates σ robustly itself.
+    robust = nu_fit is not None
     pe = (
-        replicates.replicate_sigma(campaign, prob) if settings.kind == "estimate" and not hold_sigma(settings) else None
+        replicates.replicate_sigma(campaign, prob)
+        if settings.kind == "estimate" and not hold_sigma(settings) and not robust
+        else None
     )
     if pe:
         s_abs, s_rel, raised = replicates.held_sigma(pe, campaign, prob)
