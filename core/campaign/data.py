@@ -534,21 +534,24 @@ def write_drops_csv(path: str | Path, table: Any) -> None:
         Needs ``indenter``, ``surface`` (str), ``diameter`` [m], ``mass`` [kg],
         ``measured_drop_height`` and ``measured_rebound_height`` [m], one entry per drop.
     """
-    _write(
-        path,
-        DROPS_HEADER,
-        (
-            (
-                quote_field(table.indenter[i]),
-                format_number(table.diameter[i] * 1e3),
-                format_number(table.mass[i] * 1e3),
-                quote_field(table.surface[i]),
-                format_number(table.measured_drop_height[i] * 1e3),
-                format_number(table.measured_rebound_height[i] * 1e3),
-            )
-            for i in range(len(table.indenter))
-        ),
+    # Column by column, each name quoted once: one Python call per cell cost 2 s at 10^5 drops.
+    names = [str(x) for x in table.indenter]
+    surfaces = [str(x) for x in table.surface]
+    quoted = {s: quote_field(s) for s in {*names, *surfaces}}
+    columns = (
+        [quoted[s] for s in names],
+        _numbers(table.diameter),
+        _numbers(table.mass),
+        [quoted[s] for s in surfaces],
+        _numbers(table.measured_drop_height),
+        _numbers(table.measured_rebound_height),
     )
+    _write(path, DROPS_HEADER, zip(*columns, strict=True))
+
+
+def _numbers(values: Any, scale: float = 1e3) -> list[str]:
+    """Return :func:`format_number` of every value times ``scale`` (m → mm, kg → g)."""
+    return ["0" if x == 0 else f"{x:.10g}" for x in (np.asarray(values, dtype=float) * scale).tolist()]
 
 
 def write_critical_csv(path: str | Path, critical: Any) -> None:
