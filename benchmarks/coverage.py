@@ -264,7 +264,12 @@ def run(
     out = []
     with Pool(jobs) as pool:
         for cell in cells:
-            rows = pool.map(trial, [(cell, s) for s in range(seed0, seed0 + trials)], chunksize=4)
+            rows = []
+            # imap keeps the seeds' order (the summaries do not depend on it) and lets progress show
+            for k, row in enumerate(pool.imap(trial, [(cell, s) for s in range(seed0, seed0 + trials)], chunksize=4)):
+                rows.append(row)
+                if (k + 1) % max(trials // 10, 1) == 0 or k + 1 == trials:
+                    print(f"  {cell}: {k + 1}/{trials}", file=sys.stderr, flush=True)
             out.append((cell, summarise(rows)))
             if each is not None:
                 each(*out[-1])
