@@ -221,6 +221,11 @@ _SIGNAL_SCRIPT = textwrap.dedent(
 )
 
 
+def _default_stop_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_each_signal_removes_the_temporary_folder_stops_children_and_keeps_the_old_report(tmp_path, signame):
     # The signal arrives with the report written into the temporary folder and two children running:
@@ -233,7 +238,9 @@ def test_each_signal_removes_the_temporary_folder_stops_children_and_keeps_the_o
     info = tmp_path / "info.json"
     args = [str(info), str(signum), "fit", str(f), "--out", str(out), "--force", "--no-plots"]
     cmd = [sys.executable, "-c", _SIGNAL_SCRIPT, *args]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    # The child starts with the signal's default disposition: under nohup (or as a background job) the test
+    # runner inherits SIGHUP (SIGINT) ignored, and the CLI rightly leaves an ignored signal ignored.
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, cwd=tmp_path, preexec_fn=_default_stop_signals)
     assert r.returncode == 128 + signum, r.stderr
     assert "Traceback" not in r.stderr and r.stderr.strip() == f"error: stopped by {signame}"
     seen = json.loads(info.read_text())

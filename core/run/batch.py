@@ -461,7 +461,7 @@ def sample_series(sample: Sample, s: FitSettings, campaign: Any) -> list[tuple[f
     """
     import numpy as np
 
-    from reboundfit.campaign.read import TEMPERATURE_COLUMN, read_temperatures
+    from reboundfit.campaign.read import TEMPERATURE_COLUMN, CsvText, FrameSource, read_temperatures
     from reboundfit.equations.viscoelastic import ZERO_CELSIUS, celsius_to_kelvin
 
     cols = read_temperatures(sample.files)
