@@ -551,7 +551,7 @@ def write_drops_csv(path: str | Path, table: Any) -> None:
 
 def _numbers(values: Any, scale: float = 1e3) -> list[str]:
     """Return :func:`format_number` of every value times ``scale`` (m → mm, kg → g)."""
-    return ["0" if x == 0 else f"{x:.10g}" for x in (np.asarray(values, dtype=float) * scale).tolist()]
+    return [format_number(x) for x in (np.asarray(values, dtype=float) * scale).tolist()]
 
 
 def write_critical_csv(path: str | Path, critical: Any) -> None:
@@ -564,13 +564,6 @@ def write_critical_csv(path: str | Path, critical: Any) -> None:
     critical
         Needs ``indenter`` (str), ``diameter`` [m], ``mass`` [kg] and ``measured`` [m] lists.
     """
-    _write(
-        path,
-        CRITICAL_HEADER,
-        (
-            (quote_field(name), format_number(d * 1e3), format_number(m * 1e3), format_number(hc * 1e3))
-            for name, d, m, hc in zip(
-                critical.indenter, critical.diameter, critical.mass, critical.measured, strict=True
-            )
-        ),
-    )
+    names = [quote_field(x) for x in critical.indenter]
+    columns = (names, _numbers(critical.diameter), _numbers(critical.mass), _numbers(critical.measured))
+    _write(path, CRITICAL_HEADER, zip(*columns, strict=True))
