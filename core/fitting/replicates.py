@@ -129,11 +129,7 @@ def _abs_upper_if_indistinct(pe: checks.PureError, campaign: Campaign, prob: Pro
     if pe.sigma_abs is None or pe.sigma_rel is None or pe.at_bound[0]:
         return None
     rows = rebound_rows(prob)
-    d, m, ss = checks._within(rebound_groups(campaign, prob), campaign.drops.rebound_height[rows])
-    unit = pe.sigma_combined**2  # the scale: σ² at h_ref is 1
-    m2 = pe.reference_rebound**2
-    q, ssu = m * m / m2, ss / unit
-    est = (pe.sigma_abs**2 / unit, pe.sigma_rel**2 * m2 / unit)
+    d, q, ssu, est, unit = _scaled_within(pe, rebound_groups(campaign, prob), campaign.drops.rebound_height[rows])
 
     def f(a: float, rr: float) -> float:
         s2 = a + rr * q
@@ -156,12 +152,25 @@ def replicate_abs_upper(campaign: Campaign, prob: Problem) -> float | None:
     pe = checks.pure_error(groups, y)
     if not pe or pe.sigma_abs is None or pe.sigma_rel is None:
         return None
-    d, m, ss = checks._within(groups, y)
-    unit = pe.sigma_combined**2  # the scale: σ² at h_ref is 1
-    m2 = pe.reference_rebound**2
-    est = (pe.sigma_abs**2 / unit, pe.sigma_rel**2 * m2 / unit)
-    up = checks._upper95(d, ss / unit, m * m / m2, est, 0, start=est[0])
+    d, q, ssu, est, unit = _scaled_within(pe, groups, y)
+    up = checks._upper95(d, ssu, q, est, 0, start=est[0])
     return None if up is None else float(np.sqrt(up * unit))
+
+
+def _scaled_within(
+    pe: checks.PureError, groups: np.ndarray, y: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float], float]:
+    """Return the replicate groups' dof, (h'/h_ref)², SS, the estimate (σ_abs², σ_rel²·h_ref²) and the unit.
+
+    SS and the estimate are in units of σ² at h_ref (the unit [m²], returned last), in which
+    :func:`~reboundfit.fitting.checks._upper95` works (the data's σ² is ~1).
+    """
+    a, r = pe.sigma_abs, pe.sigma_rel
+    assert a is not None and r is not None  # both callers return early without them
+    d, m, ss = checks._within(groups, y)
+    unit = pe.sigma_combined**2
+    m2 = pe.reference_rebound**2
+    return d, m * m / m2, ss / unit, (a**2 / unit, r**2 * m2 / unit), unit
 
 
 def _lack_of_fit_at_upper(
